@@ -1,0 +1,63 @@
+cmake_minimum_required(VERSION 3.20)
+project(selmlt VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(SELMLT_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SELMLT_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(SELMLT_SANITIZE "Build host code with AddressSanitizer and UBSan" OFF)
+
+if(SELMLT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(OpenCL REQUIRED)
+# Debian 12's OpenImageIO CMake package references files that are not installed
+# (tools, opencv headers); its pkg-config file is sound.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(TinyGLTF REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Kernel sources are embedded into the binary at build time (kernels/ -> a generated
+# .cpp holding every file as a string), so an installed selmlt needs no source tree.
+file(GLOB_RECURSE SELMLT_KERNEL_FILES CONFIGURE_DEPENDS
+     ${CMAKE_SOURCE_DIR}/kernels/*.cl ${CMAKE_SOURCE_DIR}/kernels/*.h
+     ${CMAKE_SOURCE_DIR}/include/selmlt/device_types.h)
+set(SELMLT_EMBEDDED ${CMAKE_BINARY_DIR}/generated/embedded_kernels.cpp)
+add_custom_command(
+  OUTPUT ${SELMLT_EMBEDDED}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${SELMLT_EMBEDDED} -DROOT=${CMAKE_SOURCE_DIR}
+          "-DFILES=${SELMLT_KERNEL_FILES}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
+  DEPENDS ${SELMLT_KERNEL_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
+  COMMENT "Embedding OpenCL kernel sources")
+
+# The renderer as a library; each folder of src/ adds its own sources.
+add_library(selmlt_core STATIC ${SELMLT_EMBEDDED})
+target_include_directories(selmlt_core PUBLIC ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src)
+target_compile_definitions(selmlt_core PUBLIC CL_TARGET_OPENCL_VERSION=120
+                           CL_HPP_TARGET_OPENCL_VERSION=120 CL_HPP_MINIMUM_OPENCL_VERSION=120)
+target_link_libraries(selmlt_core PUBLIC OpenCL::OpenCL PkgConfig::OIIO tinygltf
+                      embree Threads::Threads)
+target_compile_options(selmlt_core PRIVATE -Wall -Wextra -Wno-unused-parameter)
+
+add_subdirectory(src/scene)
+add_subdirectory(src/accel)
+add_subdirectory(src/cl)
+add_subdirectory(src/render)
+add_subdirectory(src/image)
+add_subdirectory(src/app)
+
+if(SELMLT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SELMLT_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,1 @@
+# Benchmarks: throughput (bench_throughput) and run time against error (scripts).

@@ -1,0 +1,236 @@
+/* Structs the device reads, declared once for C++ and OpenCL C.
+ *
+ * Every struct here is read by the kernels exactly as the host writes it, so its layout
+ * must be the same on both sides. Rules that make that true on every OpenCL device:
+ *  - members are 4-byte scalars (float, int, uint) or 16-byte sl_float4 / sl_int4;
+ *  - every sl_float4 starts at a multiple of 16 bytes and every struct's size is a
+ *    multiple of 16;
+ *  - no bool, no pointers, no size_t.
+ * tests/test_layout.cpp asks the device for sizeof/offsetof of every member and
+ * compares with the host's. Change a struct here and both sides change together. */
+#ifndef SELMLT_DEVICE_TYPES_H
+#define SELMLT_DEVICE_TYPES_H
+
+#ifdef __OPENCL_VERSION__
+typedef float4 sl_float4;
+typedef int4 sl_int4;
+typedef uint sl_uint;
+typedef int sl_int;
+#define SL_INLINE inline
+#else
+#include <cstdint>
+struct alignas(16) sl_float4 {
+  float x, y, z, w;
+};
+struct alignas(16) sl_int4 {
+  int32_t x, y, z, w;
+};
+typedef uint32_t sl_uint;
+typedef int32_t sl_int;
+#define SL_INLINE static inline
+#endif
+
+/* ---- geometry ---------------------------------------------------------------------- */
+
+/* Binary BVH node holding the boxes of both children, so one fetch tests two boxes.
+ * A child with count > 0 is a leaf: `child` is its first triangle, `count` how many.
+ * A child with count == 0 is an inner node: `child` is its node index. Node 0 is the
+ * root; a scene with a single leaf still gets a root whose right child is empty
+ * (count 0, child -1, an inverted box). */
+typedef struct {
+  float lmin[3];
+  sl_int left;
+  float lmax[3];
+  sl_int left_count;
+  float rmin[3];
+  sl_int right;
+  float rmax[3];
+  sl_int right_count;
+} BvhNode;
+
+/* Intersection data of one triangle, in BVH leaf order: v0 and two edges (Moller-
+ * Trumbore needs nothing else). w components are unused (0). */
+typedef struct {
+  sl_float4 v0;
+  sl_float4 e1;
+  sl_float4 e2;
+} Triangle;
+
+#define SL_TRI_HAS_NORMALS 1
+#define SL_TRI_HAS_TANGENTS 2
+#define SL_TRI_HAS_UV0 4
+#define SL_TRI_HAS_UV1 8
+
+/* Shading data of one triangle, same order as Triangle. */
+typedef struct {
+  sl_int v[3];      /* indices into the Vertex array */
+  sl_int material;  /* index into Material */
+  sl_int object;    /* scene object (glTF node x primitive) id, for the G-buffer */
+  sl_int light;     /* index into Light when emissive, else -1 */
+  sl_int flags;     /* SL_TRI_* */
+  float area;       /* world-space area */
+} TriangleInfo;
+
+/* Shading attributes of one vertex (world space). */
+typedef struct {
+  sl_float4 normal;  /* xyz normal */
+  sl_float4 tangent; /* xyz tangent, w = bitangent sign (+1 or -1) */
+  sl_float4 uv;      /* xy = TEXCOORD_0, zw = TEXCOORD_1 */
+} Vertex;
+
+/* ---- materials and textures -------------------------------------------------------- */
+
+#define SL_TEX_BASE_COLOR 0
+#define SL_TEX_METALLIC_ROUGHNESS 1
+#define SL_TEX_NORMAL 2
+#define SL_TEX_EMISSIVE 3
+#define SL_TEX_TRANSMISSION 4
+#define SL_TEX_CLEARCOAT 5
+#define SL_TEX_CLEARCOAT_ROUGHNESS 6
+#define SL_TEX_SLOTS 7
+
+/* A material's use of one texture (glTF textureInfo plus KHR_texture_transform). */
+typedef struct {
+  sl_int texture;  /* index into TextureInfo, -1 = none */
+  sl_int texcoord; /* 0 or 1 */
+  float scale;     /* normalTexture.scale; 1 elsewhere */
+  float rotation;  /* KHR_texture_transform */
+  float offset[2];
+  float uv_scale[2];
+} TextureRef;
+
+#define SL_MAT_DOUBLE_SIDED 1
+#define SL_MAT_ALPHA_MASK 2
+#define SL_MAT_THIN_WALLED 4 /* transmission without KHR_materials_volume */
+#define SL_MAT_VOLUME 8      /* KHR_materials_volume with finite attenuation */
+
+typedef struct {
+  sl_float4 base_color;     /* rgba factor (linear) */
+  sl_float4 emission;       /* rgb = emissiveFactor * emissiveStrength, w unused */
+  sl_float4 specular;       /* rgb = specularColorFactor, w = specularFactor */
+  sl_float4 sigma_a;        /* rgb = absorption coefficient per metre (Beer-Lambert) */
+  float metallic;
+  float roughness;          /* perceptual; alpha = roughness^2 */
+  float ior;
+  float transmission;
+  float clearcoat;
+  float clearcoat_roughness;
+  float alpha_cutoff;
+  sl_int flags;             /* SL_MAT_* */
+  TextureRef tex[SL_TEX_SLOTS];
+} Material;
+
+#define SL_TEXF_SRGB 1
+#define SL_TEXF_CLAMP_U 2
+#define SL_TEXF_CLAMP_V 4
+#define SL_TEXF_MIRROR_U 8
+#define SL_TEXF_MIRROR_V 16
+#define SL_TEXF_NEAREST 32
+
+/* One texture image inside the shared texel array (RGBA8 packed in a uint, R low). */
+typedef struct {
+  sl_int offset; /* first texel */
+  sl_int width;
+  sl_int height;
+  sl_int flags;  /* SL_TEXF_* */
+} TextureInfo;
+
+/* ---- lights ------------------------------------------------------------------------ */
+
+#define SL_LIGHT_TRIANGLE 0
+#define SL_LIGHT_POINT 1
+#define SL_LIGHT_SPOT 2
+#define SL_LIGHT_DIRECTIONAL 3
+#define SL_LIGHT_ENVIRONMENT 4 /* uniform radiance from every direction (--env-white) */
+
+typedef struct {
+  sl_int type;
+  sl_int triangle;     /* SL_LIGHT_TRIANGLE: index in BVH order */
+  sl_int two_sided;    /* SL_LIGHT_TRIANGLE: emits from both faces */
+  float pdf_select;    /* probability that light selection picks this light */
+  sl_float4 position;  /* point/spot: world position */
+  sl_float4 direction; /* spot/directional: direction the light travels (unit) */
+  sl_float4 radiance;  /* triangle/env: radiance; point/spot: intensity (W/sr);
+                          directional: irradiance (W/m^2) */
+  float cos_inner;     /* spot cone */
+  float cos_outer;
+  float area;          /* triangle area */
+  float power;         /* luminance power used for selection */
+} Light;
+
+/* ---- camera and scene -------------------------------------------------------------- */
+
+/* Pinhole camera. A pixel (px, py) with py = 0 at the top maps to the direction
+ * forward + (2 (px+u)/W - 1) tan_half_x right + (1 - 2 (py+v)/H) tan_half_y up. */
+typedef struct {
+  sl_float4 position;
+  sl_float4 right;   /* unit */
+  sl_float4 up;      /* unit */
+  sl_float4 forward; /* unit */
+  float tan_half_x;
+  float tan_half_y;
+  sl_int width;
+  sl_int height;
+} Camera;
+
+typedef struct {
+  sl_int num_triangles;
+  sl_int num_lights;
+  sl_int num_materials;
+  sl_int max_depth;      /* scattering events, pbrt-v4 maxdepth (1 = direct light only) */
+  sl_float4 env_radiance; /* radiance of rays that leave the scene (0 unless --env-white) */
+  sl_float4 scene_center; /* bounding sphere, for directional and environment lights */
+  float scene_radius;
+  float ray_epsilon;     /* offset along the geometric normal, scaled to the scene */
+  sl_int env_light;      /* index of the environment Light, or -1 */
+  sl_int rr_depth;       /* Russian roulette starts after this many bounces */
+} SceneGlobals;
+
+/* ---- film -------------------------------------------------------------------------- */
+
+#define SL_GB_DELTA_CAMERA_VERTEX 1 /* the first hit is a delta (mirror/smooth glass) surface */
+#define SL_GB_MISS 2                /* the camera ray left the scene */
+
+/* First-hit G-buffer texel, written by the first camera pass. */
+typedef struct {
+  sl_int object;   /* -1 for a miss */
+  sl_int material; /* -1 for a miss */
+  float depth;     /* distance along the camera ray */
+  sl_int flags;    /* SL_GB_* */
+  sl_float4 normal; /* shading normal, xyz */
+} GBufferTexel;
+
+/* ---- sample source ----------------------------------------------------------------- */
+
+/* Streams of the sample source: each path-construction decision draws from one stream at
+ * a stable dimension index, so that an MMLT chain's primary-sample-space vector can feed
+ * the same code. Dimension layout: kernels/sampling/dims.h. */
+#define SL_STREAM_CAMERA 0
+#define SL_STREAM_LIGHT 1
+#define SL_STREAM_CONNECT 2
+#define SL_NUM_STREAMS 3
+
+/* 32-bit integer hash with good avalanche (Wellons' "lowbias32"). The counter-based
+ * generator is built from it; the host uses the same function in tests. */
+SL_INLINE sl_uint sl_hash_u32(sl_uint x) {
+  x ^= x >> 16;
+  x *= 0x7feb352dU;
+  x ^= x >> 15;
+  x *= 0x846ca68bU;
+  x ^= x >> 16;
+  return x;
+}
+
+/* Key of one path: seed, path index (pixel or light-path id) and sample index. */
+SL_INLINE sl_uint sl_path_key(sl_uint seed, sl_uint path, sl_uint sample) {
+  return sl_hash_u32(sl_hash_u32(sl_hash_u32(seed ^ 0x9e3779b9U) ^ path) ^ (sample * 0x85ebca6bU));
+}
+
+/* The uniform number in [0,1) of (path key, stream, dimension). 24 bits, so the
+ * float conversion is exact and never rounds up to 1. */
+SL_INLINE float sl_hash_uniform(sl_uint key, sl_int stream, sl_int dim) {
+  sl_uint h = sl_hash_u32(key ^ sl_hash_u32(((sl_uint)stream << 24) ^ (sl_uint)dim ^ 0x68e31da4U));
+  return (float)(h >> 8) * (1.0f / 16777216.0f);
+}
+
+#endif

@@ -1,0 +1,46 @@
+#include "test_support.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+#include <vector>
+
+#include <unistd.h>
+
+namespace selmlt::test {
+
+std::string SharedDir() {
+  if (const char* env = std::getenv("SELMLT_SHARED_DIR")) return env;
+  return SELMLT_SHARED_DIR;
+}
+
+std::string SourceDir() { return SELMLT_SOURCE_DIR; }
+
+std::string SelmltBinary() { return SELMLT_BINARY; }
+
+namespace {
+struct TempDirs {
+  std::vector<std::filesystem::path> dirs;
+  ~TempDirs() {
+    std::error_code ec;
+    for (auto& d : dirs) std::filesystem::remove_all(d, ec);
+  }
+};
+TempDirs g_temp_dirs;
+std::mutex g_temp_mutex;
+}  // namespace
+
+std::string TempDir() {
+  std::lock_guard<std::mutex> lock(g_temp_mutex);
+  auto base = std::filesystem::temp_directory_path();
+  for (int i = 0;; ++i) {
+    auto p = base / ("selmlt-test-" + std::to_string(::getpid()) + "-" + std::to_string(g_temp_dirs.dirs.size()) + "-" + std::to_string(i));
+    std::error_code ec;
+    if (std::filesystem::create_directory(p, ec)) {
+      g_temp_dirs.dirs.push_back(p);
+      return p.string();
+    }
+  }
+}
+
+}  // namespace selmlt::test

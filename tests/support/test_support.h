@@ -1,0 +1,19 @@
+// Helpers shared by the test executables: where the shared scenes and the project's own
+// files are, and a lazily created OpenCL device for tests that run kernels.
+#pragma once
+
+#include <string>
+
+namespace selmlt::test {
+
+// ../shared beside the checkout (SELMLT_SHARED_DIR, overridable by the environment
+// variable of the same name).
+std::string SharedDir();
+// The source tree (scenes/, kernels/).
+std::string SourceDir();
+// The selmlt executable built with the tests.
+std::string SelmltBinary();
+// A fresh empty directory under the system temp dir, removed at process exit.
+std::string TempDir();
+
+}  // namespace selmlt::test
