@@ -31,12 +31,13 @@ file(GLOB_RECURSE SELMLT_KERNEL_FILES CONFIGURE_DEPENDS
      ${CMAKE_SOURCE_DIR}/kernels/*.cl ${CMAKE_SOURCE_DIR}/kernels/*.h
      ${CMAKE_SOURCE_DIR}/include/selmlt/device_types.h)
 set(SELMLT_EMBEDDED ${CMAKE_BINARY_DIR}/generated/embedded_kernels.cpp)
+string(REPLACE ";" "|" SELMLT_KERNEL_FILE_LIST "${SELMLT_KERNEL_FILES}")
 add_custom_command(
   OUTPUT ${SELMLT_EMBEDDED}
   COMMAND ${CMAKE_COMMAND} -DOUT=${SELMLT_EMBEDDED} -DROOT=${CMAKE_SOURCE_DIR}
-          "-DFILES=${SELMLT_KERNEL_FILES}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
+          "-DFILES=${SELMLT_KERNEL_FILE_LIST}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
   DEPENDS ${SELMLT_KERNEL_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
-  COMMENT "Embedding OpenCL kernel sources")
+  COMMENT "Embedding OpenCL kernel sources" VERBATIM)
 
 # The renderer as a library; each folder of src/ adds its own sources.
 add_library(selmlt_core STATIC ${SELMLT_EMBEDDED})

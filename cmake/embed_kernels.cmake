@@ -1,5 +1,6 @@
 # Writes OUT: a C++ file defining selmlt::EmbeddedKernelFiles(), the map from a kernel
 # file's path (relative to kernels/, or "selmlt/device_types.h") to its text.
+string(REPLACE "|" ";" FILES "${FILES}")
 set(body "")
 foreach(f ${FILES})
   file(READ ${f} text)

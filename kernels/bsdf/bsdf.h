@@ -1,0 +1,314 @@
+/* The glTF metallic-roughness BSDF, as one physically based model evaluated and sampled by
+ * the same code for every method.
+ *
+ * Layers, top to bottom (all in the local shading frame, z = shading normal, the normal
+ * facing the outside of the object):
+ *   clearcoat   GGX reflection, F0 = 0.04, weight `clearcoat`;
+ *   base        attenuated by the coat: A = (1 - cc Fc(cos_o)) (1 - cc Fc(cos_i)),
+ *               which keeps the model reciprocal;
+ *     metal       weight metallic: GGX reflection with Schlick F0 = base colour;
+ *     dielectric  weight 1 - metallic, split by transmission t:
+ *       (1 - t)  GGX specular reflection with F = s (F0 + (1 - F0) (1 - cos)^5),
+ *                F0 = min(((ior-1)/(ior+1))^2 specular_colour, 1), s = specularFactor,
+ *                over a Lambertian base scaled by (1 - F(cos_o)) (1 - F(cos_i)), so the
+ *                diffuse light is what the specular layer lets through, both ways;
+ *       t        a dielectric interface (exact Fresnel, Walter et al. 2007 when rough)
+ *                whose transmission is tinted by the base colour; thin-walled materials
+ *                transmit without bending (the mirrored reflection direction).
+ * A lobe with alpha = roughness^2 below SL_DELTA_ALPHA is a delta lobe: sampled, never
+ * evaluated. bsdf_eval and bsdf_pdf cover the non-delta lobes only; bsdf_sample picks one
+ * lobe by an approximate albedo and, for a non-delta lobe, returns the value and pdf of
+ * all non-delta lobes together (one-sample MIS over lobes).
+ *
+ * Seen from inside a transmissive object (wo.z < 0) only the interface exists.
+ * `radiance` selects the adjoint: 1 when wo points to the camera (radiance flows along
+ * wi -> wo; refraction scales by 1/eta^2), 0 when wo points to a light (importance). */
+#ifndef SL_BSDF_H
+#define SL_BSDF_H
+
+#include "bsdf/fresnel.h"
+#include "bsdf/microfacet.h"
+
+#define SL_LOBE_CLEARCOAT 0
+#define SL_LOBE_METAL 1
+#define SL_LOBE_SPECULAR 2
+#define SL_LOBE_DIFFUSE 3
+#define SL_LOBE_GLASS 4
+#define SL_NUM_LOBES 5
+
+typedef struct {
+  float3 base;
+  float3 spec_f0;      /* dielectric specular F0 (already times specular colour) */
+  float spec_weight;   /* specularFactor */
+  float metallic;
+  float alpha;         /* GGX alpha of base lobes */
+  float ior;
+  float transmission;
+  float clearcoat;
+  float cc_alpha;
+  int thin;            /* thin-walled transmission */
+} BsdfParams;
+
+typedef struct {
+  float3 wi;
+  float3 weight; /* f |cos_i| / pdf */
+  float pdf;     /* solid-angle pdf (for a delta lobe: the discrete lobe probability) */
+  int delta;
+  int lobe;
+} BsdfSample;
+
+inline bool bsdf_is_delta_lobe(const BsdfParams* b, int lobe) {
+  return lobe == SL_LOBE_CLEARCOAT ? b->cc_alpha < SL_DELTA_ALPHA
+                                   : (lobe != SL_LOBE_DIFFUSE && b->alpha < SL_DELTA_ALPHA);
+}
+
+inline float spec_fresnel(const BsdfParams* b, float c) {
+  return b->spec_weight * fresnel_schlick(max3(b->spec_f0), c);
+}
+inline float3 spec_fresnel3(const BsdfParams* b, float c) {
+  return b->spec_weight * fresnel_schlick3(b->spec_f0, c);
+}
+inline float coat_fresnel(const BsdfParams* b, float c) { return b->clearcoat * fresnel_schlick(0.04f, c); }
+
+/* Lobe selection probabilities for wo (local). Returns false when nothing scatters. */
+inline bool bsdf_lobe_probs(const BsdfParams* b, float3 wo, float* p) {
+  for (int i = 0; i < SL_NUM_LOBES; ++i) p[i] = 0.0f;
+  if (wo.z < 0.0f) {
+    if (b->transmission <= 0.0f) return false;
+    p[SL_LOBE_GLASS] = 1.0f;
+    return true;
+  }
+  float c = fmax(wo.z, 0.0f);
+  float pc = coat_fresnel(b, c);
+  float a = 1.0f - pc;
+  float diel = (1.0f - b->metallic);
+  p[SL_LOBE_CLEARCOAT] = pc;
+  p[SL_LOBE_METAL] = a * b->metallic * fmax(luminance(fresnel_schlick3(b->base, c)), 0.02f);
+  float fs = spec_fresnel(b, c);
+  p[SL_LOBE_SPECULAR] = a * diel * (1.0f - b->transmission) * fs;
+  p[SL_LOBE_DIFFUSE] = a * diel * (1.0f - b->transmission) * fmax(luminance(b->base), 0.02f) * (1.0f - fs);
+  p[SL_LOBE_GLASS] = a * diel * b->transmission;
+  float sum = 0.0f;
+  for (int i = 0; i < SL_NUM_LOBES; ++i) sum += p[i];
+  if (!(sum > 0.0f)) return false;
+  for (int i = 0; i < SL_NUM_LOBES; ++i) p[i] /= sum;
+  return true;
+}
+
+/* Coat attenuation of the base layers for a pair of directions. */
+inline float coat_attenuation(const BsdfParams* b, float3 wo, float3 wi) {
+  return (1.0f - coat_fresnel(b, fabs(wo.z))) * (1.0f - coat_fresnel(b, fabs(wi.z)));
+}
+
+/* Rough GGX reflection with a scalar/colour Fresnel computed by the caller from wo.h;
+ * returns D G / (4 cos_o cos_i) and the visible-normal pdf of wi. */
+inline float ggx_reflection(float3 wo, float3 wi, float alpha, float* pdf, float* cos_oh) {
+  *pdf = 0.0f;
+  if (wo.z <= 0.0f || wi.z <= 0.0f) return 0.0f;
+  float3 h = wo + wi;
+  float hl = length(h);
+  if (!(hl > 0.0f)) return 0.0f;
+  h /= hl;
+  float oh = dot(wo, h);
+  if (oh <= 0.0f) return 0.0f;
+  *cos_oh = oh;
+  *pdf = ggx_pdf_visible(wo, h, alpha) / (4.0f * oh);
+  return ggx_d(h, alpha) * ggx_g(wo, wi, alpha) / (4.0f * wo.z * wi.z);
+}
+
+/* Rough dielectric interface (reflection and refraction), either side. Returns f and the
+ * pdf of choosing this wi (including the reflect/refract choice by Fresnel). */
+inline float glass_rough(const BsdfParams* b, float3 wo, float3 wi, int radiance, float* pdf) {
+  *pdf = 0.0f;
+  float co = wo.z, ci = wi.z;
+  if (co == 0.0f || ci == 0.0f) return 0.0f;
+  if (b->thin) {
+    /* Thin wall: the transmitted direction is the reflection mirrored through the plane. */
+    float3 wr = co * ci > 0.0f ? wi : (float3)(wi.x, wi.y, -wi.z);
+    float3 wo_u = co > 0.0f ? wo : -wo;
+    float3 wr_u = co > 0.0f ? wr : -wr;
+    float p, oh = 1.0f;
+    float f = ggx_reflection(wo_u, wr_u, b->alpha, &p, &oh);
+    float F = fresnel_dielectric(oh, b->ior);
+    float w = co * ci > 0.0f ? F : 1.0f - F;
+    *pdf = p * w;
+    return f * w;
+  }
+  bool reflect = co * ci > 0.0f;
+  float etap = 1.0f;
+  if (!reflect) etap = co > 0.0f ? b->ior : 1.0f / b->ior;
+  float3 h = wi * etap + wo;
+  float hl = length(h);
+  if (!(hl > 0.0f)) return 0.0f;
+  h /= hl;
+  if (h.z < 0.0f) h = -h;
+  float oh = dot(wo, h), ih = dot(wi, h);
+  if (ih * ci < 0.0f || oh * co < 0.0f) return 0.0f;
+  float F = fresnel_dielectric(oh, b->ior);
+  float D = ggx_d(h, b->alpha), G = ggx_g(wo, wi, b->alpha);
+  float pv = ggx_pdf_visible(wo, h, b->alpha);
+  if (reflect) {
+    *pdf = pv / (4.0f * fabs(oh)) * F;
+    return D * G * F / fabs(4.0f * ci * co);
+  }
+  float denom = sqr(ih + oh / etap);
+  if (!(denom > 0.0f)) return 0.0f;
+  *pdf = pv * fabs(ih) / denom * (1.0f - F);
+  float ft = D * (1.0f - F) * G * fabs(ih * oh / (denom * ci * co));
+  if (radiance) ft /= sqr(etap);
+  return ft;
+}
+
+/* f and pdf of one non-delta lobe. */
+inline float3 bsdf_lobe_eval(const BsdfParams* b, int lobe, float3 wo, float3 wi, int radiance, float* pdf) {
+  *pdf = 0.0f;
+  float oh = 1.0f;
+  if (lobe == SL_LOBE_GLASS) {
+    float f = glass_rough(b, wo, wi, radiance, pdf);
+    float a = wo.z > 0.0f && wi.z > 0.0f ? coat_attenuation(b, wo, wi) : 1.0f;
+    float3 tint = wo.z * wi.z < 0.0f ? b->base : (float3)(1.0f);
+    float w = wo.z > 0.0f ? (1.0f - b->metallic) * b->transmission : 1.0f;
+    return tint * (f * a * w);
+  }
+  if (wo.z <= 0.0f || wi.z <= 0.0f) return (float3)(0.0f);
+  if (lobe == SL_LOBE_CLEARCOAT) {
+    float f = ggx_reflection(wo, wi, b->cc_alpha, pdf, &oh);
+    return (float3)(f * coat_fresnel(b, oh));
+  }
+  float a = coat_attenuation(b, wo, wi);
+  if (lobe == SL_LOBE_METAL) {
+    float f = ggx_reflection(wo, wi, b->alpha, pdf, &oh);
+    return fresnel_schlick3(b->base, oh) * (f * a * b->metallic);
+  }
+  float w = a * (1.0f - b->metallic) * (1.0f - b->transmission);
+  if (lobe == SL_LOBE_SPECULAR) {
+    float f = ggx_reflection(wo, wi, b->alpha, pdf, &oh);
+    return spec_fresnel3(b, oh) * (f * w);
+  }
+  /* diffuse */
+  *pdf = wi.z * SL_INV_PI;
+  float t = (1.0f - spec_fresnel(b, wo.z)) * (1.0f - spec_fresnel(b, wi.z));
+  return b->base * (SL_INV_PI * w * t);
+}
+
+/* Sum over non-delta lobes: f(wo, wi) and the pdf that bsdf_sample picks wi. */
+inline float3 bsdf_eval(const BsdfParams* b, float3 wo, float3 wi, int radiance, float* pdf_out) {
+  float p[SL_NUM_LOBES];
+  float3 f = (float3)(0.0f);
+  float pdf = 0.0f;
+  if (bsdf_lobe_probs(b, wo, p)) {
+    for (int l = 0; l < SL_NUM_LOBES; ++l) {
+      if (p[l] <= 0.0f || bsdf_is_delta_lobe(b, l)) continue;
+      float lp;
+      f += bsdf_lobe_eval(b, l, wo, wi, radiance, &lp);
+      pdf += p[l] * lp;
+    }
+  }
+  *pdf_out = pdf;
+  return f;
+}
+
+inline float bsdf_pdf(const BsdfParams* b, float3 wo, float3 wi) {
+  float pdf;
+  bsdf_eval(b, wo, wi, 1, &pdf);
+  return pdf;
+}
+
+/* Samples wi for wo. u_lobe picks the lobe (and, rescaled, reflect/refract on smooth
+ * glass); u_dir the direction. */
+inline bool bsdf_sample(const BsdfParams* b, float3 wo, float u_lobe, float2 u_dir, int radiance, BsdfSample* out) {
+  float p[SL_NUM_LOBES];
+  if (!bsdf_lobe_probs(b, wo, p)) return false;
+  int lobe = SL_NUM_LOBES - 1;
+  float cdf = 0.0f;
+  for (int l = 0; l < SL_NUM_LOBES; ++l) {
+    if (u_lobe < cdf + p[l]) {
+      lobe = l;
+      break;
+    }
+    cdf += p[l];
+  }
+  while (lobe > 0 && p[lobe] <= 0.0f) --lobe;
+  float u_re = clamp((u_lobe - cdf) / p[lobe], 0.0f, 0.99999994f);
+  out->lobe = lobe;
+
+  if (bsdf_is_delta_lobe(b, lobe)) {
+    out->delta = 1;
+    float3 wi;
+    float3 f_cos;
+    if (lobe == SL_LOBE_GLASS) {
+      float F = b->thin ? fresnel_dielectric(fabs(wo.z), b->ior) : fresnel_dielectric(wo.z, b->ior);
+      float3 tint = (float3)(1.0f);
+      float w;
+      if (u_re < F) {
+        wi = (float3)(-wo.x, -wo.y, wo.z);
+        w = 1.0f;  /* F / F */
+        out->pdf = p[lobe] * F;
+      } else {
+        if (b->thin) {
+          wi = -wo;
+        } else {
+          float etap;
+          if (!refract_dir(wo, (float3)(0.0f, 0.0f, 1.0f), b->ior, &etap, &wi)) return false;
+          tint = radiance ? (float3)(1.0f / sqr(etap)) : (float3)(1.0f);
+        }
+        tint *= b->base;
+        w = 1.0f;  /* (1 - F) / (1 - F) */
+        out->pdf = p[lobe] * (1.0f - F);
+      }
+      float a = wo.z > 0.0f && wi.z > 0.0f ? coat_attenuation(b, wo, wi) : 1.0f;
+      float lw = wo.z > 0.0f ? (1.0f - b->metallic) * b->transmission : 1.0f;
+      f_cos = tint * (w * a * lw);
+    } else {
+      if (wo.z <= 0.0f) return false;
+      wi = (float3)(-wo.x, -wo.y, wo.z);
+      out->pdf = p[lobe];
+      if (lobe == SL_LOBE_CLEARCOAT) {
+        f_cos = (float3)(coat_fresnel(b, wo.z));
+      } else {
+        float a = coat_attenuation(b, wo, wi);
+        f_cos = lobe == SL_LOBE_METAL ? fresnel_schlick3(b->base, wo.z) * (a * b->metallic)
+                                      : spec_fresnel3(b, wo.z) * (a * (1.0f - b->metallic) * (1.0f - b->transmission));
+      }
+    }
+    out->wi = wi;
+    out->weight = f_cos / p[lobe];
+    return out->pdf > 0.0f && !is_black(out->weight);
+  }
+
+  out->delta = 0;
+  float3 wi;
+  if (lobe == SL_LOBE_DIFFUSE) {
+    wi = cosine_hemisphere(u_dir);
+  } else {
+    float alpha = lobe == SL_LOBE_CLEARCOAT ? b->cc_alpha : b->alpha;
+    float3 h = ggx_sample_visible(wo, alpha, u_dir);
+    if (lobe == SL_LOBE_GLASS) {
+      float F = fresnel_dielectric(dot(wo, h), b->ior);
+      if (u_re < F) {
+        wi = reflect_dir(wo, h);
+        if (wi.z * wo.z <= 0.0f) return false;
+      } else if (b->thin) {
+        wi = reflect_dir(wo, h);
+        wi.z = -wi.z;
+        if (wi.z * wo.z >= 0.0f) return false;
+      } else {
+        float etap;
+        if (!refract_dir(wo, h, b->ior, &etap, &wi)) return false;
+        if (wi.z * wo.z >= 0.0f) return false;
+      }
+    } else {
+      wi = reflect_dir(wo, h);
+      if (wi.z <= 0.0f) return false;
+    }
+  }
+  float pdf;
+  float3 f = bsdf_eval(b, wo, wi, radiance, &pdf);
+  if (!(pdf > 0.0f)) return false;
+  out->wi = wi;
+  out->pdf = pdf;
+  out->weight = f * (fabs(wi.z) / pdf);
+  return !is_black(out->weight) && is_valid_radiance(out->weight);
+}
+
+#endif

@@ -1,0 +1,46 @@
+/* Path tracing kernels. Built with SL_SOURCE_HASH (renders) or SL_SOURCE_ARRAY (tests). */
+#include "common/prelude.h"
+#include "integrators/pt.h"
+
+/* One work item per pixel, `spp` samples each, added to the film. direct.w counts the
+ * samples of the pixel. */
+__kernel void pt_render(SL_SCENE_PARAMS, __global float4* film_direct, __global float4* film_indirect, uint seed,
+                        uint first_sample, uint spp) {
+  int pixel = get_global_id(0);
+  SL_SCENE_INIT(s);
+  int w = s.cam->width;
+  if (pixel >= w * s.cam->height) return;
+  int px = pixel % w, py = pixel / w;
+  float3 sd = (float3)(0.0f), si = (float3)(0.0f);
+  for (uint k = 0; k < spp; ++k) {
+    SampleSource ss;
+#if defined(SL_SOURCE_ARRAY)
+    return; /* array sources drive pt_trace_one only */
+#else
+    sample_source_init(&ss, seed, (uint)pixel, first_sample + k);
+#endif
+    SplitRadiance r = pt_trace(&s, &ss, px, py, 0, 0);
+    sd += r.direct;
+    si += r.indirect;
+  }
+  film_direct[pixel] += (float4)(sd, (float)spp);
+  film_indirect[pixel] += (float4)(si, 0.0f);
+}
+
+/* One path for one pixel, recording its vertices; with SL_SOURCE_ARRAY the numbers
+ * come from `u` (SL_NUM_STREAMS x stride floats). out[0] = direct, out[1] = indirect. */
+__kernel void pt_trace_one(SL_SCENE_PARAMS, __global const float* u, int stride, uint seed, uint sample, int px,
+                           int py, __global float4* record, int max_record, __global float4* out) {
+  if (get_global_id(0) != 0) return;
+  SL_SCENE_INIT(s);
+  SampleSource ss;
+#if defined(SL_SOURCE_ARRAY)
+  ss.u = u;
+  ss.stride = stride;
+#else
+  sample_source_init(&ss, seed, (uint)(py * s.cam->width + px), sample);
+#endif
+  SplitRadiance r = pt_trace(&s, &ss, px, py, record, max_record);
+  out[0] = (float4)(r.direct, 0.0f);
+  out[1] = (float4)(r.indirect, 0.0f);
+}

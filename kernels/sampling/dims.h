@@ -1,0 +1,34 @@
+/* Stable dimension indices of every random decision, per stream.
+ *
+ * The path code asks the sample source for (stream, dimension); the same decision gets
+ * the same index whatever the method, so an MMLT chain's primary-sample-space vector
+ * (which stores the same streams) drives the same code. Per-vertex decisions use a
+ * fixed stride so that the index does not depend on what earlier vertices did. */
+#ifndef SL_DIMS_H
+#define SL_DIMS_H
+
+/* SL_STREAM_CAMERA: the camera sub-path. */
+#define SL_DIM_PIXEL 0        /* 2: position inside the pixel */
+#define SL_DIM_CAMERA_VERTEX 2 /* first per-vertex dimension */
+#define SL_CAMERA_STRIDE 4     /* per vertex: lobe, direction (2), russian roulette */
+#define SL_DIM_LOBE 0
+#define SL_DIM_DIRECTION 1
+#define SL_DIM_RR 3
+
+/* SL_STREAM_LIGHT: the light sub-path. */
+#define SL_DIM_LIGHT_SELECT 0  /* 1: which light */
+#define SL_DIM_LIGHT_POS 1     /* 2: point on the light */
+#define SL_DIM_LIGHT_DIR 3     /* 2: direction of emission */
+#define SL_DIM_LIGHT_VERTEX 5  /* first per-vertex dimension, stride as the camera's */
+#define SL_LIGHT_STRIDE 4
+
+/* SL_STREAM_CONNECT: connections (next-event estimation, strategy choice). */
+#define SL_CONNECT_STRIDE 4    /* per vertex: light select, point on light (2), spare */
+#define SL_DIM_NEE_SELECT 0
+#define SL_DIM_NEE_POS 1
+
+inline int camera_dim(int vertex, int offset) { return SL_DIM_CAMERA_VERTEX + vertex * SL_CAMERA_STRIDE + offset; }
+inline int light_dim(int vertex, int offset) { return SL_DIM_LIGHT_VERTEX + vertex * SL_LIGHT_STRIDE + offset; }
+inline int connect_dim(int vertex, int offset) { return vertex * SL_CONNECT_STRIDE + offset; }
+
+#endif

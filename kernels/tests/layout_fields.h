@@ -1,0 +1,33 @@
+/* Every member of every struct the device reads (include/selmlt/device_types.h), as an
+ * X-macro list that both the host test and the probe kernel expand. */
+#ifndef SL_LAYOUT_FIELDS_H
+#define SL_LAYOUT_FIELDS_H
+#define SL_LAYOUT_FIELDS(X)                                                                    \
+  X(BvhNode, lmin) X(BvhNode, left) X(BvhNode, lmax) X(BvhNode, left_count) X(BvhNode, rmin)   \
+  X(BvhNode, right) X(BvhNode, rmax) X(BvhNode, right_count)                                   \
+  X(Triangle, v0) X(Triangle, e1) X(Triangle, e2)                                              \
+  X(TriangleInfo, v) X(TriangleInfo, material) X(TriangleInfo, object) X(TriangleInfo, light)  \
+  X(TriangleInfo, flags) X(TriangleInfo, area)                                                 \
+  X(Vertex, normal) X(Vertex, tangent) X(Vertex, uv)                                           \
+  X(TextureRef, texture) X(TextureRef, texcoord) X(TextureRef, scale) X(TextureRef, rotation)  \
+  X(TextureRef, offset) X(TextureRef, uv_scale)                                                \
+  X(Material, base_color) X(Material, emission) X(Material, specular) X(Material, sigma_a)     \
+  X(Material, metallic) X(Material, roughness) X(Material, ior) X(Material, transmission)      \
+  X(Material, clearcoat) X(Material, clearcoat_roughness) X(Material, alpha_cutoff)            \
+  X(Material, flags) X(Material, tex)                                                          \
+  X(TextureInfo, offset) X(TextureInfo, width) X(TextureInfo, height) X(TextureInfo, flags)    \
+  X(Light, type) X(Light, triangle) X(Light, two_sided) X(Light, pdf_select) X(Light, position) \
+  X(Light, direction) X(Light, radiance) X(Light, cos_inner) X(Light, cos_outer) X(Light, area) \
+  X(Light, power)                                                                              \
+  X(Camera, position) X(Camera, right) X(Camera, up) X(Camera, forward) X(Camera, tan_half_x)  \
+  X(Camera, tan_half_y) X(Camera, width) X(Camera, height)                                     \
+  X(SceneGlobals, num_triangles) X(SceneGlobals, num_lights) X(SceneGlobals, num_materials)    \
+  X(SceneGlobals, max_depth) X(SceneGlobals, env_radiance) X(SceneGlobals, scene_center)       \
+  X(SceneGlobals, scene_radius) X(SceneGlobals, ray_epsilon) X(SceneGlobals, env_light)        \
+  X(SceneGlobals, rr_depth)                                                                    \
+  X(GBufferTexel, object) X(GBufferTexel, material) X(GBufferTexel, depth)                     \
+  X(GBufferTexel, flags) X(GBufferTexel, normal)
+#define SL_LAYOUT_STRUCTS(X) \
+  X(BvhNode) X(Triangle) X(TriangleInfo) X(Vertex) X(TextureRef) X(Material) X(TextureInfo) X(Light) X(Camera) \
+  X(SceneGlobals) X(GBufferTexel)
+#endif

@@ -1,0 +1,25 @@
+// BVH construction: Embree's rtcBuildBVH (SAH, high quality) builds the tree, which is
+// flattened into the two-children-per-node layout the kernels traverse (BvhNode).
+#pragma once
+
+#include <selmlt/scene.h>
+
+#include <vector>
+
+namespace selmlt {
+
+struct Bvh {
+  std::vector<BvhNode> nodes;  // node 0 is the root
+  std::vector<int> order;      // order[i] = load-order index of the i-th triangle in BVH order
+  int depth = 0;               // longest root-to-leaf path, in nodes
+  int leaves = 0;
+};
+
+// Builds over the scene's triangles (load order). max_leaf_size: triangles per leaf.
+Bvh BuildBvh(const std::vector<Triangle>& triangles, int max_leaf_size = 4);
+
+// Puts the scene's triangles, their shading data and the lights' triangle indices into
+// BVH order, so that leaf ranges index them directly.
+void ApplyBvhOrder(Scene& scene, const Bvh& bvh);
+
+}  // namespace selmlt

@@ -1,0 +1,28 @@
+// Path tracing driver: one work item per pixel, a few samples each per launch.
+#include "render/session.h"
+
+namespace selmlt {
+
+void RenderPathTracing(RenderSession& s) {
+  cl::Program program = s.Program("pt.cl", "-DSL_SOURCE_HASH");
+  cl::Kernel kernel(program, "pt_render");
+  int a = s.dscene.SetArgs(kernel);
+  kernel.setArg(a++, s.film->direct);
+  kernel.setArg(a++, s.film->indirect);
+  kernel.setArg(a++, cl_uint(s.settings.seed));
+  const int first_arg = a;
+  size_t pixels = size_t(s.film->width) * s.film->height;
+  PassLoop loop(s, "pt");
+  loop.Run([&](long first, long count) {
+    kernel.setArg(first_arg, cl_uint(first));
+    kernel.setArg(first_arg + 1, cl_uint(count));
+    try {
+      s.dc.queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(pixels));
+      s.dc.queue.finish();
+    } catch (const cl::Error& e) {
+      throw ClFailure("running pt_render", e);
+    }
+  });
+}
+
+}  // namespace selmlt

@@ -1,0 +1,85 @@
+#include "render/session.h"
+
+#include <cstdio>
+
+namespace selmlt {
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+RenderSession::RenderSession(Scene& sc, const RenderSettings& st)
+    : scene(sc), settings(st), dc(ChooseDevice(st.device)) {
+  auto t0 = std::chrono::steady_clock::now();
+  scene.globals.max_depth = settings.max_depth;
+  scene.globals.rr_depth = settings.rr_depth;
+  bvh = BuildBvh(scene.triangles);
+  ApplyBvhOrder(scene, bvh);
+  dscene = UploadScene(dc, scene, bvh);
+  film = std::make_unique<DeviceFilm>(dc, scene.camera.width, scene.camera.height);
+  options = FeatureDefines(scene.features) + " -cl-mad-enable";
+  stats.device = dc.info.Describe();
+  stats.bvh_nodes = int(bvh.nodes.size());
+  stats.bvh_depth = bvh.depth;
+  stats.device_bytes = dscene.bytes + film->bytes;
+  stats.setup_seconds = Seconds(t0);
+}
+
+cl::Program RenderSession::Program(const std::string& file, const std::string& extra) {
+  ProgramBuildStats ps;
+  cl::Program p = BuildProgram(dc, file, options + " " + extra, &ps);
+  stats.program_seconds += ps.seconds;
+  stats.program_from_cache = ps.from_cache;
+  return p;
+}
+
+void RenderSession::RenderGBuffer() {
+  cl::Program p = Program("film/gbuffer.cl");
+  cl::Kernel k(p, "gbuffer_render");
+  int a = dscene.SetArgs(k);
+  k.setArg(a, film->gbuffer);
+  dc.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(size_t(film->width) * film->height));
+  dc.queue.finish();
+}
+
+RenderResult RenderSession::Result() {
+  RenderResult r;
+  film->ReadRadiance(&r.direct, &r.indirect);
+  r.gbuffer = film->ReadGBuffer();
+  r.stats = stats;
+  r.stats.spp = spp_done;
+  double pixels = double(film->width) * film->height;
+  r.stats.paths_per_second = stats.render_seconds > 0 ? pixels * double(spp_done) / stats.render_seconds : 0;
+  return r;
+}
+
+PassLoop::PassLoop(RenderSession& s, const char* label) : s_(s), label_(label) {
+  target_spp_ = s.settings.spp;
+  budget_ = s.settings.time_seconds;
+  if (target_spp_ <= 0 && budget_ <= 0) target_spp_ = 16;
+}
+
+bool PassLoop::Done() const {
+  if (target_spp_ > 0 && s_.spp_done >= target_spp_) return true;
+  if (budget_ > 0 && s_.spp_done > 0 && s_.stats.render_seconds >= budget_) return true;
+  return false;
+}
+
+void PassLoop::Progress(bool final) {
+  double el = s_.stats.render_seconds;
+  double pixels = double(s_.film->width) * s_.film->height;
+  double rate = el > 0 ? pixels * double(s_.spp_done) / el / 1e6 : 0;
+  double remaining = 0;
+  if (target_spp_ > 0 && s_.spp_done > 0) remaining = el / double(s_.spp_done) * double(target_spp_ - s_.spp_done);
+  if (budget_ > 0) remaining = std::max(0.0, budget_ - el);
+  if (target_spp_ > 0)
+    std::fprintf(stderr, "\r%s  %ld/%ld spp  elapsed %.1f s  remaining %.1f s  %.2f M paths/s   ", label_,
+                 s_.spp_done, target_spp_, el, remaining, rate);
+  else
+    std::fprintf(stderr, "\r%s  %ld spp  elapsed %.1f s  remaining %.1f s  %.2f M paths/s   ", label_, s_.spp_done,
+                 el, remaining, rate);
+  if (final) std::fprintf(stderr, "\n");
+  std::fflush(stderr);
+}
+
+}  // namespace selmlt

@@ -1,0 +1,76 @@
+// Every kernel program compiles in its leanest and its fullest feature variant, and a
+// build failure is reported with the log's first error and where the log went.
+#include <gtest/gtest.h>
+
+#include <selmlt/scene.h>
+
+#include <cstdlib>
+#include <filesystem>
+
+#include "cl/program.h"
+#include "test_support.h"
+
+using namespace selmlt;
+
+namespace {
+const char* kAllFeatures =
+    "-DSL_FEATURE_TEXTURES -DSL_FEATURE_NORMAL_MAPS -DSL_FEATURE_TRANSMISSION -DSL_FEATURE_VOLUME "
+    "-DSL_FEATURE_CLEARCOAT -DSL_FEATURE_PUNCTUAL_LIGHTS -DSL_FEATURE_ALPHA_MASK -DSL_FEATURE_ENVIRONMENT "
+    "-DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL";
+}
+
+class KernelBuild : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(KernelBuild, CompilesWithNoFeaturesAndAllFeatures) {
+  setenv("SELMLT_CACHE_DIR", test::TempDir().c_str(), 1);
+  DeviceContext dc(ChooseDevice(""));
+  for (std::string opts : {std::string(""), std::string(kAllFeatures), std::string(kAllFeatures) + " -DSL_SOURCE_ARRAY"}) {
+    EXPECT_NO_THROW({
+      try {
+        BuildProgram(dc, GetParam(), opts);
+      } catch (const DeviceError& e) {
+        ADD_FAILURE() << e.what();
+        throw;
+      }
+    }) << GetParam() << " with " << opts;
+  }
+  unsetenv("SELMLT_CACHE_DIR");
+}
+
+INSTANTIATE_TEST_SUITE_P(Programs, KernelBuild, ::testing::Values("pt.cl", "film/gbuffer.cl"));
+
+TEST(KernelBuildCache, SecondBuildComesFromTheCache) {
+  std::string dir = test::TempDir();
+  setenv("SELMLT_CACHE_DIR", dir.c_str(), 1);
+  DeviceContext dc(ChooseDevice(""));
+  ProgramBuildStats a, b;
+  BuildProgram(dc, "film/gbuffer.cl", "", &a);
+  BuildProgram(dc, "film/gbuffer.cl", "", &b);
+  EXPECT_FALSE(a.from_cache);
+  EXPECT_TRUE(b.from_cache);
+  EXPECT_EQ(a.cache_file, b.cache_file);
+  EXPECT_TRUE(std::filesystem::exists(a.cache_file));
+  // Other options are another program.
+  ProgramBuildStats c;
+  BuildProgram(dc, "film/gbuffer.cl", "-DSL_FEATURE_TEXTURES", &c);
+  EXPECT_FALSE(c.from_cache);
+  EXPECT_NE(c.cache_file, a.cache_file);
+  unsetenv("SELMLT_CACHE_DIR");
+}
+
+TEST(KernelBuildCache, BuildFailureNamesTheFirstErrorAndTheLog) {
+  setenv("SELMLT_CACHE_DIR", test::TempDir().c_str(), 1);
+  DeviceContext dc(ChooseDevice(""));
+  try {
+    BuildProgram(dc, "pt.cl", "-DSL_FEATURE_TEXTURES -Dfloat3=no_such_type");
+    FAIL() << "the build should fail";
+  } catch (const DeviceError& e) {
+    std::string m = e.what();
+    EXPECT_NE(m.find("error"), std::string::npos) << m;
+    EXPECT_NE(m.find("full log: "), std::string::npos) << m;
+    std::string log = m.substr(m.find("full log: ") + 10);
+    log.pop_back();  // ')'
+    EXPECT_TRUE(std::filesystem::exists(log)) << log;
+  }
+  unsetenv("SELMLT_CACHE_DIR");
+}
