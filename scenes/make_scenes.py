@@ -603,10 +603,10 @@ POOL = dict(x0=-1.0, x1=1.0, z0=-0.6, z1=0.6, bottom=-0.5, surface=-0.06)
 def pool_height(x, z):
     """Water surface height (offset from the rest level) and its gradient."""
     waves = [  # amplitude, wavelength, direction angle, phase
-        (0.0065, 0.33, 0.35, 0.0),
-        (0.0050, 0.23, 2.10, 1.3),
-        (0.0040, 0.19, 4.00, 2.2),
-        (0.0030, 0.41, 5.30, 0.7),
+        (0.0104, 0.33, 0.35, 0.0),
+        (0.0080, 0.23, 2.10, 1.3),
+        (0.0064, 0.19, 4.00, 2.2),
+        (0.0048, 0.41, 5.30, 0.7),
     ]
     h, hx, hz = 0.0, 0.0, 0.0
     for a, lam, ang, ph in waves:
@@ -694,7 +694,7 @@ def water_pool():
     lamp_pos = (0.35, 2.3, -0.25)
     add_square_light(s.mesh("lamp", emitterFacing={"direction": [0, -1, 0]}).prim(lamp_m),
                      lamp_pos, 0.1, (0, -1, 0))
-    s.set_camera((0.0, 1.55, 2.55), (0.0, -0.4, -0.05), 0.75)
+    s.set_camera((0.0, 1.5, 2.0), (0.1, -0.45, -0.15), 0.85)
     return s
 
 
@@ -803,7 +803,7 @@ def bathroom():
     add_box(s.mesh("diffuser", closed=True).prim(frosted), (-hw + 0.001, 2.432, -hw + 0.001),
             (hw - 0.001, 2.440, hw - 0.001))
 
-    s.set_camera((0.85, 1.55, 1.05), (-0.25, 1.3, -1.25), 1.0)
+    s.set_camera((0.9, 1.5, 1.15), (-0.55, 1.0, -1.0), 1.15)
     return s
 
 
