@@ -8,8 +8,8 @@ inline float srgb_to_linear(float c) {
   return c <= 0.04045f ? c * (1.0f / 12.92f) : pow((c + 0.055f) * (1.0f / 1.055f), 2.4f);
 }
 
-inline int wrap_coord(int i, int n, int clamp, int mirror) {
-  if (clamp) return clamp(i, 0, n - 1);
+inline int wrap_coord(int i, int n, int clamp_edge, int mirror) {
+  if (clamp_edge) return clamp(i, 0, n - 1);
   if (mirror) {
     int period = 2 * n;
     int m = i % period;

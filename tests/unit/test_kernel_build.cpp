@@ -6,6 +6,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 
 #include "cl/program.h"
 #include "test_support.h"
@@ -60,9 +61,17 @@ TEST(KernelBuildCache, SecondBuildComesFromTheCache) {
 
 TEST(KernelBuildCache, BuildFailureNamesTheFirstErrorAndTheLog) {
   setenv("SELMLT_CACHE_DIR", test::TempDir().c_str(), 1);
+  // SELMLT_KERNEL_DIR overrides embedded files one by one: a broken pt.cl there.
+  std::string dir = test::TempDir();
+  {
+    std::ofstream f(dir + "/pt.cl");
+    f << "#include \"common/prelude.h\"\n__kernel void pt_render(__global float* x) { x[0] = undefined_name; }\n";
+  }
+  setenv("SELMLT_KERNEL_DIR", dir.c_str(), 1);
   DeviceContext dc(ChooseDevice(""));
   try {
-    BuildProgram(dc, "pt.cl", "-DSL_FEATURE_TEXTURES -Dfloat3=no_such_type");
+    BuildProgram(dc, "pt.cl", "");
+    unsetenv("SELMLT_KERNEL_DIR");
     FAIL() << "the build should fail";
   } catch (const DeviceError& e) {
     std::string m = e.what();
@@ -71,6 +80,8 @@ TEST(KernelBuildCache, BuildFailureNamesTheFirstErrorAndTheLog) {
     std::string log = m.substr(m.find("full log: ") + 10);
     log.pop_back();  // ')'
     EXPECT_TRUE(std::filesystem::exists(log)) << log;
+    EXPECT_NE(m.find("undefined_name"), std::string::npos) << m;
   }
+  unsetenv("SELMLT_KERNEL_DIR");
   unsetenv("SELMLT_CACHE_DIR");
 }
