@@ -1,0 +1,117 @@
+// Scene helpers that do not depend on the file format: feature names and kernel build
+// options, and the light-selection setup shared by the loader and by hand-built scenes.
+#include <selmlt/scene.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace selmlt {
+
+namespace {
+
+struct FeatureName {
+  unsigned bit;
+  const char* name;
+  const char* define;
+};
+
+const FeatureName kFeatures[] = {
+    {kFeatureTextures, "textures", "-DSL_FEATURE_TEXTURES"},
+    {kFeatureNormalMaps, "normal_maps", "-DSL_FEATURE_NORMAL_MAPS"},
+    {kFeatureTransmission, "transmission", "-DSL_FEATURE_TRANSMISSION"},
+    {kFeatureVolume, "volume", "-DSL_FEATURE_VOLUME"},
+    {kFeatureClearcoat, "clearcoat", "-DSL_FEATURE_CLEARCOAT"},
+    {kFeaturePunctualLights, "punctual_lights", "-DSL_FEATURE_PUNCTUAL_LIGHTS"},
+    {kFeatureAlphaMask, "alpha_mask", "-DSL_FEATURE_ALPHA_MASK"},
+    {kFeatureEnvironment, "environment", "-DSL_FEATURE_ENVIRONMENT"},
+    {kFeatureSpecular, "specular", "-DSL_FEATURE_SPECULAR"},
+    {kFeatureMetal, "metal", "-DSL_FEATURE_METAL"},
+};
+
+constexpr double kPi = 3.14159265358979323846;
+
+double Luminance(const sl_float4& c) { return 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z; }
+
+}  // namespace
+
+std::string FeatureNames(unsigned features) {
+  std::string out;
+  for (const auto& f : kFeatures) {
+    if (!(features & f.bit)) continue;
+    if (!out.empty()) out += ' ';
+    out += f.name;
+  }
+  return out.empty() ? "none" : out;
+}
+
+std::string FeatureDefines(unsigned features) {
+  std::string out;
+  for (const auto& f : kFeatures) {
+    if (!(features & f.bit)) continue;
+    if (!out.empty()) out += ' ';
+    out += f.define;
+  }
+  return out;
+}
+
+void FinalizeLights(Scene& scene) {
+  SceneGlobals& g = scene.globals;
+  // Bounding sphere of the bounds box and the ray offset scaled to the scene.
+  double center[3], half2 = 0, maxabs = 0;
+  for (int k = 0; k < 3; ++k) {
+    double lo = scene.bounds_min[k], hi = scene.bounds_max[k];
+    if (!(hi >= lo)) lo = hi = 0;
+    center[k] = 0.5 * (lo + hi);
+    half2 += 0.25 * (hi - lo) * (hi - lo);
+    maxabs = std::max({maxabs, std::fabs(lo), std::fabs(hi)});
+  }
+  const double radius = std::sqrt(half2);
+  g.scene_center = {float(center[0]), float(center[1]), float(center[2]), 0.f};
+  g.scene_radius = float(radius);
+  g.ray_epsilon = float(1e-4 * std::max({1e-3, maxabs, radius}));
+  g.num_triangles = sl_int(scene.triangles.size());
+  g.num_materials = sl_int(scene.materials.size());
+
+  // Powers: analytic lights from their definition and the scene radius; a triangle light
+  // keeps the power the loader gave it (which accounts for emissive textures) unless
+  // none was set.
+  const double r2 = radius * radius;
+  double total = 0;
+  g.env_light = -1;
+  g.env_radiance = {0, 0, 0, 0};
+  for (size_t i = 0; i < scene.lights.size(); ++i) {
+    Light& l = scene.lights[i];
+    const double lum = std::max(0.0, Luminance(l.radiance));
+    switch (l.type) {
+      case SL_LIGHT_TRIANGLE:
+        if (!(l.power > 0)) l.power = float(lum * l.area * kPi * (l.two_sided ? 2 : 1));
+        break;
+      case SL_LIGHT_POINT:
+        l.power = float(4 * kPi * lum);
+        break;
+      case SL_LIGHT_SPOT:
+        l.power = float(2 * kPi * (1 - 0.5 * (double(l.cos_inner) + l.cos_outer)) * lum);
+        break;
+      case SL_LIGHT_DIRECTIONAL:
+        l.power = float(kPi * r2 * lum);
+        break;
+      case SL_LIGHT_ENVIRONMENT:
+        l.power = float(4 * kPi * kPi * r2 * lum);
+        if (g.env_light < 0) {
+          g.env_light = sl_int(i);
+          g.env_radiance = {l.radiance.x, l.radiance.y, l.radiance.z, 0.f};
+        }
+        break;
+      default:
+        break;
+    }
+    if (!std::isfinite(l.power) || l.power < 0) l.power = 0;
+    total += l.power;
+  }
+  const size_t n = scene.lights.size();
+  for (auto& l : scene.lights)
+    l.pdf_select = total > 0 ? float(l.power / total) : float(1.0 / double(n));
+  g.num_lights = sl_int(n);
+}
+
+}  // namespace selmlt
