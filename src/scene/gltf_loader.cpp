@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -261,6 +262,9 @@ class Loader {
 };
 
 void Loader::Parse() {
+  std::error_code ec;
+  if (!std::filesystem::exists(path_, ec)) Fail("cannot open (no such file)");
+  if (!std::filesystem::is_regular_file(path_, ec)) Fail("cannot open (not a regular file)");
   std::ifstream f(path_, std::ios::binary);
   if (!f) Fail("cannot open");
   char magic[4] = {0, 0, 0, 0};

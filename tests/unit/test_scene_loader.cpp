@@ -409,6 +409,7 @@ struct MiniGltf {
   std::vector<float> positions;  // xyz per vertex
   std::vector<uint32_t> indices;  // empty: non-indexed
   std::vector<float> normals;     // empty: none
+  std::vector<float> uvs;         // empty: none (TEXCOORD_0)
   std::string material = R"({"name":"glow","emissiveFactor":[1,1,1]})";
   std::string node = R"({"name":"tri","mesh":0})";
   std::string extra_nodes;  // appended to "nodes" (",{...}")
@@ -430,12 +431,15 @@ struct MiniGltf {
     const size_t idx_len = bytes.size() - pos_len;
     put(normals.data(), normals.size() * 4);
     const size_t nrm_len = bytes.size() - pos_len - idx_len;
+    put(uvs.data(), uvs.size() * 4);
+    const size_t uv_len = bytes.size() - pos_len - idx_len - nrm_len;
     const size_t nv = positions.size() / 3;
     std::ostringstream j;
     j << "{\"asset\":{\"version\":\"2.0\"}," << top << "\"scene\":0,\"scenes\":[{\"nodes\":"
       << scene_nodes << "}],\"nodes\":[" << node << extra_nodes << "],";
     j << "\"meshes\":[{\"name\":\"m\",\"primitives\":[{\"attributes\":{\"POSITION\":0";
     if (!normals.empty()) j << ",\"NORMAL\":2";
+    if (!uvs.empty()) j << ",\"TEXCOORD_0\":3";
     j << "}";
     if (!indices.empty()) j << ",\"indices\":1";
     j << ",\"material\":0" << prim_extra << "}]}],";
@@ -447,16 +451,76 @@ struct MiniGltf {
     j << "\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":" << pos_len << "}";
     j << ",{\"buffer\":0,\"byteOffset\":" << pos_len << ",\"byteLength\":" << idx_len << "}";
     j << ",{\"buffer\":0,\"byteOffset\":" << pos_len + idx_len << ",\"byteLength\":" << nrm_len
-      << "}],";
+      << "}";
+    j << ",{\"buffer\":0,\"byteOffset\":" << pos_len + idx_len + nrm_len
+      << ",\"byteLength\":" << uv_len << "}],";
     j << "\"accessors\":[{\"bufferView\":0,\"componentType\":5126,\"count\":"
       << (position_count >= 0 ? size_t(position_count) : nv) << ",\"type\":\"VEC3\"}";
     j << ",{\"bufferView\":1,\"componentType\":5125,\"count\":" << indices.size()
       << ",\"type\":\"SCALAR\"}";
     j << ",{\"bufferView\":2,\"componentType\":5126,\"count\":" << normals.size() / 3
-      << ",\"type\":\"VEC3\"}]}";
+      << ",\"type\":\"VEC3\"}";
+    j << ",{\"bufferView\":3,\"componentType\":5126,\"count\":" << uvs.size() / 2
+      << ",\"type\":\"VEC2\"}]}";
     return j.str();
   }
 };
+
+// A minimal PNG (8-bit, no filtering, stored deflate blocks). color_type: 0 grey,
+// 2 RGB, 6 RGBA.
+std::vector<uint8_t> Png(uint32_t w, uint32_t h, int color_type, const std::vector<uint8_t>& px) {
+  const int channels = color_type == 0 ? 1 : color_type == 2 ? 3 : 4;
+  std::vector<uint8_t> raw;
+  for (uint32_t y = 0; y < h; ++y) {
+    raw.push_back(0);
+    raw.insert(raw.end(), px.begin() + long(y * w * channels),
+               px.begin() + long((y + 1) * w * channels));
+  }
+  std::vector<uint8_t> z = {0x78, 0x01};
+  for (size_t off = 0; off < raw.size() || off == 0;) {
+    size_t n = std::min<size_t>(65535, raw.size() - off);
+    bool last = off + n >= raw.size();
+    z.push_back(last ? 1 : 0);
+    z.push_back(uint8_t(n)), z.push_back(uint8_t(n >> 8));
+    z.push_back(uint8_t(~n)), z.push_back(uint8_t(~n >> 8));
+    z.insert(z.end(), raw.begin() + long(off), raw.begin() + long(off + n));
+    off += n;
+    if (last) break;
+  }
+  uint32_t a = 1, b = 0;
+  for (uint8_t c : raw) a = (a + c) % 65521, b = (b + a) % 65521;
+  uint32_t adler = (b << 16) | a;
+  for (int k = 3; k >= 0; --k) z.push_back(uint8_t(adler >> (8 * k)));
+
+  std::vector<uint8_t> out = {0x89, 'P', 'N', 'G', 0x0d, 0x0a, 0x1a, 0x0a};
+  auto be32 = [](std::vector<uint8_t>& v, uint32_t x) {
+    for (int k = 3; k >= 0; --k) v.push_back(uint8_t(x >> (8 * k)));
+  };
+  auto chunk = [&](const char* type, const std::vector<uint8_t>& data) {
+    be32(out, uint32_t(data.size()));
+    std::vector<uint8_t> body(type, type + 4);
+    body.insert(body.end(), data.begin(), data.end());
+    uint32_t crc = 0xffffffffu;
+    for (uint8_t c : body) {
+      crc ^= c;
+      for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
+    }
+    out.insert(out.end(), body.begin(), body.end());
+    be32(out, crc ^ 0xffffffffu);
+  };
+  std::vector<uint8_t> ihdr;
+  be32(ihdr, w);
+  be32(ihdr, h);
+  ihdr.insert(ihdr.end(), {8, uint8_t(color_type), 0, 0, 0});
+  chunk("IHDR", ihdr);
+  chunk("IDAT", z);
+  chunk("IEND", {});
+  return out;
+}
+
+std::string PngUri(const std::vector<uint8_t>& png) {
+  return "data:image/png;base64," + Base64(png);
+}
 
 // A unit quad in the z = 0 plane facing +Z, as two counter-clockwise triangles.
 MiniGltf Quad() {
@@ -773,6 +837,98 @@ TEST(SceneLoader, ErrorMissingAndUndecodableImage) {
   Write(dir, "garbage.png", "this is not a png");
   g.top = R"("images":[{"uri":"garbage.png"}],"textures":[{"source":0}],)";
   ExpectError(Write(dir, "badimage.gltf", g.Json()), "garbage.png");
+}
+
+TEST(SceneLoader, TexturesDecodeShareAndTransform) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.normals = {0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1};
+  g.uvs = {0, 1, 1, 1, 1, 0, 0, 0};  // u along +X, v down (glTF convention)
+  const std::string grey = PngUri(Png(2, 2, 0, {0, 128, 255, 64}));
+  const std::string rgb = PngUri(Png(1, 1, 2, {10, 20, 30}));
+  g.material =
+      R"({"emissiveFactor":[1,1,1],"emissiveTexture":{"index":0},)"
+      R"("pbrMetallicRoughness":{"baseColorTexture":{"index":0,"extensions":{"KHR_texture_transform":)"
+      R"({"offset":[0.25,0.5],"rotation":0.3,"scale":[2,3],"texCoord":1}}},)"
+      R"("metallicRoughnessTexture":{"index":0}},"normalTexture":{"index":1,"scale":0.5}})";
+  g.top = R"("extensionsUsed":["KHR_texture_transform"],"images":[{"uri":")" + grey +
+          R"("},{"uri":")" + rgb +
+          R"("}],"samplers":[{"magFilter":9728,"wrapS":33648,"wrapT":33071}],)"
+          R"("textures":[{"source":0},{"source":1,"sampler":0}],)";
+  Scene s = LoadScene(Write(dir, "tex.gltf", g.Json()), {});
+  const Material& m = s.materials[0];
+  const TextureRef& base = m.tex[SL_TEX_BASE_COLOR];
+  const TextureRef& mr = m.tex[SL_TEX_METALLIC_ROUGHNESS];
+  const TextureRef& nrm = m.tex[SL_TEX_NORMAL];
+  ASSERT_GE(base.texture, 0);
+  ASSERT_GE(mr.texture, 0);
+  ASSERT_GE(nrm.texture, 0);
+  // One image, two colour spaces: two TextureInfo sharing texels; emissive shares sRGB.
+  EXPECT_NE(base.texture, mr.texture);
+  EXPECT_EQ(m.tex[SL_TEX_EMISSIVE].texture, base.texture);
+  const TextureInfo& tb = s.textures[size_t(base.texture)];
+  const TextureInfo& tm = s.textures[size_t(mr.texture)];
+  const TextureInfo& tn = s.textures[size_t(nrm.texture)];
+  EXPECT_EQ(tb.offset, tm.offset);
+  EXPECT_TRUE(tb.flags & SL_TEXF_SRGB);
+  EXPECT_FALSE(tm.flags & SL_TEXF_SRGB);
+  EXPECT_EQ(tb.width, 2);
+  EXPECT_EQ(tb.height, 2);
+  EXPECT_EQ(s.texels.size(), 5u);
+  // Grey expanded to RGB with opaque alpha, R in the low byte.
+  EXPECT_EQ(s.texels[size_t(tb.offset) + 1], 0xff808080u);
+  EXPECT_EQ(s.texels[size_t(tn.offset)], 0xff1e140au);
+  EXPECT_EQ(tn.flags, SL_TEXF_MIRROR_U | SL_TEXF_CLAMP_V | SL_TEXF_NEAREST);
+  // KHR_texture_transform.
+  EXPECT_FLOAT_EQ(base.offset[0], 0.25f);
+  EXPECT_FLOAT_EQ(base.offset[1], 0.5f);
+  EXPECT_FLOAT_EQ(base.rotation, 0.3f);
+  EXPECT_FLOAT_EQ(base.uv_scale[0], 2.f);
+  EXPECT_FLOAT_EQ(base.uv_scale[1], 3.f);
+  EXPECT_EQ(base.texcoord, 1);
+  EXPECT_FLOAT_EQ(nrm.scale, 0.5f);
+  EXPECT_FLOAT_EQ(mr.uv_scale[0], 1.f);
+  // Tangents generated from the UVs: along +u = +X, bitangent (+v) = -Y.
+  ASSERT_TRUE(s.triangle_info[0].flags & SL_TRI_HAS_TANGENTS);
+  ASSERT_TRUE(s.triangle_info[0].flags & SL_TRI_HAS_UV0);
+  for (const Vertex& v : s.vertices) {
+    EXPECT_NEAR(v.tangent.x, 1, 1e-6);
+    EXPECT_NEAR(v.tangent.w, -1, 1e-6);
+  }
+  EXPECT_TRUE(HasWarning(s, "generated tangents"));
+  EXPECT_EQ(s.features & (kFeatureTextures | kFeatureNormalMaps | kFeatureMetal),
+            kFeatureTextures | kFeatureNormalMaps | kFeatureMetal);
+  // Emitter power scaled by the emissive texture's mean (linear) luminance.
+  double mean = 0;
+  for (int v : {0, 128, 255, 64}) {
+    double c = v / 255.0;
+    mean += (c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4)) / 4;
+  }
+  ASSERT_EQ(s.lights.size(), 2u);
+  EXPECT_NEAR(s.lights[0].power, 0.5 * M_PI * mean, 1e-5);
+}
+
+TEST(SceneLoader, ErrorOversizedTexture) {
+  std::string dir = TempDir();
+  std::vector<uint8_t> png = Png(1, 1, 0, {7});
+  png[16] = 0, png[17] = 0, png[18] = 0x4e, png[19] = 0x20;  // width 20000 in IHDR
+  std::ofstream(dir + "/huge.png", std::ios::binary)
+      .write(reinterpret_cast<const char*>(png.data()), long(png.size()));
+  MiniGltf g = Quad();
+  g.material = R"({"emissiveFactor":[1,1,1],"pbrMetallicRoughness":{"baseColorTexture":{"index":0}}})";
+  g.top = R"("images":[{"uri":"huge.png"}],"textures":[{"source":0}],)";
+  ExpectError(Write(dir, "hugetex.gltf", g.Json()), "huge.png' is 20000x1");
+}
+
+TEST(SceneLoader, ErrorSparseAccessor) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  std::string json = g.Json();
+  const std::string key = "\"count\":4,\"type\":\"VEC3\"";
+  json.replace(json.find(key), key.size(),
+               key + R"(,"sparse":{"count":1,"indices":{"bufferView":1,"componentType":5125},)"
+                     R"("values":{"bufferView":0}})");
+  ExpectError(Write(dir, "sparse.gltf", json), "sparse");
 }
 
 TEST(SceneLoader, ErrorAbsurdAccessorCount) {
