@@ -99,6 +99,7 @@ bool PeekImageSize(const unsigned char* b, size_t n, int* w, int* h) {
 
 struct ImageLoadState {
   std::map<int, std::string> failures;  // image index -> why it has no pixels
+  const tinygltf::Model* model = nullptr;  // being filled; buffers come before images
 };
 
 // Decodes through tinygltf's stb loader, but never fails the whole parse: an image that
@@ -107,6 +108,24 @@ bool LoadImageCallback(tinygltf::Image* image, const int image_idx, std::string*
                        std::string* warn, int req_width, int req_height,
                        const unsigned char* bytes, int size, void* user) {
   auto* state = static_cast<ImageLoadState*>(user);
+  // tinygltf hands over a buffer view's bytes without checking that the view fits its
+  // buffer; check before reading them.
+  if (image->bufferView >= 0 && state->model) {
+    const auto& views = state->model->bufferViews;
+    const auto& buffers = state->model->buffers;
+    bool ok = size_t(image->bufferView) < views.size();
+    if (ok) {
+      const auto& bv = views[size_t(image->bufferView)];
+      ok = bv.buffer >= 0 && size_t(bv.buffer) < buffers.size() &&
+           uint64_t(bv.byteOffset) + bv.byteLength <= buffers[size_t(bv.buffer)].data.size();
+    }
+    if (!ok) {
+      state->failures[image_idx] =
+          "reads past the end of its buffer (buffer view " + std::to_string(image->bufferView) + ")";
+      image->image.clear();
+      return true;
+    }
+  }
   int w = 0, h = 0;
   if (PeekImageSize(bytes, size_t(std::max(size, 0)), &w, &h) &&
       (w > kMaxTextureSize || h > kMaxTextureSize || w <= 0 || h <= 0)) {
@@ -273,6 +292,7 @@ void Loader::Parse() {
   f.close();
 
   tinygltf::TinyGLTF parser;
+  image_state_.model = &model_;
   parser.SetImageLoader(&LoadImageCallback, &image_state_);
   std::string err, warn;
   bool ok = binary ? parser.LoadBinaryFromFile(&model_, &err, &warn, path_)
@@ -626,8 +646,6 @@ void Loader::ConvertMaterial(const tinygltf::Material& src, Material& m, int& cl
   }
   if (const auto* io = FindExt(src.extensions, "KHR_materials_ior")) {
     double ior = Number(io, "ior", 1.5);
-    if (ior == 0)
-      Warn("material '" + src.name + "' has ior 0; clamped to 1");
     m.ior = Clamp(ior, 1, 5, clamped);
   }
   const tinygltf::Value* tr = FindExt(src.extensions, "KHR_materials_transmission");
