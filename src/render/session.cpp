@@ -1,6 +1,7 @@
 #include "render/session.h"
 
 #include <cstdio>
+#include <cstdlib>
 
 namespace selmlt {
 
@@ -18,6 +19,8 @@ RenderSession::RenderSession(Scene& sc, const RenderSettings& st)
   dscene = UploadScene(dc, scene, bvh);
   film = std::make_unique<DeviceFilm>(dc, scene.camera.width, scene.camera.height);
   options = FeatureDefines(scene.features) + " -cl-mad-enable";
+  // Development knob: extra build options to try (e.g. -cl-unsafe-math-optimizations).
+  if (const char* extra = std::getenv("SELMLT_CL_OPTIONS")) options += std::string(" ") + extra;
   stats.device = dc.info.Describe();
   stats.bvh_nodes = int(bvh.nodes.size());
   stats.bvh_depth = bvh.depth;

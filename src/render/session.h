@@ -33,6 +33,7 @@ struct RenderSession {
   std::string options;  // feature defines + sample source
   RenderStats stats;
   long spp_done = 0;
+  size_t work_group_size = 64;
 };
 
 // Drives a loop of passes against the sample or time budget, prints the progress line,
