@@ -705,6 +705,52 @@ TEST(SceneLoader, CameraFromNode) {
   EXPECT_NEAR(s.camera.tan_half_x, 2 * std::tan(0.4), 1e-6);
 }
 
+TEST(SceneLoader, VolumeAttenuationAndSpecular) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.material =
+      R"({"emissiveFactor":[1,1,1],"pbrMetallicRoughness":{"metallicFactor":0},"extensions":{)"
+      R"("KHR_materials_transmission":{"transmissionFactor":1},)"
+      R"("KHR_materials_volume":{"thicknessFactor":1,"attenuationDistance":2,)"
+      R"("attenuationColor":[0.5,1,0]},)"
+      R"("KHR_materials_specular":{"specularColorFactor":[1,0.5,1]},)"
+      R"("KHR_materials_emissive_strength":{"emissiveStrength":3}}})";
+  Scene s = LoadScene(Write(dir, "volume.gltf", g.Json()), {});
+  const Material& m = s.materials[0];
+  EXPECT_NEAR(m.sigma_a.x, std::log(2.0) / 2, 1e-6);
+  EXPECT_EQ(m.sigma_a.y, 0.f);
+  EXPECT_NEAR(m.sigma_a.z, 1e4 / 2, 1e-2);
+  EXPECT_TRUE(m.flags & SL_MAT_VOLUME);
+  EXPECT_FALSE(m.flags & SL_MAT_THIN_WALLED);
+  EXPECT_FLOAT_EQ(m.specular.y, 0.5f);
+  EXPECT_FLOAT_EQ(m.specular.w, 1.f);
+  EXPECT_FLOAT_EQ(m.emission.x, 3.f);
+  EXPECT_FLOAT_EQ(m.ior, 1.5f);
+  EXPECT_EQ(s.features, unsigned(kFeatureTransmission | kFeatureVolume | kFeatureSpecular));
+  EXPECT_EQ(FeatureNames(s.features), "transmission volume specular");
+}
+
+TEST(SceneLoader, MirroredAndOrthographicCameras) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.top = R"("cameras":[{"type":"orthographic","orthographic":{"xmag":1,"ymag":1,"znear":0.1,"zfar":10}},)"
+          R"({"type":"perspective","perspective":{"yfov":0.5,"znear":0.1}}],)";
+  g.scene_nodes = "[0,1,2]";
+  g.extra_nodes = R"(,{"camera":0},{"camera":1,"translation":[0,0,4],"scale":[-1,1,1]})";
+  const std::string path = Write(dir, "cams.gltf", g.Json());
+  Scene ortho = LoadScene(path, {});
+  EXPECT_TRUE(ortho.default_camera);
+  EXPECT_TRUE(HasWarning(ortho, "orthographic"));
+  LoadOptions o;
+  o.camera = 1;
+  Scene mir = LoadScene(path, o);
+  EXPECT_FALSE(mir.default_camera);
+  EXPECT_FLOAT_EQ(mir.camera.forward.z, -1.f);
+  EXPECT_FLOAT_EQ(mir.camera.right.x, -1.f);  // mirrored as the file says
+  EXPECT_EQ(mir.camera.width, 512);
+  EXPECT_EQ(mir.camera.height, 512);  // no aspectRatio: 1
+}
+
 // ---- malformed inputs ------------------------------------------------------------------
 
 TEST(SceneLoader, ErrorCannotOpen) {
