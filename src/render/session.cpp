@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include <unistd.h>
+
 namespace selmlt {
 
 double Seconds(std::chrono::steady_clock::time_point since) {
@@ -18,7 +20,10 @@ RenderSession::RenderSession(Scene& sc, const RenderSettings& st)
   ApplyBvhOrder(scene, bvh);
   dscene = UploadScene(dc, scene, bvh);
   film = std::make_unique<DeviceFilm>(dc, scene.camera.width, scene.camera.height);
-  options = FeatureDefines(scene.features) + " -cl-mad-enable";
+  // Unsafe math (reassociation, reciprocals, approximate functions) ran the Cornell box
+  // about 1.25x faster on PoCL. Not -cl-fast-relaxed-math: it assumes finite math and
+  // would fold away the isfinite() checks that keep NaN and Inf out of the film.
+  options = FeatureDefines(scene.features) + " -cl-mad-enable -cl-unsafe-math-optimizations";
   // Development knob: extra build options to try (e.g. -cl-unsafe-math-optimizations).
   if (const char* extra = std::getenv("SELMLT_CL_OPTIONS")) options += std::string(" ") + extra;
   stats.device = dc.info.Describe();
@@ -57,6 +62,7 @@ RenderResult RenderSession::Result() {
 }
 
 PassLoop::PassLoop(RenderSession& s, const char* label) : s_(s), label_(label) {
+  tty_ = ::isatty(2);
   target_spp_ = s.settings.spp;
   budget_ = s.settings.time_seconds;
   if (target_spp_ <= 0 && budget_ <= 0) target_spp_ = 16;
@@ -76,12 +82,13 @@ void PassLoop::Progress(bool final) {
   if (target_spp_ > 0 && s_.spp_done > 0) remaining = el / double(s_.spp_done) * double(target_spp_ - s_.spp_done);
   if (budget_ > 0) remaining = std::max(0.0, budget_ - el);
   if (target_spp_ > 0)
-    std::fprintf(stderr, "\r%s  %ld/%ld spp  elapsed %.1f s  remaining %.1f s  %.2f M paths/s   ", label_,
+    std::fprintf(stderr, "%s%s  %ld/%ld spp  elapsed %.1f s  remaining %.1f s  %.2f M paths/s   ", tty_ ? "\r" : "", label_,
                  s_.spp_done, target_spp_, el, remaining, rate);
   else
-    std::fprintf(stderr, "\r%s  %ld spp  elapsed %.1f s  remaining %.1f s  %.2f M paths/s   ", label_, s_.spp_done,
+    std::fprintf(stderr, "%s%s  %ld spp  elapsed %.1f s  remaining %.1f s  %.2f M paths/s   ", tty_ ? "\r" : "", label_, s_.spp_done,
                  el, remaining, rate);
-  if (final) std::fprintf(stderr, "\n");
+  // On a terminal the line is rewritten in place; in a log, one line per report.
+  if (final || !tty_) std::fprintf(stderr, "\n");
   std::fflush(stderr);
 }
 

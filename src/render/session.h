@@ -48,6 +48,7 @@ class PassLoop {
  private:
   bool Done() const;
   void Progress(bool final);
+  bool tty_;
   RenderSession& s_;
   const char* label_;
   long target_spp_;
@@ -74,7 +75,7 @@ void PassLoop::Run(F&& pass) {
     double want = s_.settings.pass_seconds;
     if (budget_ > 0) want = std::min(want, std::max(0.0, budget_ - s_.stats.render_seconds));
     per_pass = std::clamp<long>(long(want / std::max(per_sample, 1e-9)), 1, 256);
-    if (s_.settings.progress && Seconds(last_print_) > 0.5) {
+    if (s_.settings.progress && Seconds(last_print_) > (tty_ ? 0.5 : 5.0)) {
       Progress(false);
       last_print_ = std::chrono::steady_clock::now();
     }

@@ -1,0 +1,145 @@
+#include "scene_builder.h"
+
+#include <cmath>
+
+namespace selmlt::test {
+
+namespace {
+
+sl_float4 F4(float x, float y, float z, float w = 0) { return sl_float4{x, y, z, w}; }
+
+Material Lambert(float albedo, float emission) {
+  Material m{};
+  m.base_color = F4(albedo, albedo, albedo, 1);
+  m.emission = F4(emission, emission, emission);
+  m.specular = F4(1, 1, 1, 0);  // specularFactor 0: pure Lambert
+  m.roughness = 1;
+  m.ior = 1.5f;
+  m.alpha_cutoff = 0.5f;
+  m.flags = SL_MAT_DOUBLE_SIDED;
+  for (auto& t : m.tex) {
+    t.texture = -1;
+    t.uv_scale[0] = t.uv_scale[1] = 1;
+    t.scale = 1;
+  }
+  return m;
+}
+
+void AddTriangle(Scene& s, const float* a, const float* b, const float* c, int material, bool emissive) {
+  Triangle t{};
+  t.v0 = F4(a[0], a[1], a[2]);
+  t.e1 = F4(b[0] - a[0], b[1] - a[1], b[2] - a[2]);
+  t.e2 = F4(c[0] - a[0], c[1] - a[1], c[2] - a[2]);
+  float cx = t.e1.y * t.e2.z - t.e1.z * t.e2.y, cy = t.e1.z * t.e2.x - t.e1.x * t.e2.z,
+        cz = t.e1.x * t.e2.y - t.e1.y * t.e2.x;
+  TriangleInfo info{};
+  int base = int(s.vertices.size());
+  for (int i = 0; i < 3; ++i) {
+    Vertex v{};
+    s.vertices.push_back(v);
+    info.v[i] = base + i;
+  }
+  info.material = material;
+  info.object = 0;
+  info.light = -1;
+  info.flags = 0;
+  info.area = 0.5f * std::sqrt(cx * cx + cy * cy + cz * cz);
+  if (emissive) {
+    Light l{};
+    l.type = SL_LIGHT_TRIANGLE;
+    l.triangle = int(s.triangles.size());
+    l.two_sided = 0;
+    l.radiance = s.materials[material].emission;
+    l.area = info.area;
+    info.light = int(s.lights.size());
+    s.lights.push_back(l);
+  }
+  s.triangles.push_back(t);
+  s.triangle_info.push_back(info);
+}
+
+void SetCamera(Scene& s, float px, float py, float pz, float fx, float fy, float fz, float tan_half, int w, int h) {
+  Camera& c = s.camera;
+  c.position = F4(px, py, pz);
+  c.forward = F4(fx, fy, fz);
+  // Up is +Y unless looking along it.
+  float ux = 0, uy = 1, uz = 0;
+  if (std::fabs(fy) > 0.9f) {
+    uy = 0;
+    uz = 1;
+  }
+  float rx = fy * uz - fz * uy, ry = fz * ux - fx * uz, rz = fx * uy - fy * ux;
+  float rl = std::sqrt(rx * rx + ry * ry + rz * rz);
+  c.right = F4(rx / rl, ry / rl, rz / rl);
+  c.up = F4(ry / rl * fz - rz / rl * fy, rz / rl * fx - rx / rl * fz, rx / rl * fy - ry / rl * fx);
+  c.tan_half_y = tan_half;
+  c.tan_half_x = tan_half * float(w) / float(h);
+  c.width = w;
+  c.height = h;
+}
+
+void Finish(Scene& s, float lo, float hi) {
+  for (int a = 0; a < 3; ++a) {
+    s.bounds_min[a] = lo;
+    s.bounds_max[a] = hi;
+  }
+  s.objects.push_back({"object", "mesh", 0});
+  for (size_t i = 0; i < s.materials.size(); ++i) s.material_names.push_back("m" + std::to_string(i));
+  s.features = kFeatureSpecular;
+  FinalizeLights(s);
+}
+
+}  // namespace
+
+Scene MakeFurnaceBox(float albedo, float emission, int width, int height) {
+  Scene s;
+  s.path = "<furnace box>";
+  s.materials.push_back(Lambert(albedo, emission));
+  // Each face as two triangles wound counter-clockwise seen from inside (front faces in).
+  const float P[8][3] = {{-1, -1, -1}, {1, -1, -1}, {1, 1, -1}, {-1, 1, -1},
+                         {-1, -1, 1},  {1, -1, 1},  {1, 1, 1},  {-1, 1, 1}};
+  const int F[6][4] = {{0, 1, 2, 3}, {5, 4, 7, 6}, {4, 0, 3, 7}, {1, 5, 6, 2}, {4, 5, 1, 0}, {3, 2, 6, 7}};
+  for (auto& f : F) {
+    AddTriangle(s, P[f[0]], P[f[1]], P[f[2]], 0, emission > 0);
+    AddTriangle(s, P[f[0]], P[f[2]], P[f[3]], 0, emission > 0);
+  }
+  SetCamera(s, 0.1f, 0.05f, 0.2f, 0.3f, 0.2f, -0.932738f, 1.0f, width, height);
+  Finish(s, -1, 1);
+  return s;
+}
+
+Scene MakeEnvironmentSphere(float albedo, int width, int height, int rings) {
+  Scene s;
+  s.path = "<environment sphere>";
+  s.materials.push_back(Lambert(albedo, 0));
+  int segs = 2 * rings;
+  auto P = [&](int i, int j, float* out) {
+    float th = float(M_PI) * i / rings, ph = 2 * float(M_PI) * j / segs;
+    out[0] = std::sin(th) * std::cos(ph);
+    out[1] = std::cos(th);
+    out[2] = std::sin(th) * std::sin(ph);
+  };
+  for (int i = 0; i < rings; ++i)
+    for (int j = 0; j < segs; ++j) {
+      float a[3], b[3], c[3], d[3];
+      P(i, j, a);
+      P(i + 1, j, b);
+      P(i + 1, j + 1, c);
+      P(i, j + 1, d);
+      // Outward counter-clockwise.
+      if (i > 0) AddTriangle(s, a, d, c, 0, false);
+      if (i < rings - 1) AddTriangle(s, a, c, b, 0, false);
+    }
+  Light env{};
+  env.type = SL_LIGHT_ENVIRONMENT;
+  env.triangle = -1;
+  env.radiance = F4(1, 1, 1);
+  s.lights.push_back(env);
+  s.globals.env_radiance = F4(1, 1, 1);
+  SetCamera(s, 0, 0, 4, 0, 0, -1, 0.3f, width, height);
+  Finish(s, -1, 1);
+  s.features |= kFeatureEnvironment;
+  return s;
+}
+
+}  // namespace selmlt::test
