@@ -284,7 +284,10 @@ inline bool bsdf_sample(const BsdfParams* b, float3 wo, float u_lobe, float2 u_d
     float alpha = lobe == SL_LOBE_CLEARCOAT ? b->cc_alpha : b->alpha;
     float3 h = ggx_sample_visible(wo, alpha, u_dir);
     if (lobe == SL_LOBE_GLASS) {
-      float F = fresnel_dielectric(dot(wo, h), b->ior);
+      /* A thin wall is entered from air on either side (as in glass_rough and the smooth
+       * case above): no inside Fresnel, no total internal reflection. */
+      float oh = dot(wo, h);
+      float F = fresnel_dielectric(b->thin ? fabs(oh) : oh, b->ior);
       if (u_re < F) {
         wi = reflect_dir(wo, h);
         if (wi.z * wo.z <= 0.0f) return false;
