@@ -1,0 +1,261 @@
+// BVH traversal (kernels/scene/traverse.h over src/accel/bvh.cpp) against Embree: the
+// same random and camera rays, traced by kernels/tests/traverse_probe.cl on the OpenCL
+// device and by rtcIntersect1 / rtcOccluded1 over the same triangles, must give the same
+// hits, distances, triangles and occlusion, up to ties on triangle edges.
+#include <gtest/gtest.h>
+
+#include <selmlt/scene.h>
+
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "ray_probe.h"
+#include "test_support.h"
+
+namespace selmlt {
+namespace {
+
+using namespace probe;
+
+// A disagreement counts as an edge tie when the hit one side reports lies this close to
+// an edge of its triangle (barycentric, i.e. relative to the triangle's size).
+constexpr float kEdge = 1e-5f;
+// Edge ties allowed per ray (at least kMinTies per scene).
+constexpr double kTieFraction = 1e-4;
+constexpr int kMinTies = 2;
+constexpr float kTRel = 1e-4f;     // t where both hit the same triangle
+constexpr float kTieTRel = 1e-5f;  // t of two different triangles hit (coplanar / shared edge)
+constexpr size_t kRandomRays = 10000, kCameraRays = 10000;
+
+DeviceContext& Device() {
+  static std::unique_ptr<DeviceContext> dc(new DeviceContext(ChooseDevice("")));
+  return *dc;
+}
+
+std::vector<std::string> ScenePaths() {
+  std::vector<std::string> out;
+  std::string shared = test::SharedDir() + "/scenes/";
+  for (const char* f : {"conv-cornell-box-measured/cornell-box.gltf", "conv-CornellBox-Sphere/CornellBox-Sphere.gltf",
+                        "conv-veach-mis/veach-mis.gltf", "cornell_box_hwrt/cornell_box.glb",
+                        "EmissiveStrengthTest/EmissiveStrengthTest.glb",
+                        "TransmissionRoughnessTest/TransmissionRoughnessTest.glb", "AttenuationTest/AttenuationTest.glb",
+                        "TransmissionTest/TransmissionTest.glb", "LightsPunctualLamp/LightsPunctualLamp.gltf",
+                        "GlassVaseFlowers/GlassVaseFlowers.glb"})
+    out.push_back(shared + f);
+  std::vector<std::string> own;
+  std::error_code ec;
+  for (auto& dir : std::filesystem::directory_iterator(test::SourceDir() + "/scenes", ec)) {
+    if (!dir.is_directory()) continue;
+    for (auto& f : std::filesystem::directory_iterator(dir.path()))
+      if (f.path().extension() == ".gltf") own.push_back(f.path().string());
+  }
+  std::sort(own.begin(), own.end());
+  out.insert(out.end(), own.begin(), own.end());
+  return out;
+}
+
+std::string Describe(size_t i, const Rays& r, const HitRecord& k, const HitRecord& e) {
+  std::ostringstream s;
+  s.precision(9);
+  s << "ray " << i << " o=(" << r.org[i].x << "," << r.org[i].y << "," << r.org[i].z << ") d=(" << r.dir[i].x << ","
+    << r.dir[i].y << "," << r.dir[i].z << ") tmax=" << r.org[i].w << "; ours tri " << k.tri << " t " << k.t << " b ("
+    << k.b1 << "," << k.b2 << "); embree tri " << e.tri << " t " << e.t << " b (" << e.b1 << "," << e.b2 << ")";
+  return s.str();
+}
+
+// t of two hits agree: relative to t, plus an absolute floor for hits next to the
+// origin, where t carries the rounding of the coordinates (1e-6 of the scene's size).
+struct TCompare {
+  float floor;
+  bool operator()(float a, float b, float rel) const {
+    return std::fabs(a - b) <= rel * std::max(std::fabs(a), std::fabs(b)) + floor;
+  }
+};
+
+struct Stats {
+  int hits = 0, ties = 0, occ_ties = 0, failures = 0;
+};
+
+// Traces `rays` both ways and reports every disagreement that is not an edge tie.
+Stats CompareWithEmbree(const PreparedScene& p, const Rays& rays, const std::string& what) {
+  ClTracer cl(Device(), p);
+  cl.SetRays(rays);
+  cl.RunClosest();
+  cl.RunOccluded();
+  std::vector<HitRecord> ours = cl.ReadClosest();
+  std::vector<int> ours_occ = cl.ReadOccluded();
+
+  EmbreeTracer embree(p.scene.triangles);
+  V3 lo, hi;
+  SceneBox(p.scene, &lo, &hi, 0.f);
+  TCompare tclose{1e-6f * Length(hi - lo)};
+  Stats st;
+  auto near_edge = [](const HitRecord& h) { return h.hit() && h.EdgeDistance() < kEdge; };
+  for (size_t i = 0; i < rays.size(); ++i) {
+    const HitRecord& k = ours[i];
+    HitRecord e = embree.Closest(rays.org[i], rays.dir[i]);
+    bool ok = true;
+    if (k.hit() != e.hit()) {
+      if (near_edge(k) || near_edge(e)) ++st.ties;
+      else ok = false;
+    } else if (k.hit()) {
+      ++st.hits;
+      if (k.tri < 0 || k.tri >= int(p.scene.triangles.size())) {
+        ok = false;
+      } else if (k.tri == e.tri) {
+        if (!tclose(k.t, e.t, kTRel)) ok = false;
+      } else if (!tclose(k.t, e.t, kTieTRel)) {
+        // Different triangles at different distances: only when the nearer one was
+        // grazed at an edge by one side and missed by the other.
+        if (near_edge(k) || near_edge(e)) ++st.ties;
+        else ok = false;
+      }
+    }
+    if (!ok && ++st.failures <= 10) ADD_FAILURE() << what << ": closest hit differs: " << Describe(i, rays, k, e);
+    bool eo = embree.Occluded(rays.org[i], rays.dir[i]);
+    if (ours_occ[i] != 0 && ours_occ[i] != 1) {
+      if (++st.failures <= 10) ADD_FAILURE() << what << ": occluded wrote " << ours_occ[i];
+    } else if (bool(ours_occ[i]) != eo) {
+      float tmax = rays.org[i].w;
+      bool tmax_tie = (k.hit() && tclose(k.t, tmax, kTieTRel)) || (e.hit() && tclose(e.t, tmax, kTieTRel));
+      if (near_edge(k) || near_edge(e) || tmax_tie) {
+        ++st.occ_ties;
+      } else if (++st.failures <= 10) {
+        ADD_FAILURE() << what << ": occluded: ours " << ours_occ[i] << " embree " << eo << "; "
+                      << Describe(i, rays, k, e);
+      }
+    }
+  }
+  int allowed = std::max(kMinTies, int(kTieFraction * rays.size()));
+  EXPECT_EQ(st.failures, 0) << what;
+  EXPECT_LE(st.ties, allowed) << what << ": closest-hit edge ties";
+  EXPECT_LE(st.occ_ties, allowed) << what << ": occlusion edge ties";
+  std::printf("[          ] %s: %zu tris, %zu rays, %d hits, %d/%d edge ties\n", what.c_str(),
+              p.scene.triangles.size(), rays.size(), st.hits, st.ties, st.occ_ties);
+  return st;
+}
+
+class Traversal : public ::testing::TestWithParam<std::string> {};
+
+// Random rays in and around the scene's box, camera rays through random pixels, and the
+// bounce and shadow rays of the camera rays' hits (origins on surfaces, finite tmax).
+TEST_P(Traversal, AgreesWithEmbree) {
+  const std::string path = GetParam();
+  ASSERT_TRUE(std::filesystem::exists(path)) << path;
+  PreparedScene p = Prepare(path);
+  ASSERT_FALSE(p.scene.triangles.empty());
+
+  Rays rays = RandomRays(p.scene, kRandomRays, 1234u);
+  Rays camera = RandomCameraRays(p.scene, kCameraRays, 5678u);
+  rays.Append(camera);
+  {
+    EmbreeTracer embree(p.scene.triangles);
+    std::vector<HitRecord> hits(camera.size());
+    for (size_t i = 0; i < camera.size(); ++i) hits[i] = embree.Closest(camera.org[i], camera.dir[i]);
+    Rays bounce, shadow;
+    SecondaryRays(p.scene, camera, hits, 91011u, &bounce, &shadow);
+    rays.Append(bounce);
+    rays.Append(shadow);
+  }
+  Stats st = CompareWithEmbree(p, rays, std::filesystem::path(path).filename().string());
+  // The camera rays must see something, or the comparison says little.
+  EXPECT_GT(st.hits, int(kCameraRays / 20)) << path;
+}
+
+std::string Name(const ::testing::TestParamInfo<std::string>& info) {
+  std::string s = std::filesystem::path(info.param).stem().string();
+  std::string parent = std::filesystem::path(info.param).parent_path().filename().string();
+  std::string out;
+  for (char c : parent + "_" + s) out += std::isalnum((unsigned char)c) ? c : '_';
+  return out;
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, Traversal, ::testing::ValuesIn(ScenePaths()), Name);
+
+// Axis-parallel rays (zero direction components: the slab test's 1/0 case) in a box
+// made of axis-aligned walls (flat node boxes).
+TEST(TraversalEdgeCases, AxisAlignedRaysInCornellBox) {
+  PreparedScene p = Prepare(test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf");
+  Rays rays;
+  V3 lo, hi;
+  SceneBox(p.scene, &lo, &hi, 0.0f);
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  const V3 axes[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (int i = 0; i < 6000; ++i) {
+    V3 o{lo.x + u(rng) * (hi.x - lo.x), lo.y + u(rng) * (hi.y - lo.y), lo.z + u(rng) * (hi.z - lo.z)};
+    rays.Add(o, axes[i % 6], (i / 6) % 2 ? std::numeric_limits<float>::infinity() : 0.5f * Length(hi - lo) * u(rng));
+  }
+  CompareWithEmbree(p, rays, "cornell-box axis-aligned");
+}
+
+// A scene of bare triangles (no materials or lights are read by the traversal).
+PreparedScene Soup(std::vector<Triangle> tris) {
+  PreparedScene p;
+  p.scene.triangles = std::move(tris);
+  p.scene.triangle_info.resize(p.scene.triangles.size());
+  for (int k = 0; k < 3; ++k) {
+    p.scene.bounds_min[k] = 1e30f;
+    p.scene.bounds_max[k] = -1e30f;
+  }
+  for (const Triangle& t : p.scene.triangles) {
+    V3 v[3] = {ToV3(t.v0), ToV3(t.v0) + ToV3(t.e1), ToV3(t.v0) + ToV3(t.e2)};
+    for (const V3& q : v) {
+      const float c[3] = {q.x, q.y, q.z};
+      for (int k = 0; k < 3; ++k) {
+        p.scene.bounds_min[k] = std::min(p.scene.bounds_min[k], c[k]);
+        p.scene.bounds_max[k] = std::max(p.scene.bounds_max[k], c[k]);
+      }
+    }
+  }
+  p.scene.globals.num_triangles = int(p.scene.triangles.size());
+  p.bvh = BuildBvh(p.scene.triangles);
+  ApplyBvhOrder(p.scene, p.bvh);
+  return p;
+}
+
+Triangle MakeTriangle(V3 a, V3 b, V3 c) {
+  Triangle t{};
+  t.v0 = {a.x, a.y, a.z, 0};
+  V3 e1 = b - a, e2 = c - a;
+  t.e1 = {e1.x, e1.y, e1.z, 0};
+  t.e2 = {e2.x, e2.y, e2.z, 0};
+  return t;
+}
+
+// A root that is a single leaf (one triangle, then four), and a soup of random
+// overlapping triangles of many sizes (deep tree, overlapping boxes).
+TEST(TraversalEdgeCases, SingleLeafAndRandomSoup) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  auto point = [&](float s) { return V3{s * (u(rng) - 0.5f), s * (u(rng) - 0.5f), s * (u(rng) - 0.5f)}; };
+  {
+    PreparedScene p = Soup({MakeTriangle({-1, -1, 0}, {1, -1, 0}, {0, 1, 0})});
+    ASSERT_EQ(p.bvh.nodes.size(), 1u);
+    CompareWithEmbree(p, RandomRays(p.scene, 5000, 1u, 0.5f), "one triangle");
+  }
+  {
+    std::vector<Triangle> four;
+    for (int i = 0; i < 4; ++i) four.push_back(MakeTriangle(point(2), point(2), point(2)));
+    PreparedScene p = Soup(four);
+    CompareWithEmbree(p, RandomRays(p.scene, 5000, 2u, 0.5f), "four triangles");
+  }
+  {
+    std::vector<Triangle> soup;
+    for (int i = 0; i < 20000; ++i) {
+      V3 c = point(10);
+      float size = std::pow(10.f, -2.f + 2.5f * u(rng));
+      soup.push_back(MakeTriangle(c + point(size), c + point(size), c + point(size)));
+    }
+    PreparedScene p = Soup(soup);
+    CompareWithEmbree(p, RandomRays(p.scene, 20000, 3u, 0.1f), "random soup");
+  }
+}
+
+}  // namespace
+}  // namespace selmlt
