@@ -145,15 +145,28 @@ struct Row {
   size_t tris = 0, n_closest = 0, n_shadow = 0;
   double ours_c = 0, e1_c = 0, e8_c = 0, e16_c = 0;
   double ours_s = 0, e1_s = 0, e8_s = 0, e16_s = 0;
+  double ratio_c = 0, ratio_s = 0;  // median over rounds of ours / emb1
 };
 
-// M rays/s from the median of `reps` timings of f.
-double Rate(size_t rays, int reps, const std::function<void()>& f) {
-  f();  // warm-up (PoCL compiles the work-group function on the first launch)
-  std::vector<double> t;
-  for (int i = 0; i < reps; ++i) t.push_back(Seconds(f));
-  double m = Median(t);
-  return m > 0 ? rays / m * 1e-6 : 0;
+// Times the runs interleaved (one of each per round, after one untimed warm-up round:
+// PoCL compiles the work-group function on the first launch), so that load from other
+// processes falls on all of them alike. rates[i]: M rays/s of the median time of run i;
+// *ratio: the median over rounds of time(run 1) / time(run 0), i.e. rate 0 / rate 1.
+std::vector<double> Rates(size_t rays, int reps, const std::vector<std::function<void()>>& runs, double* ratio) {
+  for (auto& f : runs) f();
+  std::vector<std::vector<double>> t(runs.size());
+  std::vector<double> ratios;
+  for (int r = 0; r < reps; ++r) {
+    for (size_t i = 0; i < runs.size(); ++i) t[i].push_back(Seconds(runs[i]));
+    if (runs.size() > 1 && t[0].back() > 0) ratios.push_back(t[1].back() / t[0].back());
+  }
+  std::vector<double> out;
+  for (auto& ti : t) {
+    double m = Median(ti);
+    out.push_back(m > 0 ? rays / m * 1e-6 : 0);
+  }
+  *ratio = ratios.empty() ? 0 : Median(ratios);
+  return out;
 }
 
 std::vector<std::string> DefaultScenes() {
@@ -242,31 +255,34 @@ int main(int argc, char** argv) {
 
       ClTracer cl(dc, p);
       cl.SetRays(closest);
-      row.ours_c = Rate(closest.size(), reps, [&] { cl.RunClosest(); });
       EmbreeRunner ec(embree, closest, threads);
-      row.e1_c = Rate(closest.size(), reps, [&] { ec.Closest1(); });
-      row.e8_c = Rate(closest.size(), reps, [&] { ec.Packets<8, RTCRayHit8, RTCRay8>(false); });
-      row.e16_c = Rate(closest.size(), reps, [&] { ec.Packets<16, RTCRayHit16, RTCRay16>(false); });
+      std::vector<double> rc = Rates(closest.size(), reps,
+                                     {[&] { cl.RunClosest(); }, [&] { ec.Closest1(); },
+                                      [&] { ec.Packets<8, RTCRayHit8, RTCRay8>(false); },
+                                      [&] { ec.Packets<16, RTCRayHit16, RTCRay16>(false); }},
+                                     &row.ratio_c);
+      row.ours_c = rc[0], row.e1_c = rc[1], row.e8_c = rc[2], row.e16_c = rc[3];
       if (shadow.size()) {
         cl.SetRays(shadow);
-        row.ours_s = Rate(shadow.size(), reps, [&] { cl.RunOccluded(); });
         EmbreeRunner es(embree, shadow, threads);
-        row.e1_s = Rate(shadow.size(), reps, [&] { es.Occluded1(); });
-        row.e8_s = Rate(shadow.size(), reps, [&] { es.Packets<8, RTCRayHit8, RTCRay8>(true); });
-        row.e16_s = Rate(shadow.size(), reps, [&] { es.Packets<16, RTCRayHit16, RTCRay16>(true); });
+        std::vector<double> rs = Rates(shadow.size(), reps,
+                                       {[&] { cl.RunOccluded(); }, [&] { es.Occluded1(); },
+                                        [&] { es.Packets<8, RTCRayHit8, RTCRay8>(true); },
+                                        [&] { es.Packets<16, RTCRayHit16, RTCRay16>(true); }},
+                                       &row.ratio_s);
+        row.ours_s = rs[0], row.e1_s = rs[1], row.e8_s = rs[2], row.e16_s = rs[3];
       }
     } catch (const std::exception& e) {
       std::fprintf(stderr, "%s: %s\n", path.c_str(), e.what());
       continue;
     }
-    auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
     std::printf("%-30s %7zu %7zu %7zu | %7.2f %7.2f %7.2f %7.2f %6.3f | %7.2f %7.2f %7.2f %7.2f %6.3f\n",
                 row.scene.c_str(), row.tris, row.n_closest, row.n_shadow, row.ours_c, row.e1_c, row.e8_c, row.e16_c,
-                ratio(row.ours_c, row.e1_c), row.ours_s, row.e1_s, row.e8_s, row.e16_s, ratio(row.ours_s, row.e1_s));
+                row.ratio_c, row.ours_s, row.e1_s, row.e8_s, row.e16_s, row.ratio_s);
     std::fflush(stdout);
     rows.push_back(row);
   }
-  std::printf("ratio = ours / Embree rtcIntersect1 (closest) and ours / rtcOccluded1 (shadow)\n");
+  std::printf("ratio = ours / Embree rtcIntersect1 (closest), ours / rtcOccluded1 (shadow): median over rounds\n");
 
   if (!csv.empty()) {
     std::ofstream f(csv);
@@ -279,8 +295,8 @@ int main(int argc, char** argv) {
          "embree16_shadow_mrays,ratio_shadow,threads,device\n";
     for (const Row& r : rows)
       f << r.scene << "," << r.tris << "," << r.n_closest << "," << r.n_shadow << "," << r.ours_c << "," << r.e1_c
-        << "," << r.e8_c << "," << r.e16_c << "," << (r.e1_c > 0 ? r.ours_c / r.e1_c : 0) << "," << r.ours_s << ","
-        << r.e1_s << "," << r.e8_s << "," << r.e16_s << "," << (r.e1_s > 0 ? r.ours_s / r.e1_s : 0) << "," << threads
+        << "," << r.e8_c << "," << r.e16_c << "," << r.ratio_c << "," << r.ours_s << ","
+        << r.e1_s << "," << r.e8_s << "," << r.e16_s << "," << r.ratio_s << "," << threads
         << ",\"" << dc.info.name << "\"\n";
     std::printf("wrote %s\n", csv.c_str());
   }
