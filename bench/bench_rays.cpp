@@ -232,11 +232,12 @@ int main(int argc, char** argv) {
               dc.info.Describe().c_str(), threads, size, size, reps);
 
   std::vector<Row> rows;
-  std::printf("%-30s %7s %7s %7s | %7s %7s %7s %7s %6s | %7s %7s %7s %7s %6s\n", "scene", "tris", "closest", "shadow",
+  std::printf("%-46s %7s %7s %7s | %7s %7s %7s %7s %6s | %7s %7s %7s %7s %6s\n", "scene", "tris", "closest", "shadow",
               "ours", "emb1", "emb8", "emb16", "ratio", "ours", "emb1", "emb8", "emb16", "ratio");
   for (const std::string& path : scenes) {
     Row row;
-    row.scene = std::filesystem::path(path).filename().string();
+    std::filesystem::path fp(path);
+    row.scene = (fp.parent_path().filename() / fp.filename()).string();  // two cornell-box.gltf
     try {
       PreparedScene p = Prepare(path);
       row.tris = p.scene.triangles.size();
@@ -276,7 +277,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s: %s\n", path.c_str(), e.what());
       continue;
     }
-    std::printf("%-30s %7zu %7zu %7zu | %7.2f %7.2f %7.2f %7.2f %6.3f | %7.2f %7.2f %7.2f %7.2f %6.3f\n",
+    std::printf("%-46s %7zu %7zu %7zu | %7.2f %7.2f %7.2f %7.2f %6.3f | %7.2f %7.2f %7.2f %7.2f %6.3f\n",
                 row.scene.c_str(), row.tris, row.n_closest, row.n_shadow, row.ours_c, row.e1_c, row.e8_c, row.e16_c,
                 row.ratio_c, row.ours_s, row.e1_s, row.e8_s, row.e16_s, row.ratio_s);
     std::fflush(stdout);
