@@ -35,8 +35,7 @@ typedef int32_t sl_int;
 /* Binary BVH node holding the boxes of both children, so one fetch tests two boxes.
  * A child with count > 0 is a leaf: `child` is its first triangle, `count` how many.
  * A child with count == 0 is an inner node: `child` is its node index. Node 0 is the
- * root; a scene with a single leaf still gets a root whose right child is empty
- * (count 0, child -1, an inverted box). */
+ * root; when the whole tree is one leaf, both children of the root are that leaf. */
 typedef struct {
   float lmin[3];
   sl_int left;

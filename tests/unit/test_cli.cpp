@@ -1,0 +1,118 @@
+// The command line end to end: what a user sees for good and bad input.
+#include <gtest/gtest.h>
+
+#include <selmlt/image.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <sys/wait.h>
+
+#include "test_support.h"
+
+using namespace selmlt;
+namespace fs = std::filesystem;
+
+namespace {
+struct CliRun {
+  int code;
+  std::string err;
+};
+
+CliRun Selmlt(const std::string& args) {
+  std::string errfile = test::TempDir() + "/stderr.txt";
+  std::string cmd = test::SelmltBinary() + " " + args + " >/dev/null 2>" + errfile;
+  int st = std::system(cmd.c_str());
+  std::ifstream f(errfile);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, ss.str()};
+}
+
+std::string CornellBox() { return test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf"; }
+}  // namespace
+
+TEST(Cli, RendersTheDefaultSceneToExrLayersAndPng) {
+  std::string dir = test::TempDir();
+  CliRun r = Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --png " + dir + "/a.png --spp 2 --width 32 --height 24");
+  ASSERT_EQ(r.code, 0) << r.err;
+  Image img = ReadImage(dir + "/a.exr"), d = ReadImage(dir + "/a.exr", "direct"), i = ReadImage(dir + "/a.exr", "indirect");
+  ASSERT_EQ(img.width, 32);
+  ASSERT_EQ(img.height, 24);
+  // The layers sum to the image.
+  double sum = 0;
+  for (size_t k = 0; k < img.data.size(); ++k) {
+    EXPECT_NEAR(img.data[k], d.data[k] + i.data[k], 1e-5f * (1 + img.data[k]));
+    sum += img.data[k];
+  }
+  EXPECT_GT(sum, 0);
+  EXPECT_TRUE(fs::exists(dir + "/a.png"));
+  EXPECT_NE(r.err.find("M paths/s"), std::string::npos) << r.err;
+}
+
+TEST(Cli, UnwritableOutputFailsBeforeAnyWork) {
+  std::string dir = test::TempDir();
+  CliRun r = Selmlt("render " + CornellBox() + " -o " + dir + "/no/such/dir/a.exr --spp 1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find(dir + "/no/such/dir/a.exr"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("paths/s"), std::string::npos) << "no render should have started: " << r.err;
+}
+
+TEST(Cli, BadSceneIsOneLineNamingTheFile) {
+  std::string dir = test::TempDir();
+  {
+    std::ofstream f(dir + "/bad.gltf");
+    f << "{ not json";
+  }
+  CliRun r = Selmlt("render " + dir + "/bad.gltf -o " + dir + "/out.exr");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find(dir + "/bad.gltf"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/out.exr"));
+  // Nothing half-written: no temporary files either.
+  for (auto& e : fs::directory_iterator(dir)) EXPECT_NE(e.path().extension(), ".exr") << e.path();
+  CliRun missing = Selmlt("info " + dir + "/missing.glb");
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.err.find("missing.glb"), std::string::npos) << missing.err;
+}
+
+TEST(Cli, BadOptionsAreRefused) {
+  std::string dir = test::TempDir();
+  EXPECT_EQ(Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --spp 0").code, 2);
+  EXPECT_EQ(Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --width -5").code, 2);
+  EXPECT_EQ(Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --method nope").code, 2);
+  CliRun dev = Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --device no-such-device");
+  EXPECT_EQ(dev.code, 1);
+  EXPECT_NE(dev.err.find("no-such-device"), std::string::npos) << dev.err;
+  EXPECT_FALSE(fs::exists(dir + "/a.exr"));
+}
+
+TEST(Cli, HelpDevicesInfoCompare) {
+  EXPECT_EQ(Selmlt("--help").code, 0);
+  EXPECT_EQ(Selmlt("render --help").code, 0);
+  EXPECT_EQ(Selmlt("devices").code, 0);
+  EXPECT_EQ(Selmlt("info " + CornellBox()).code, 0);
+  std::string ref = test::SharedDir() + "/refs/cornell-box-tungsten-128.exr";
+  EXPECT_EQ(Selmlt("compare " + ref + " " + ref + " --block 4").code, 0);
+}
+
+TEST(Cli, InterruptWritesTheImageSoFar) {
+  std::string dir = test::TempDir();
+  // SIGINT after 4 s of a 60 s render: the image so far is written, marked interrupted.
+  std::string cmd = "(" + test::SelmltBinary() + " render " + CornellBox() + " -o " + dir +
+                    "/i.exr --time 60 --width 32 --height 32 2>" + dir + "/err.txt & pid=$!; sleep 4; kill -INT $pid; wait $pid)";
+  int st = std::system(cmd.c_str());
+  std::ifstream ef(dir + "/err.txt");
+  std::stringstream es;
+  es << ef.rdbuf();
+  CliRun r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, es.str()};
+  EXPECT_EQ(r.code, 130) << r.err;
+  ASSERT_TRUE(fs::exists(dir + "/i.exr")) << r.err;
+  Image img = ReadImage(dir + "/i.exr");
+  double sum = 0;
+  for (float v : img.data) sum += v;
+  EXPECT_GT(sum, 0);
+  EXPECT_NE(r.err.find("interrupted"), std::string::npos) << r.err;
+}
