@@ -2,6 +2,7 @@
 #include "common/prelude.h"
 #include "integrators/pt.h"
 
+#if !defined(SL_SOURCE_ARRAY)
 /* One work item per pixel, `spp` samples each, added to the film. direct.w counts the
  * samples of the pixel. */
 __kernel void pt_render(SL_SCENE_PARAMS, __global float4* film_direct, __global float4* film_indirect, uint seed,
@@ -14,11 +15,7 @@ __kernel void pt_render(SL_SCENE_PARAMS, __global float4* film_direct, __global 
   float3 sd = (float3)(0.0f), si = (float3)(0.0f);
   for (uint k = 0; k < spp; ++k) {
     SampleSource ss;
-#if defined(SL_SOURCE_ARRAY)
-    return; /* array sources drive pt_trace_one only */
-#else
     sample_source_init(&ss, seed, (uint)pixel, first_sample + k);
-#endif
     SplitRadiance r = pt_trace(&s, &ss, px, py, 0, 0);
     sd += r.direct;
     si += r.indirect;
@@ -26,6 +23,7 @@ __kernel void pt_render(SL_SCENE_PARAMS, __global float4* film_direct, __global 
   film_direct[pixel] += (float4)(sd, (float)spp);
   film_indirect[pixel] += (float4)(si, 0.0f);
 }
+#endif
 
 /* One path for one pixel, recording its vertices; with SL_SOURCE_ARRAY the numbers
  * come from `u` (SL_NUM_STREAMS x stride floats). out[0] = direct, out[1] = indirect. */

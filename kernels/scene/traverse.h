@@ -66,6 +66,18 @@ inline float3 safe_inverse(float3 d) {
                   fabs(d.z) > 1e-20f ? 1.0f / d.z : copysign(1e20f, d.z));
 }
 
+/* Tests the triangles of one leaf, keeping the closest hit in *hit. */
+#define SL_LEAF_LOOP(FIRST, COUNT, ANY_HIT)                                                   \
+  {                                                                                           \
+    for (int i = (FIRST); i < (FIRST) + (COUNT); ++i) {                                       \
+      float t, b1, b2;                                                                        \
+      if (intersect_triangle(&s->tris[i], o, d, hit->t, &t, &b1, &b2) && SL_ALPHA_OK(i)) {     \
+        hit->t = t; hit->b1 = b1; hit->b2 = b2; hit->tri = i;                                 \
+        if (ANY_HIT) return true;                                                             \
+      }                                                                                       \
+    }                                                                                         \
+  }
+
 /* Shared traversal loop. ANY_HIT stops at the first hit (shadow rays). */
 #define SL_TRAVERSE_BODY(ANY_HIT)                                                             \
   float3 inv_d = safe_inverse(d);                                                             \
@@ -78,26 +90,12 @@ inline float3 safe_inverse(float3 d) {
     float tr = box_entry(n->rmin, n->rmax, o, inv_d, hit->t);                                 \
     int next_l = -1, next_r = -1;                                                             \
     if (tl < SL_INF) {                                                                        \
-      if (n->left_count > 0) {                                                                \
-        for (int i = n->left; i < n->left + n->left_count; ++i) {                             \
-          float t, b1, b2;                                                                    \
-          if (intersect_triangle(&s->tris[i], o, d, hit->t, &t, &b1, &b2) && SL_ALPHA_OK(i)) { \
-            hit->t = t; hit->b1 = b1; hit->b2 = b2; hit->tri = i;                             \
-            if (ANY_HIT) return true;                                                         \
-          }                                                                                   \
-        }                                                                                     \
-      } else next_l = n->left;                                                                \
+      if (n->left_count > 0) SL_LEAF_LOOP(n->left, n->left_count, ANY_HIT)                    \
+      else next_l = n->left;                                                                  \
     }                                                                                         \
     if (tr < SL_INF) {                                                                        \
-      if (n->right_count > 0) {                                                               \
-        for (int i = n->right; i < n->right + n->right_count; ++i) {                          \
-          float t, b1, b2;                                                                    \
-          if (intersect_triangle(&s->tris[i], o, d, hit->t, &t, &b1, &b2) && SL_ALPHA_OK(i)) { \
-            hit->t = t; hit->b1 = b1; hit->b2 = b2; hit->tri = i;                             \
-            if (ANY_HIT) return true;                                                         \
-          }                                                                                   \
-        }                                                                                     \
-      } else next_r = n->right;                                                               \
+      if (n->right_count > 0) SL_LEAF_LOOP(n->right, n->right_count, ANY_HIT)                 \
+      else next_r = n->right;                                                                 \
     }                                                                                         \
     if (next_l >= 0 && next_r >= 0) {                                                         \
       /* Visit the nearer child first; the farther waits on the stack. */                     \
