@@ -170,25 +170,7 @@ std::vector<double> Rates(size_t rays, int reps, const std::vector<std::function
 }
 
 std::vector<std::string> DefaultScenes() {
-  std::vector<std::string> out;
-  std::string shared = std::string(SELMLT_SHARED_DIR) + "/scenes/";
-  for (const char* f : {"conv-cornell-box-measured/cornell-box.gltf", "conv-CornellBox-Sphere/CornellBox-Sphere.gltf",
-                        "conv-veach-mis/veach-mis.gltf", "cornell_box_hwrt/cornell_box.glb",
-                        "EmissiveStrengthTest/EmissiveStrengthTest.glb",
-                        "TransmissionRoughnessTest/TransmissionRoughnessTest.glb", "AttenuationTest/AttenuationTest.glb",
-                        "TransmissionTest/TransmissionTest.glb", "LightsPunctualLamp/LightsPunctualLamp.gltf",
-                        "GlassVaseFlowers/GlassVaseFlowers.glb"})
-    if (std::filesystem::exists(shared + f)) out.push_back(shared + f);
-  std::vector<std::string> own;
-  std::error_code ec;
-  for (auto& dir : std::filesystem::directory_iterator(std::string(SELMLT_SOURCE_DIR) + "/scenes", ec)) {
-    if (!dir.is_directory()) continue;
-    for (auto& f : std::filesystem::directory_iterator(dir.path()))
-      if (f.path().extension() == ".gltf") own.push_back(f.path().string());
-  }
-  std::sort(own.begin(), own.end());
-  out.insert(out.end(), own.begin(), own.end());
-  return out;
+  return probe::AllTestScenes(SELMLT_SHARED_DIR, SELMLT_SOURCE_DIR, false);
 }
 
 void Usage() {

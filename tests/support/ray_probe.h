@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <random>
 #include <stdexcept>
@@ -357,6 +358,32 @@ inline void SecondaryRays(const Scene& s, const Rays& primary, const std::vector
       shadow->Add(p, w, 2.f * radius);
     }
   }
+}
+
+// Every shared scene (under shared_dir/scenes) and the project's own scenes/*/*.gltf:
+// the scene set of the traversal test and the ray benchmark. Shared scenes that are
+// missing are listed anyway when `keep_missing` (the test then fails loudly on them).
+inline std::vector<std::string> AllTestScenes(const std::string& shared_dir, const std::string& source_dir,
+                                              bool keep_missing) {
+  std::vector<std::string> out;
+  std::string shared = shared_dir + "/scenes/";
+  for (const char* f : {"conv-cornell-box-measured/cornell-box.gltf", "conv-CornellBox-Sphere/CornellBox-Sphere.gltf",
+                        "conv-veach-mis/veach-mis.gltf", "cornell_box_hwrt/cornell_box.glb",
+                        "EmissiveStrengthTest/EmissiveStrengthTest.glb",
+                        "TransmissionRoughnessTest/TransmissionRoughnessTest.glb", "AttenuationTest/AttenuationTest.glb",
+                        "TransmissionTest/TransmissionTest.glb", "LightsPunctualLamp/LightsPunctualLamp.gltf",
+                        "GlassVaseFlowers/GlassVaseFlowers.glb"})
+    if (keep_missing || std::filesystem::exists(shared + f)) out.push_back(shared + f);
+  std::vector<std::string> own;
+  std::error_code ec;
+  for (auto& dir : std::filesystem::directory_iterator(source_dir + "/scenes", ec)) {
+    if (!dir.is_directory()) continue;
+    for (auto& f : std::filesystem::directory_iterator(dir.path()))
+      if (f.path().extension() == ".gltf") own.push_back(f.path().string());
+  }
+  std::sort(own.begin(), own.end());
+  out.insert(out.end(), own.begin(), own.end());
+  return out;
 }
 
 }  // namespace selmlt::probe

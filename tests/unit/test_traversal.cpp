@@ -37,27 +37,7 @@ DeviceContext& Device() {
   return *dc;
 }
 
-std::vector<std::string> ScenePaths() {
-  std::vector<std::string> out;
-  std::string shared = test::SharedDir() + "/scenes/";
-  for (const char* f : {"conv-cornell-box-measured/cornell-box.gltf", "conv-CornellBox-Sphere/CornellBox-Sphere.gltf",
-                        "conv-veach-mis/veach-mis.gltf", "cornell_box_hwrt/cornell_box.glb",
-                        "EmissiveStrengthTest/EmissiveStrengthTest.glb",
-                        "TransmissionRoughnessTest/TransmissionRoughnessTest.glb", "AttenuationTest/AttenuationTest.glb",
-                        "TransmissionTest/TransmissionTest.glb", "LightsPunctualLamp/LightsPunctualLamp.gltf",
-                        "GlassVaseFlowers/GlassVaseFlowers.glb"})
-    out.push_back(shared + f);
-  std::vector<std::string> own;
-  std::error_code ec;
-  for (auto& dir : std::filesystem::directory_iterator(test::SourceDir() + "/scenes", ec)) {
-    if (!dir.is_directory()) continue;
-    for (auto& f : std::filesystem::directory_iterator(dir.path()))
-      if (f.path().extension() == ".gltf") own.push_back(f.path().string());
-  }
-  std::sort(own.begin(), own.end());
-  out.insert(out.end(), own.begin(), own.end());
-  return out;
-}
+std::vector<std::string> ScenePaths() { return probe::AllTestScenes(test::SharedDir(), test::SourceDir(), true); }
 
 std::string Describe(size_t i, const Rays& r, const HitRecord& k, const HitRecord& e) {
   std::ostringstream s;
