@@ -33,20 +33,9 @@ KNOWN_EXT = {"KHR_materials_specular", "KHR_materials_emissive_strength",
              "KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_volume"}
 
 
-def sub(a, b):
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
-
-
-def dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def length(a):
-    return math.sqrt(dot(a, a))
+# Vector helpers are the generator's own, so both scripts agree on the arithmetic.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from make_scenes import cross, dot, length, sub  # noqa: E402
 
 
 def quat_rotate(q, v):

@@ -17,3 +17,14 @@ foreach(label unit convergence stress)
     gtest_discover_tests(test_${label} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
   endif()
 endforeach()
+
+# The project's scenes: the committed files are what the generator writes, and they pass
+# the self-check (closed volumes, outward normals, emitters facing in, hidden bulbs).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_FOUND)
+  add_test(NAME Scenes.CheckCommittedScenes COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scenes/check_scenes.py)
+  add_test(NAME Scenes.GeneratorReproducesCommittedFiles
+           COMMAND ${CMAKE_COMMAND} -DPYTHON=${Python3_EXECUTABLE} -DSRC=${CMAKE_SOURCE_DIR}
+                   -DOUT=${CMAKE_BINARY_DIR}/regenerated-scenes -P ${CMAKE_CURRENT_SOURCE_DIR}/support/compare_scenes.cmake)
+  set_tests_properties(Scenes.CheckCommittedScenes Scenes.GeneratorReproducesCommittedFiles PROPERTIES LABELS unit)
+endif()
