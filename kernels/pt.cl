@@ -1,6 +1,6 @@
 /* Path tracing kernels. Built with SL_SOURCE_HASH (renders) or SL_SOURCE_ARRAY (tests). */
 #include "common/prelude.h"
-#include "integrators/pt.h"
+#include "integrators/camera_path.h"
 
 #if !defined(SL_SOURCE_ARRAY)
 /* One work item per pixel, `spp` samples each, added to the film. direct.w counts the
@@ -16,7 +16,7 @@ __kernel void pt_render(SL_SCENE_PARAMS, __global float4* film_direct, __global 
   for (uint k = 0; k < spp; ++k) {
     SampleSource ss;
     sample_source_init(&ss, seed, (uint)pixel, first_sample + k);
-    SplitRadiance r = pt_trace(&s, &ss, px, py, 0, 0);
+    SplitRadiance r = camera_path_trace(&s, &ss, px, py, 0, 0, 0);
     sd += r.direct;
     si += r.indirect;
   }
@@ -38,7 +38,7 @@ __kernel void pt_trace_one(SL_SCENE_PARAMS, __global const float* u, int stride,
 #else
   sample_source_init(&ss, seed, (uint)(py * s.cam->width + px), sample);
 #endif
-  SplitRadiance r = pt_trace(&s, &ss, px, py, record, max_record);
+  SplitRadiance r = camera_path_trace(&s, &ss, px, py, record, max_record, 0);
   out[0] = (float4)(r.direct, 0.0f);
   out[1] = (float4)(r.indirect, 0.0f);
 }

@@ -103,6 +103,10 @@ typedef struct {
 #define SL_MAT_THIN_WALLED 4 /* transmission without KHR_materials_volume */
 #define SL_MAT_VOLUME 8      /* KHR_materials_volume with finite attenuation */
 
+/* Below this GGX alpha (roughness^2) a lobe is perfectly smooth: a delta lobe. The host
+ * needs it too (selmlt info says which materials light tracing cannot see). */
+#define SL_DELTA_ALPHA 1e-3f
+
 typedef struct {
   sl_float4 base_color;     /* rgba factor (linear) */
   sl_float4 emission;       /* rgb = emissiveFactor * emissiveStrength, w unused */

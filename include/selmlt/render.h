@@ -14,7 +14,7 @@
 namespace selmlt {
 
 struct RenderSettings {
-  std::string method = "pt";  // pt (others land with their issues)
+  std::string method = "pt";  // one of MethodNames(): pt, lt, ibpt
   long spp = 0;               // samples per pixel; 0 with time = 0 means 16
   double time_seconds = 0;    // wall-clock budget for the sampling passes; 0 = none
   int max_depth = 64;         // pbrt-v4 maxdepth: scattering events (1 = direct light only)
@@ -40,6 +40,9 @@ struct RenderStats {
   std::string device;          // device description
   size_t device_bytes = 0;     // device memory the render allocated
   int bvh_nodes = 0, bvh_depth = 0;
+  // Light tracing only: pixels whose first hit is a delta surface (mirror, smooth glass),
+  // which no light path can reach; they stay black (G-buffer flag SL_GB_DELTA_CAMERA_VERTEX).
+  long unreachable_pixels = 0;
 };
 
 struct RenderResult {
@@ -49,6 +52,9 @@ struct RenderResult {
   RenderStats stats;
   Image Combined() const;  // direct + indirect
 };
+
+// The methods Render() accepts.
+std::vector<std::string> MethodNames();
 
 // Renders `scene` (which it may reorder into BVH order). Throws DeviceError on device
 // failures and std::invalid_argument on bad settings.

@@ -3,8 +3,7 @@
 #ifndef SL_MICROFACET_H
 #define SL_MICROFACET_H
 
-/* Below this alpha a lobe is treated as perfectly smooth: a delta lobe. */
-#define SL_DELTA_ALPHA 1e-3f
+/* SL_DELTA_ALPHA (selmlt/device_types.h): below it a lobe is a delta lobe. */
 
 inline float ggx_d(float3 h, float alpha) {
   float a2 = alpha * alpha;

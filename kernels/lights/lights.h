@@ -10,6 +10,9 @@ typedef struct {
   float pdf;      /* solid-angle pdf including the selection probability; for delta
                      lights the selection probability alone */
   int delta;      /* point, spot, directional: cannot be hit by a BSDF sample */
+  float3 p;       /* the point on the light (triangle, point, spot) */
+  float3 n;       /* triangle lights: the geometric normal at p */
+  float2 b;       /* triangle lights: barycentrics of p */
 } LightSample;
 
 /* Picks a light by the cdf of their powers (binary search). */
@@ -62,6 +65,9 @@ inline bool light_sample_li(const SceneData* s, int index, float3 p, float2 u, L
     float d = sqrt(d2);
     ls->wi = v / d;
     ls->dist = d;
+    ls->p = q;
+    ls->n = ng;
+    ls->b = b;
     float cos_l = fabs(dot(ng, ls->wi));
     if (!(cos_l > 1e-7f) || !(l->area > 0.0f)) return false;
     ls->li = triangle_light_radiance(s, l, b.x, b.y, ng, -ls->wi);
@@ -86,7 +92,8 @@ inline bool light_sample_li(const SceneData* s, int index, float3 p, float2 u, L
     ls->li = f4to3(l->radiance);
     return true;
   }
-  float3 v = f4to3(l->position) - p;
+  ls->p = f4to3(l->position);
+  float3 v = ls->p - p;
   float d2 = dot(v, v);
   if (!(d2 > 0.0f)) return false;
   float d = sqrt(d2);
@@ -113,6 +120,16 @@ inline float light_pdf_triangle(const SceneData* s, int index, float3 p, float3 
 
 inline float light_pdf_environment(const SceneData* s) {
   return s->g->env_light >= 0 ? s->lights[s->g->env_light].pdf_select * SL_INV_4PI : 0.0f;
+}
+
+/* The density with which light selection picks the light vertex itself: per unit area on
+ * a triangle, per unit solid angle for the environment, the bare selection probability
+ * for lights that are a delta in position or direction (it cancels between the two
+ * strategies that can sample them). Bidirectional MIS uses it as the light vertex's pdf. */
+inline float light_pdf_vertex(const __global Light* l) {
+  if (l->type == SL_LIGHT_TRIANGLE) return l->area > 0.0f ? l->pdf_select / l->area : 0.0f;
+  if (l->type == SL_LIGHT_ENVIRONMENT) return l->pdf_select * SL_INV_4PI;
+  return l->pdf_select;
 }
 
 #endif

@@ -115,6 +115,13 @@ int CmdRender(const std::string& scene_path, const std::string& out, const std::
                r.stats.device.c_str(), r.stats.program_from_cache ? "from cache" : "compiled", r.stats.program_seconds,
                r.stats.setup_seconds, r.stats.render_seconds, r.stats.spp, r.stats.paths_per_second / 1e6,
                r.stats.interrupted ? " (interrupted)" : "");
+  if (r.stats.unreachable_pixels > 0) {
+    long total = long(scene.camera.width) * scene.camera.height;
+    std::fprintf(stderr,
+                 "note: %ld of %ld pixels (%.1f%%) see a delta surface (mirror or smooth glass) first; light tracing "
+                 "cannot reach them and leaves them black (flagged in the gbuffer layer; --method ibpt renders them)\n",
+                 r.stats.unreachable_pixels, total, 100.0 * double(r.stats.unreachable_pixels) / double(total));
+  }
   WriteOutputs(r, scene, st, out, png, exposure);
   std::fprintf(stderr, "wrote %s%s%s\n", out.c_str(), png.empty() ? "" : " and ", png.c_str());
   return r.stats.interrupted ? 130 : 0;
@@ -163,6 +170,18 @@ int CmdInfo(const std::string& path, bool env_white) {
                 (m.emission.x + m.emission.y + m.emission.z) > 0 ? " emissive" : "",
                 (m.flags & SL_MAT_DOUBLE_SIDED) ? " double-sided" : "");
   }
+  // Light tracing cannot connect a purely specular surface to the camera (mirror or smooth
+  // glass: every lobe a delta, as kernels/scene/surface.h's bsdf_all_delta decides).
+  int specular_only = 0;
+  for (const Material& m : s.materials) {
+    bool smooth = m.roughness * m.roughness < SL_DELTA_ALPHA;
+    bool diffuse = (1 - m.metallic) * (1 - m.transmission) > 0;
+    bool rough_coat = m.clearcoat > 0 && m.clearcoat_roughness * m.clearcoat_roughness >= SL_DELTA_ALPHA;
+    if (smooth && !diffuse && !rough_coat) ++specular_only;
+  }
+  if (specular_only)
+    std::printf("light tracing: %d purely specular material(s) (mirror or smooth glass); with --method lt, pixels "
+                "that see them first stay black\n", specular_only);
   std::printf("features:   %s\n", FeatureNames(s.features).c_str());
   std::printf("kernel variant: %s\n", FeatureDefines(s.features).empty() ? "(base)" : FeatureDefines(s.features).c_str());
   if (!s.unsupported_extensions.empty()) {
@@ -187,8 +206,8 @@ int CmdCompare(const std::string& a, const std::string& b, int block) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"selmlt: an OpenCL renderer for hard light (path tracing now; light tracing, IBPT, MMLT and the "
-               "selective method as they land)"};
+  CLI::App app{"selmlt: an OpenCL renderer for hard light (path tracing, light tracing and IBPT now; MMLT and "
+               "the selective method as they land)"};
   app.require_subcommand(1);
 
   // render
@@ -202,7 +221,11 @@ int main(int argc, char** argv) {
   render->add_option("scene", scene_path, "Scene file (.gltf or .glb)")->required();
   render->add_option("-o,--output", out, "Output EXR (layers: RGB image, direct, indirect, gbuffer)")->required();
   render->add_option("--png", png, "Also write a tone-mapped sRGB PNG");
-  render->add_option("--method", st.method, "Rendering method")->check(CLI::IsMember({"pt"}))->capture_default_str();
+  render->add_option("--method", st.method,
+                     "Rendering method: pt (path tracing), lt (light tracing; pixels that see a mirror or smooth glass "
+                     "first stay black), ibpt (instant bidirectional path tracing)")
+      ->check(CLI::IsMember(MethodNames()))
+      ->capture_default_str();
   auto* spp_opt = render->add_option("--spp", st.spp, "Samples per pixel (default 16 unless --time is given)")
                       ->check(CLI::PositiveNumber);
   render->add_option("--time", st.time_seconds, "Time budget in seconds for sampling")

@@ -1,5 +1,10 @@
-// The film on the device: direct and indirect radiance sums (float4, w = sample count in
-// `direct`) and the first-hit G-buffer. Read back at checkpoints only.
+// The film on the device, holding only what the method writes:
+//  - camera sums (float4; direct.w = sample count of the pixel), written by the work item
+//    that owns the pixel (path tracing, IBPT's camera strategies);
+//  - splat sums (float4), added atomically from anywhere (light tracing, IBPT's light
+//    strategy), one light path per pixel sample, so divided by the samples per pixel;
+//  - the first-hit G-buffer.
+// Read back at checkpoints only.
 #pragma once
 
 #include "cl/device.h"
@@ -9,16 +14,25 @@
 
 namespace selmlt {
 
+struct FilmLayers {
+  bool camera = true;
+  bool splat = false;
+};
+
 class DeviceFilm {
  public:
-  DeviceFilm(DeviceContext& dc, int width, int height);
+  DeviceFilm(DeviceContext& dc, int width, int height, FilmLayers layers);
   void Clear();
-  // Reads the sums back and divides by the per-pixel sample count.
-  void ReadRadiance(Image* direct, Image* indirect) const;
+  // Reads the sums back and normalises them: camera sums by their per-pixel count,
+  // splat sums by `spp` (the light paths per pixel).
+  void ReadRadiance(Image* direct, Image* indirect, long spp) const;
   std::vector<GBufferTexel> ReadGBuffer() const;
 
-  cl::Buffer direct, indirect, gbuffer;
+  cl::Buffer direct, indirect;              // camera sums (if layers.camera)
+  cl::Buffer splat_direct, splat_indirect;  // splat sums (if layers.splat)
+  cl::Buffer gbuffer;
   int width, height;
+  FilmLayers layers;
   size_t bytes = 0;
 
  private:

@@ -6,6 +6,28 @@
 
 namespace selmlt {
 
+namespace {
+
+struct Method {
+  const char* name;
+  FilmLayers layers;  // only what the method writes is allocated
+  void (*render)(RenderSession&);
+};
+
+const Method kMethods[] = {
+    {"pt", {true, false}, RenderPathTracing},
+    {"lt", {false, true}, RenderLightTracing},
+    {"ibpt", {true, true}, RenderIbpt},
+};
+
+}  // namespace
+
+std::vector<std::string> MethodNames() {
+  std::vector<std::string> names;
+  for (const Method& m : kMethods) names.push_back(m.name);
+  return names;
+}
+
 Image RenderResult::Combined() const {
   Image c = direct;
   for (size_t i = 0; i < c.data.size(); ++i) c.data[i] += indirect.data[i];
@@ -13,12 +35,24 @@ Image RenderResult::Combined() const {
 }
 
 RenderResult Render(Scene& scene, const RenderSettings& settings) {
-  if (settings.method != "pt") throw std::invalid_argument("unknown method '" + settings.method + "' (available: pt)");
+  const Method* method = nullptr;
+  for (const Method& m : kMethods)
+    if (settings.method == m.name) method = &m;
+  if (!method) {
+    std::string list;
+    for (const std::string& n : MethodNames()) list += (list.empty() ? "" : ", ") + n;
+    throw std::invalid_argument("unknown method '" + settings.method + "' (available: " + list + ")");
+  }
   if (settings.max_depth < 1) throw std::invalid_argument("--max-depth must be at least 1");
   if (settings.spp < 0 || settings.time_seconds < 0) throw std::invalid_argument("--spp and --time must be positive");
-  RenderSession session(scene, settings);
+  RenderSession session(scene, settings, method->layers);
   session.RenderGBuffer();
-  RenderPathTracing(session);
+  if (!method->layers.camera) {
+    // Light paths cannot end on the camera through a delta surface: count those pixels.
+    for (const GBufferTexel& g : session.film->ReadGBuffer())
+      if (g.flags & SL_GB_DELTA_CAMERA_VERTEX) ++session.stats.unreachable_pixels;
+  }
+  method->render(session);
   return session.Result();
 }
 

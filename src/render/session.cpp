@@ -11,7 +11,7 @@ double Seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
 }
 
-RenderSession::RenderSession(Scene& sc, const RenderSettings& st)
+RenderSession::RenderSession(Scene& sc, const RenderSettings& st, FilmLayers layers)
     : scene(sc), settings(st), dc(ChooseDevice(st.device)) {
   auto t0 = std::chrono::steady_clock::now();
   scene.globals.max_depth = settings.max_depth;
@@ -19,7 +19,7 @@ RenderSession::RenderSession(Scene& sc, const RenderSettings& st)
   bvh = BuildBvh(scene.triangles);
   ApplyBvhOrder(scene, bvh);
   dscene = UploadScene(dc, scene, bvh);
-  film = std::make_unique<DeviceFilm>(dc, scene.camera.width, scene.camera.height);
+  film = std::make_unique<DeviceFilm>(dc, scene.camera.width, scene.camera.height, layers);
   // Unsafe math (reassociation, reciprocals, approximate functions) ran the Cornell box
   // about 1.25x faster on PoCL. Not -cl-fast-relaxed-math: it assumes finite math and
   // would fold away the isfinite() checks that keep NaN and Inf out of the film.
@@ -52,13 +52,39 @@ void RenderSession::RenderGBuffer() {
 
 RenderResult RenderSession::Result() {
   RenderResult r;
-  film->ReadRadiance(&r.direct, &r.indirect);
+  film->ReadRadiance(&r.direct, &r.indirect, spp_done);
   r.gbuffer = film->ReadGBuffer();
   r.stats = stats;
   r.stats.spp = spp_done;
   double pixels = double(film->width) * film->height;
   r.stats.paths_per_second = stats.render_seconds > 0 ? pixels * double(spp_done) / stats.render_seconds : 0;
   return r;
+}
+
+void RunSamplePasses(RenderSession& s, const std::string& file, const char* name,
+                     std::initializer_list<const cl::Buffer*> film, const char* label) {
+  cl::Program program = s.Program(file, "-DSL_SOURCE_HASH");
+  cl::Kernel kernel(program, name);
+  int a = s.dscene.SetArgs(kernel);
+  for (const cl::Buffer* b : film) kernel.setArg(a++, *b);
+  kernel.setArg(a++, cl_uint(s.settings.seed));
+  const int first_arg = a;
+  size_t pixels = size_t(s.film->width) * s.film->height;
+  // Work-groups of 64: measured on PoCL (2 cores, Cornell box 256x256), letting the
+  // runtime choose ran 0.41 M paths/s on one core; 64 ran 1.05 M paths/s on both.
+  const size_t local = s.work_group_size;
+  const size_t global = (pixels + local - 1) / local * local;
+  PassLoop loop(s, label);
+  loop.Run([&](long first, long count) {
+    kernel.setArg(first_arg, cl_uint(first));
+    kernel.setArg(first_arg + 1, cl_uint(count));
+    try {
+      s.dc.queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(global), cl::NDRange(local));
+      s.dc.queue.finish();
+    } catch (const cl::Error& e) {
+      throw ClFailure(std::string("running ") + name, e);
+    }
+  });
 }
 
 PassLoop::PassLoop(RenderSession& s, const char* label) : s_(s), label_(label) {

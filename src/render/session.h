@@ -16,7 +16,7 @@
 namespace selmlt {
 
 struct RenderSession {
-  RenderSession(Scene& scene, const RenderSettings& settings);
+  RenderSession(Scene& scene, const RenderSettings& settings, FilmLayers layers);
 
   // The program of a kernel file, built for this scene's features (cached).
   cl::Program Program(const std::string& file, const std::string& extra_options = "");
@@ -93,7 +93,14 @@ void PassLoop::Run(F&& pass) {
   if (s_.settings.progress) Progress(true);
 }
 
+// Runs `kernel` of program `file` in passes against the budget: one work item per pixel,
+// with the scene, then `film` buffers, then (seed, first sample, samples) as arguments.
+void RunSamplePasses(RenderSession& session, const std::string& file, const char* kernel,
+                     std::initializer_list<const cl::Buffer*> film, const char* label);
+
 // Method drivers (one file each in src/render/).
 void RenderPathTracing(RenderSession& session);
+void RenderLightTracing(RenderSession& session);
+void RenderIbpt(RenderSession& session);
 
 }  // namespace selmlt

@@ -38,7 +38,8 @@ TEST_P(KernelBuild, CompilesWithNoFeaturesAndAllFeatures) {
   unsetenv("SELMLT_CACHE_DIR");
 }
 
-INSTANTIATE_TEST_SUITE_P(Programs, KernelBuild, ::testing::Values("pt.cl", "film/gbuffer.cl"));
+INSTANTIATE_TEST_SUITE_P(Programs, KernelBuild, ::testing::Values("pt.cl", "lt.cl", "ibpt.cl", "film/gbuffer.cl",
+                                                             "tests/compile_all.cl"));
 
 TEST(KernelBuildCache, SecondBuildComesFromTheCache) {
   std::string dir = test::TempDir();

@@ -1,0 +1,188 @@
+/* Camera sub-paths: the path tracer (next-event estimation combined with BSDF sampling by
+ * the power heuristic, unbiased Russian roulette) and, with `light_strategy`, IBPT's two
+ * camera strategies, whose MIS weights then also count the light strategy (mis.h).
+ * Every contribution is tagged when it is made: direct (an emitter seen directly, or
+ * camera -> surface -> light) or indirect.
+ *
+ * Depth follows pbrt-v4's maxdepth: the emitter at loop index k (vertex x(k+1)) was
+ * reached after k scattering events; a vertex scatters only while k < max_depth. */
+#ifndef SL_CAMERA_PATH_H
+#define SL_CAMERA_PATH_H
+
+#include "integrators/mis.h"
+#include "lights/emission.h"
+
+typedef struct {
+  float3 direct;
+  float3 indirect;
+} SplitRadiance;
+
+inline void add_split(SplitRadiance* r, float3 c, bool direct) {
+  if (!is_valid_radiance(c)) return; /* dropped whole: never a NaN or Inf in the film */
+  if (direct) r->direct += c;
+  else r->indirect += c;
+}
+
+/* Traces one camera path through pixel (px, py). When `record` is not 0 the path's
+ * vertices (xyz, w = triangle index) are written there, up to max_record of them, and
+ * record[max_record] receives the vertex count: tests compare paths built from
+ * different sample sources. `light_strategy` is a compile-time constant at every call. */
+inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int px, int py, __global float4* record,
+                                       int max_record, const int light_strategy SL_PROBE_ARG) {
+  SplitRadiance r;
+  r.direct = r.indirect = (float3)(0.0f);
+  float2 up = sample_2d(ss, SL_STREAM_CAMERA, SL_DIM_PIXEL);
+  float3 o = f4to3(s->cam->position);
+  float3 d = camera_direction(s->cam, (float)px + up.x, (float)py + up.y);
+  float3 beta = (float3)(1.0f);
+  float3 sigma = (float3)(0.0f);
+  float eta_scale = 1.0f;
+  bool prev_delta = true; /* x(j-1) is the camera or scattered by a delta lobe: no explicit strategy */
+  float3 prev_p = o;
+  const float eps = s->g->ray_epsilon;
+  const int max_depth = s->g->max_depth;
+  int nrec = 0;
+  /* MIS state (mis.h): the pdf of the direction sampled at x(j-1) (pseudo 1 when delta),
+   * the running ratio a, the light side's density of x(j-2) (finished at x(j-1)), and
+   * |cos| at x(j-1) of the segment to x(j). */
+  float fwd_w = camera_pdf_dir(s->cam, dot(d, f4to3(s->cam->forward)));
+  float mis_a = 1.0f, rev_pending = 1.0f, cos_prev = 1.0f;
+#ifdef SL_MIS_PROBE
+  float4 pv[SL_PROBE_VERTS + 2];
+#define SL_PV_SET(i, v) if ((i) < SL_PROBE_VERTS) pv[i] = (v)
+#endif
+
+  for (int k = 0;; ++k) {
+    Hit h;
+    if (!intersect_closest(s, o, d, SL_INF, &h)) {
+#ifdef SL_FEATURE_ENVIRONMENT
+      if (s->g->env_light >= 0) {
+        const __global Light* el = &s->lights[s->g->env_light];
+        float pl = light_pdf_vertex(el);
+        float rE = prev_delta ? 0.0f : pl / fwd_w;
+        float rL = 0.0f;
+        if (light_strategy && k > 0)
+          rL = pl * light_emit_density(s, el, (float3)(0.0f), -d, 1.0f, cos_prev) * mis_a * rev_pending / fwd_w;
+        add_split(&r, beta * f4to3(s->g->env_radiance) * mis_weight(rE, rL), k <= 1);
+      }
+#endif
+      break;
+    }
+    beta *= medium_transmittance(sigma, h.t);
+    SurfaceHit sh;
+    surface_from_hit(s, &h, d, &sh);
+    if (record && nrec < max_record) record[nrec++] = (float4)(sh.p, (float)h.tri);
+    float3 seg = sh.p - prev_p;
+    float dist2 = dot(seg, seg);
+    float fwd_area = pdf_area(fwd_w, fabs(dot(sh.ng, d)), dist2); /* c_j */
+    if (light_strategy) mis_a *= rev_pending / fwd_area;
+
+    if (!is_black(sh.emission)) {
+      int li = s->tri_info[h.tri].light;
+      const __global Light* l = &s->lights[li];
+      float pl = light_pdf_vertex(l);
+      float rE = prev_delta ? 0.0f : pl / fwd_area;
+      float rL = 0.0f;
+      if (light_strategy) {
+        float3 n_out = dot(sh.ng, d) < 0.0f ? sh.ng : -sh.ng; /* the face that emits towards x(j-1) */
+        float e = k == 0 ? 1.0f : light_emit_density(s, l, n_out, -d, dist2, cos_prev);
+        rL = pl * e * mis_a;
+      }
+      float w = mis_weight(rE, rL);
+      add_split(&r, beta * sh.emission * w, k <= 1);
+#ifdef SL_MIS_PROBE
+      SL_PV_SET(k, mis_probe_vertex(h.tri, h.b1, h.b2, false));
+      mis_probe_event(probe, SL_STRATEGY_IMPLICIT, k + 1, w, li, pv, false);
+#endif
+    }
+    if (k >= max_depth) break;
+
+    float3 wo = -d;
+    float3 wo_l = to_local(&sh.frame, wo);
+    /* The light side makes the same check where it leaves a vertex towards the camera. */
+    if (!sides_consistent(&sh, wo, wo_l.z)) break;
+
+    /* Next-event estimation: the explicit strategy. */
+    if (s->g->num_lights > 0) {
+      int li = light_select(s, sample_1d(ss, SL_STREAM_CONNECT, connect_dim(k, SL_DIM_NEE_SELECT)));
+      LightSample ls;
+      if (light_sample_li(s, li, sh.p, sample_2d(ss, SL_STREAM_CONNECT, connect_dim(k, SL_DIM_NEE_POS)), &ls)) {
+        float3 wi_l = to_local(&sh.frame, ls.wi);
+        if (sides_consistent(&sh, ls.wi, wi_l.z)) {
+          float pdf_b;
+          float3 f = bsdf_eval(&sh.bsdf, wo_l, wi_l, 1, &pdf_b);
+          if (!is_black(f)) {
+            float3 po = offset_ray_origin(sh.p, sh.ng, ls.wi, eps);
+            float tmax = ls.dist < SL_INF ? ls.dist * (1.0f - 1e-4f) - eps : SL_INF;
+            if (!occluded(s, po, ls.wi, tmax)) {
+              /* Ratios in solid angle at x(j): the cosine at the light cancels. */
+              float rI = ls.delta ? 0.0f : pdf_b / ls.pdf;
+              float rL = 0.0f;
+              if (light_strategy) {
+                const __global Light* l = &s->lights[li];
+                float d2 = ls.dist < SL_INF ? sqr(ls.dist) : 1.0f;
+                float e = light_emit_density(s, l, ls.n, -ls.wi, d2, fabs(dot(sh.ng, ls.wi)));
+                /* r_(j-1): the light side samples x(j-1) from x(j), coming from the light. */
+                float rev = k == 0 ? 1.0f : pdf_area(bsdf_pdf(&sh.bsdf, wi_l, wo_l), cos_prev, dist2);
+                rL = e * rev * mis_a;
+              }
+              float w = mis_weight(rI, rL);
+              float3 tr = ls.dist < SL_INF ? medium_transmittance(medium_after(s, &sh, wo, ls.wi, sigma), ls.dist)
+                                           : (float3)(1.0f);
+              add_split(&r, beta * f * (fabs(wi_l.z) * w / ls.pdf) * ls.li * tr, k == 0);
+#ifdef SL_MIS_PROBE
+              if (s->lights[li].type == SL_LIGHT_TRIANGLE) {
+                SL_PV_SET(k, mis_probe_vertex(h.tri, h.b1, h.b2, false));
+                SL_PV_SET(k + 1, mis_probe_vertex(s->lights[li].triangle, ls.b.x, ls.b.y, false));
+                mis_probe_event(probe, SL_STRATEGY_EXPLICIT, k + 2, w, li, pv, false);
+              }
+#endif
+            }
+          }
+        }
+      }
+    }
+
+    /* Continue the path by sampling the BSDF. */
+    BsdfSample bs;
+    float u_lobe = sample_1d(ss, SL_STREAM_CAMERA, camera_dim(k, SL_DIM_LOBE));
+    float2 u_dir = sample_2d(ss, SL_STREAM_CAMERA, camera_dim(k, SL_DIM_DIRECTION));
+    if (!bsdf_sample(&sh.bsdf, wo_l, u_lobe, u_dir, 1, &bs)) break;
+    float3 wi = to_world(&sh.frame, bs.wi);
+    if (!sides_consistent(&sh, wi, bs.wi.z)) break;
+    beta *= bs.weight;
+    if (bs.wi.z * wo_l.z < 0.0f && !sh.bsdf.thin && bs.lobe == SL_LOBE_GLASS) {
+      /* Refraction scaled beta by 1/eta^2; roulette looks at beta without it. */
+      float etap = wo_l.z > 0.0f ? sh.bsdf.ior : 1.0f / sh.bsdf.ior;
+      eta_scale *= sqr(etap);
+    }
+    if (light_strategy) {
+      rev_pending = k == 0 ? 1.0f : pdf_area(bs.delta ? 1.0f : bsdf_pdf(&sh.bsdf, bs.wi, wo_l), cos_prev, dist2);
+      if (k == 0 && bs.delta) mis_a = 0.0f; /* the light strategy cannot connect at x1 */
+    }
+#ifdef SL_MIS_PROBE
+    SL_PV_SET(k, mis_probe_vertex(h.tri, h.b1, h.b2, bs.delta));
+#endif
+    sigma = medium_after(s, &sh, wo, wi, sigma);
+    prev_delta = bs.delta;
+    fwd_w = bs.delta ? 1.0f : bs.pdf;
+    cos_prev = fabs(dot(sh.ng, wi));
+    prev_p = sh.p;
+    o = offset_ray_origin(sh.p, sh.ng, wi, eps);
+    d = wi;
+
+    if (k + 1 >= s->g->rr_depth) {
+      float q = fmax(0.0f, 1.0f - max3(beta) * eta_scale);
+      if (sample_1d(ss, SL_STREAM_CAMERA, camera_dim(k, SL_DIM_RR)) < q) break;
+      beta /= 1.0f - q;
+    }
+    if (!is_valid_radiance(beta) || is_black(beta)) break;
+  }
+  if (record) record[max_record] = (float4)((float)nrec, 0.0f, 0.0f, 0.0f);
+  return r;
+#ifdef SL_MIS_PROBE
+#undef SL_PV_SET
+#endif
+}
+
+#endif

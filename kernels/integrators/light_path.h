@@ -1,0 +1,198 @@
+/* Light sub-paths: light tracing and IBPT's light strategy. A path starts on an emitter
+ * (lights/emission.h), and every vertex that is not purely specular is connected to the
+ * camera and splatted to the pixel it projects to. With `camera_strategies` the splat is
+ * weighted by MIS against the two camera strategies (mis.h); without, every connection
+ * counts in full (pure light tracing).
+ *
+ * Light carries importance-adjoint quantities: the BSDF is evaluated with radiance = 0,
+ * and shading normals get Veach's correction |wo.ns| |wi.ng| / (|wo.ng| |wi.ns|), so that
+ * light tracing and path tracing agree pixel by pixel in expectation. The camera connection
+ * adds We * cos_camera / d^2 = camera_pdf_dir / d^2 (camera.h). Splats are per light path;
+ * with one light path per pixel sample, the film divides by the samples per pixel.
+ *
+ * A connection made at y_m (m scattering events) is a path of m + 1 segments: direct
+ * when m <= 1, as the camera side counts it. */
+#ifndef SL_LIGHT_PATH_H
+#define SL_LIGHT_PATH_H
+
+#include "film/splat.h"
+#include "integrators/mis.h"
+#include "lights/emission.h"
+
+/* Shading-normal correction of the adjoint BSDF for a light path arriving from wo and
+ * leaving along wi (both world space, pointing away from the surface), with the cosine
+ * |wi.ns| of the estimator already applied: the factor that turns it into |wi.ng| |wo.ns| / |wo.ng|. */
+inline float adjoint_shading_factor(const SurfaceHit* sh, float3 wo, float3 wi) {
+  float on = fabs(dot(wo, sh->ns)), og = fabs(dot(wo, sh->ng));
+  float in = fabs(dot(wi, sh->ns)), ig = fabs(dot(wi, sh->ng));
+  if (!(og > 0.0f) || !(in > 0.0f)) return 0.0f;
+  return on * ig / (og * in);
+}
+
+/* Splats one contribution of the light sub-path to `pixel`, split by path length. */
+inline void splat_split(__global float4* splat_direct, __global float4* splat_indirect, int pixel, float3 c,
+                        bool direct) {
+  if (!is_valid_radiance(c) || is_black(c)) return;
+  splat_add(direct ? splat_direct : splat_indirect, pixel, c);
+}
+
+inline void light_path_trace(const SceneData* s, SampleSource* ss, __global float4* splat_direct,
+                             __global float4* splat_indirect, const int camera_strategies SL_PROBE_ARG) {
+  LightEmission e;
+  if (!light_sample_emission(s, ss, &e)) return;
+  const __global Light* light = &s->lights[e.index];
+  const float eps = s->g->ray_epsilon;
+  const int max_depth = s->g->max_depth;
+  const float3 cam_p = f4to3(s->cam->position);
+#ifdef SL_MIS_PROBE
+  float4 pv[SL_PROBE_VERTS + 2];
+#define SL_PV_SET(i, v) if ((i) < SL_PROBE_VERTS) pv[i] = (v)
+  SL_PV_SET(0, mis_probe_vertex(light->triangle, e.b.x, e.b.y, false));
+#endif
+
+  /* The emitter seen by the camera (one segment): area lights only; a point light's
+   * image is a delta no camera path can render, and distant lights' light vertex is at
+   * infinity. */
+  if (e.type == SL_LIGHT_TRIANGLE) {
+    int pixel;
+    float cos_cam, d2;
+    if (camera_project(s->cam, e.p, &pixel, &cos_cam, &d2)) {
+      float d = sqrt(d2);
+      float3 wc = (cam_p - e.p) / d;
+      float cos_l = dot(e.n, wc);
+      if (cos_l > 0.0f || light->two_sided) {
+        cos_l = fabs(cos_l);
+        float3 po = offset_ray_origin(e.p, e.n, wc, eps);
+        if (!occluded(s, po, wc, d * (1.0f - 1e-4f) - eps)) {
+          float3 le = triangle_light_radiance(s, light, e.b.x, e.b.y, dot(e.n, wc) > 0.0f ? e.n : -e.n, wc);
+          float pdf_cam = camera_pdf_dir(s->cam, cos_cam);
+          float w = 1.0f;
+          if (camera_strategies) w = mis_weight(pdf_area(pdf_cam, cos_l, d2) / e.pdf_vertex, 0.0f);
+          splat_split(splat_direct, splat_indirect, pixel, le * (cos_l * pdf_cam / (d2 * e.pdf_vertex) * w), true);
+#ifdef SL_MIS_PROBE
+          mis_probe_event(probe, SL_STRATEGY_LIGHT, 1, w, e.index, pv, true);
+#endif
+        }
+      }
+    }
+  }
+
+  float3 o = e.type == SL_LIGHT_TRIANGLE ? offset_ray_origin(e.p, e.n, e.w, eps) : e.p;
+  float3 d = e.w;
+  float3 beta = e.beta;
+  float3 throughput = (float3)(1.0f); /* beta / e.beta: what Russian roulette looks at */
+  float3 sigma = (float3)(0.0f);
+  float3 prev_p = e.p;
+  /* MIS state (mis.h): pdf of the direction sampled at y(m-1) (pseudo 1 when delta),
+   * the running ratio b, r'_(m-2) finished at y(m-1), r'_0 / f_0 once y2 is known, and
+   * whether y1 scattered through a delta lobe (then the explicit strategy cannot make the
+   * path). cos_prev is |cos| at y(m-1) of the segment to y(m); at the light it is the
+   * cosine the camera side's c_k uses. */
+  float fwd_w = e.pdf_dir;
+  float mis_b = 1.0f, rev_pending = 1.0f, r0_over_f0 = 0.0f;
+  bool y1_delta = false;
+  float cos_prev = e.type == SL_LIGHT_TRIANGLE ? fabs(dot(e.n, e.w)) : 1.0f;
+
+  for (int m = 1; m <= max_depth; ++m) {
+    Hit h;
+    if (!intersect_closest(s, o, d, SL_INF, &h)) break;
+    beta *= medium_transmittance(sigma, h.t);
+    SurfaceHit sh;
+    surface_from_hit(s, &h, d, &sh);
+    float3 seg = sh.p - prev_p;
+    float dist2 = dot(seg, seg);
+    float cos_in = fabs(dot(sh.ng, d));
+    /* f_m: emission density for m = 1 (distant lights: per unit disk area), BSDF after. */
+    float fwd_area = m == 1 && light_is_distant(e.type) ? e.pdf_dir * cos_in : pdf_area(fwd_w, cos_in, dist2);
+    if (camera_strategies) mis_b *= rev_pending / fwd_area;
+    float3 wo = -d;
+    float3 wo_l = to_local(&sh.frame, wo);
+    bool delta_surface = bsdf_all_delta(&sh.bsdf);
+
+    /* Connect y_m to the camera: the light strategy, a path of m + 1 segments. */
+    int pixel;
+    float cos_cam, d2c;
+    if (!delta_surface && camera_project(s->cam, sh.p, &pixel, &cos_cam, &d2c)) {
+      float dc = sqrt(d2c);
+      float3 wc = (cam_p - sh.p) / dc;
+      float3 wc_l = to_local(&sh.frame, wc);
+      if (sides_consistent(&sh, wc, wc_l.z) && sides_consistent(&sh, wo, wo_l.z)) {
+        float pdf_unused;
+        float3 f = bsdf_eval(&sh.bsdf, wo_l, wc_l, 0, &pdf_unused);
+        if (!is_black(f)) {
+          float3 po = offset_ray_origin(sh.p, sh.ng, wc, eps);
+          if (!occluded(s, po, wc, dc * (1.0f - 1e-4f) - eps)) {
+            float pdf_cam = camera_pdf_dir(s->cam, cos_cam);
+            float w = 1.0f;
+            if (camera_strategies) {
+              float r_m = pdf_area(pdf_cam, fabs(dot(sh.ng, wc)), d2c);
+              /* r'_(m-1): the camera side samples y(m-1) from y_m, coming from the camera. */
+              float pdf_rev = bsdf_pdf(&sh.bsdf, wc_l, wo_l);
+              float rE, rI;
+              if (m == 1) {
+                rE = mis_b * r_m;
+                rI = rE * pdf_rev * light_vertex_receiver_factor(e.type, cos_prev, dist2) / e.pdf_vertex;
+              } else {
+                rE = mis_b * r_m * pdf_area(pdf_rev, cos_prev, dist2);
+                rI = rE * r0_over_f0;
+                if (y1_delta) rE = 0.0f;
+              }
+              w = mis_weight(rE, rI);
+            }
+            float3 tr = medium_transmittance(medium_after(s, &sh, wo, wc, sigma), dc);
+            float3 c = beta * f * (adjoint_shading_factor(&sh, wo, wc) * fabs(wc_l.z) * pdf_cam / d2c * w) * tr;
+            splat_split(splat_direct, splat_indirect, pixel, c, m <= 1);
+#ifdef SL_MIS_PROBE
+            SL_PV_SET(m, mis_probe_vertex(h.tri, h.b1, h.b2, false));
+            mis_probe_event(probe, SL_STRATEGY_LIGHT, m + 1, w, e.index, pv, true);
+#endif
+          }
+        }
+      }
+    }
+    if (m >= max_depth) break;
+
+    /* Continue by sampling the adjoint BSDF. */
+    BsdfSample bs;
+    float u_lobe = sample_1d(ss, SL_STREAM_LIGHT, light_dim(m - 1, SL_DIM_LOBE));
+    float2 u_dir = sample_2d(ss, SL_STREAM_LIGHT, light_dim(m - 1, SL_DIM_DIRECTION));
+    if (!bsdf_sample(&sh.bsdf, wo_l, u_lobe, u_dir, 0, &bs)) break;
+    float3 wi = to_world(&sh.frame, bs.wi);
+    if (!sides_consistent(&sh, wi, bs.wi.z) || !sides_consistent(&sh, wo, wo_l.z)) break;
+    float corr = adjoint_shading_factor(&sh, wo, wi);
+    beta *= bs.weight * corr;
+    throughput *= bs.weight * corr;
+    if (camera_strategies) {
+      float pdf_rev = bs.delta ? 1.0f : bsdf_pdf(&sh.bsdf, bs.wi, wo_l);
+      if (m == 1) {
+        r0_over_f0 = pdf_rev * light_vertex_receiver_factor(e.type, cos_prev, dist2) / e.pdf_vertex;
+        rev_pending = 1.0f;
+        y1_delta = bs.delta;
+      } else {
+        rev_pending = pdf_area(pdf_rev, cos_prev, dist2);
+      }
+    }
+#ifdef SL_MIS_PROBE
+    SL_PV_SET(m, mis_probe_vertex(h.tri, h.b1, h.b2, bs.delta));
+#endif
+    sigma = medium_after(s, &sh, wo, wi, sigma);
+    fwd_w = bs.delta ? 1.0f : bs.pdf;
+    cos_prev = fabs(dot(sh.ng, wi));
+    prev_p = sh.p;
+    o = offset_ray_origin(sh.p, sh.ng, wi, eps);
+    d = wi;
+
+    if (m >= s->g->rr_depth) {
+      float q = fmax(0.0f, 1.0f - max3(throughput));
+      if (sample_1d(ss, SL_STREAM_LIGHT, light_dim(m - 1, SL_DIM_RR)) < q) break;
+      beta /= 1.0f - q;
+      throughput /= 1.0f - q;
+    }
+    if (!is_valid_radiance(beta) || is_black(beta)) break;
+  }
+#ifdef SL_MIS_PROBE
+#undef SL_PV_SET
+#endif
+}
+
+#endif

@@ -1,0 +1,12 @@
+// Light tracing: one light path per pixel sample, splatted (kernels/lt.cl). Pixels whose
+// camera vertex is a delta surface cannot be reached; the G-buffer marks them and the
+// render stats count them.
+#include "render/session.h"
+
+namespace selmlt {
+
+void RenderLightTracing(RenderSession& s) {
+  RunSamplePasses(s, "lt.cl", "lt_render", {&s.film->splat_direct, &s.film->splat_indirect}, "lt");
+}
+
+}  // namespace selmlt
