@@ -50,8 +50,11 @@ inline float probe_log_density(const SurfaceHit* at, bool delta, float3 from, co
   return log(pdf * fabs(dot(to->ng, wi)) / d2);
 }
 
-/* Per event: out = (reference weight of the implicit, explicit, light strategy, the
- * weight the integrator used). Paths are x1..xk, xk on a triangle light. */
+/* Per event: out[2i] = (reference weight of the implicit, explicit, light strategy, the
+ * weight the integrator used), out[2i+1].x = the smallest |cos| of a segment at either
+ * end (the integrators measure angles along rays that start off the surface by the ray
+ * epsilon; at grazing angles those differ from the angles between vertex positions).
+ * Paths are x1..xk, xk on a triangle light. */
 __kernel void mis_probe_reference(SL_SCENE_PARAMS, __global const float4* events, int num_events,
                                   __global float4* out) {
   int i = get_global_id(0);
@@ -98,6 +101,14 @@ __kernel void mis_probe_reference(SL_SCENE_PARAMS, __global const float4* events
   float m = fmax(lI, fmax(lE, lL));
   float pI = exp(2.0f * (lI - m)), pE = exp(2.0f * (lE - m)), pL = exp(2.0f * (lL - m));
   float sum = pI + pE + pL;
-  out[i] = (float4)(pI / sum, pE / sum, pL / sum, e[0].z);
+  float min_cos = 1.0f;
+  for (int j = 1; j <= k; ++j) {
+    float3 a = j == 1 ? cam : x[j - 1].p;
+    float3 w = normalize(x[j].p - a);
+    min_cos = fmin(min_cos, fabs(dot(x[j].ng, w)));
+    if (j > 1) min_cos = fmin(min_cos, fabs(dot(x[j - 1].ng, w)));
+  }
+  out[2 * i] = (float4)(pI / sum, pE / sum, pL / sum, e[0].z);
+  out[2 * i + 1] = (float4)(min_cos, 0.0f, 0.0f, 0.0f);
 }
 #endif
