@@ -13,14 +13,27 @@
  *                over a Lambertian base scaled by (1 - F(cos_o)) (1 - F(cos_i)), so the
  *                diffuse light is what the specular layer lets through, both ways;
  *       t        a dielectric interface (exact Fresnel, Walter et al. 2007 when rough)
- *                whose transmission is tinted by the base colour; thin-walled materials
- *                transmit without bending (the mirrored reflection direction).
+ *                whose transmission is tinted by the base colour and crosses the coat
+ *                once, (1 - cc Fc(cos of the outside one of wo, wi)); thin-walled
+ *                materials transmit without bending (the mirrored reflection direction).
  * A lobe with alpha = roughness^2 below SL_DELTA_ALPHA is a delta lobe: sampled, never
  * evaluated. bsdf_eval and bsdf_pdf cover the non-delta lobes only; bsdf_sample picks one
  * lobe by an approximate albedo and, for a non-delta lobe, returns the value and pdf of
  * all non-delta lobes together (one-sample MIS over lobes).
  *
- * Seen from inside a transmissive object (wo.z < 0) only the interface exists.
+ * Seen from inside a transmissive object (wo.z < 0; for a thin wall, from its back) only
+ * the interface exists, and only the part w = (1 - metallic) t of the surface transmits.
+ * With F the Fresnel reflectance of the microfacet and C the coat transmittance above,
+ *   outside -> inside  w (1 - F) C       inside -> outside  w (1 - F) C
+ *   outside -> outside w F A (+ the other lobes)
+ *   inside  -> inside  R = F + (1 - w)(1 - F) = 1 - w (1 - F)
+ * The transmission carries the same weight both ways, so with (1 - F) symmetric under
+ * refraction f is reciprocal: f_radiance(wo, wi) = f_importance(wi, wo), and the reverse
+ * pdf bsdf_pdf(wi, wo) is positive wherever f is, as light tracing and bidirectional
+ * methods need. Inside, whatever does not leave is reflected (the opaque part of the
+ * surface acts as a mirror from behind), so no energy is lost inside; pure glass (w = 1)
+ * is the plain interface. bsdf_sample from inside reflects with probability R and
+ * transmits with w (1 - F), so its weights are those of pure glass.
  * `radiance` selects the adjoint: 1 when wo points to the camera (radiance flows along
  * wi -> wo; refraction scales by 1/eta^2), 0 when wo points to a light (importance). */
 #ifndef SL_BSDF_H
@@ -100,6 +113,26 @@ inline float coat_attenuation(const BsdfParams* b, float3 wo, float3 wi) {
   return (1.0f - coat_fresnel(b, fabs(wo.z))) * (1.0f - coat_fresnel(b, fabs(wi.z)));
 }
 
+/* The part of the surface that transmits: the weight of the glass lobe. */
+inline float glass_weight(const BsdfParams* b) { return (1.0f - b->metallic) * b->transmission; }
+
+/* Reflection R and transmission T of the interface for a microfacet Fresnel F, as
+ * probabilities of the sampler and factors of f: F and 1 - F from outside (co > 0; the
+ * glass lobe's weight w comes on top), from inside R = F + (1 - w)(1 - F), T = w (1 - F)
+ * (the only lobe there). See the top of this file. */
+inline void glass_split(const BsdfParams* b, float F, float co, float* R, float* T) {
+  float w = co < 0.0f ? glass_weight(b) : 1.0f;
+  *R = F + (1.0f - w) * (1.0f - F);
+  *T = w * (1.0f - F);
+}
+
+/* The coat over the glass lobe: crossed once, along the outside direction, by
+ * transmission; twice by reflection outside; not at all by reflection inside. */
+inline float glass_coat(const BsdfParams* b, float3 wo, float3 wi) {
+  if (wo.z * wi.z < 0.0f) return 1.0f - coat_fresnel(b, wo.z > 0.0f ? wo.z : wi.z);
+  return wo.z > 0.0f ? coat_attenuation(b, wo, wi) : 1.0f;
+}
+
 /* Rough GGX reflection with a scalar/colour Fresnel computed by the caller from wo.h;
  * returns D G / (4 cos_o cos_i) and the visible-normal pdf of wi. */
 inline float ggx_reflection(float3 wo, float3 wi, float alpha, float* pdf, float* cos_oh) {
@@ -129,8 +162,9 @@ inline float glass_rough(const BsdfParams* b, float3 wo, float3 wi, int radiance
     float3 wr_u = co > 0.0f ? wr : -wr;
     float p, oh = 1.0f;
     float f = ggx_reflection(wo_u, wr_u, b->alpha, &p, &oh);
-    float F = fresnel_dielectric(oh, b->ior);
-    float w = co * ci > 0.0f ? F : 1.0f - F;
+    float R, T;
+    glass_split(b, fresnel_dielectric(oh, b->ior), co, &R, &T);
+    float w = co * ci > 0.0f ? R : T;
     *pdf = p * w;
     return f * w;
   }
@@ -144,17 +178,18 @@ inline float glass_rough(const BsdfParams* b, float3 wo, float3 wi, int radiance
   if (h.z < 0.0f) h = -h;
   float oh = dot(wo, h), ih = dot(wi, h);
   if (ih * ci < 0.0f || oh * co < 0.0f) return 0.0f;
-  float F = fresnel_dielectric(oh, b->ior);
+  float R, T;
+  glass_split(b, fresnel_dielectric(oh, b->ior), co, &R, &T);
   float D = ggx_d(h, b->alpha), G = ggx_g(wo, wi, b->alpha);
   float pv = ggx_pdf_visible(wo, h, b->alpha);
   if (reflect) {
-    *pdf = pv / (4.0f * fabs(oh)) * F;
-    return D * G * F / fabs(4.0f * ci * co);
+    *pdf = pv / (4.0f * fabs(oh)) * R;
+    return D * G * R / fabs(4.0f * ci * co);
   }
   float denom = sqr(ih + oh / etap);
   if (!(denom > 0.0f)) return 0.0f;
-  *pdf = pv * fabs(ih) / denom * (1.0f - F);
-  float ft = D * (1.0f - F) * G * fabs(ih * oh / (denom * ci * co));
+  *pdf = pv * fabs(ih) / denom * T;
+  float ft = D * T * G * fabs(ih * oh / (denom * ci * co));
   if (radiance) ft /= sqr(etap);
   return ft;
 }
@@ -165,9 +200,9 @@ inline float3 bsdf_lobe_eval(const BsdfParams* b, int lobe, float3 wo, float3 wi
   float oh = 1.0f;
   if (lobe == SL_LOBE_GLASS) {
     float f = glass_rough(b, wo, wi, radiance, pdf);
-    float a = wo.z > 0.0f && wi.z > 0.0f ? coat_attenuation(b, wo, wi) : 1.0f;
+    float a = glass_coat(b, wo, wi);
     float3 tint = wo.z * wi.z < 0.0f ? b->base : (float3)(1.0f);
-    float w = wo.z > 0.0f ? (1.0f - b->metallic) * b->transmission : 1.0f;
+    float w = wo.z > 0.0f ? glass_weight(b) : 1.0f; /* from inside, in glass_split */
     return tint * (f * a * w);
   }
   if (wo.z <= 0.0f || wi.z <= 0.0f) return (float3)(0.0f);
@@ -238,12 +273,14 @@ inline bool bsdf_sample(const BsdfParams* b, float3 wo, float u_lobe, float2 u_d
     float3 f_cos;
     if (lobe == SL_LOBE_GLASS) {
       float F = b->thin ? fresnel_dielectric(fabs(wo.z), b->ior) : fresnel_dielectric(wo.z, b->ior);
+      float R, T;
+      glass_split(b, F, wo.z, &R, &T);
       float3 tint = (float3)(1.0f);
       float w;
-      if (u_re < F) {
+      if (u_re < R) {
         wi = (float3)(-wo.x, -wo.y, wo.z);
-        w = 1.0f;  /* F / F */
-        out->pdf = p[lobe] * F;
+        w = 1.0f;  /* R / R */
+        out->pdf = p[lobe] * R;
       } else {
         if (b->thin) {
           wi = -wo;
@@ -253,11 +290,11 @@ inline bool bsdf_sample(const BsdfParams* b, float3 wo, float u_lobe, float2 u_d
           tint = radiance ? (float3)(1.0f / sqr(etap)) : (float3)(1.0f);
         }
         tint *= b->base;
-        w = 1.0f;  /* (1 - F) / (1 - F) */
-        out->pdf = p[lobe] * (1.0f - F);
+        w = 1.0f;  /* T / T */
+        out->pdf = p[lobe] * T;
       }
-      float a = wo.z > 0.0f && wi.z > 0.0f ? coat_attenuation(b, wo, wi) : 1.0f;
-      float lw = wo.z > 0.0f ? (1.0f - b->metallic) * b->transmission : 1.0f;
+      float a = glass_coat(b, wo, wi);
+      float lw = wo.z > 0.0f ? glass_weight(b) : 1.0f;
       f_cos = tint * (w * a * lw);
     } else {
       if (wo.z <= 0.0f) return false;
@@ -287,8 +324,9 @@ inline bool bsdf_sample(const BsdfParams* b, float3 wo, float u_lobe, float2 u_d
       /* A thin wall is entered from air on either side (as in glass_rough and the smooth
        * case above): no inside Fresnel, no total internal reflection. */
       float oh = dot(wo, h);
-      float F = fresnel_dielectric(b->thin ? fabs(oh) : oh, b->ior);
-      if (u_re < F) {
+      float R, T;
+      glass_split(b, fresnel_dielectric(b->thin ? fabs(oh) : oh, b->ior), wo.z, &R, &T);
+      if (u_re < R) {
         wi = reflect_dir(wo, h);
         if (wi.z * wo.z <= 0.0f) return false;
       } else if (b->thin) {

@@ -102,6 +102,23 @@ Material Mixture() {
   m.roughness = 0.4;
   return m;
 }
+// Transmission mixed with the opaque lobes (0 < (1 - metallic) transmission < 1), the
+// materials whose glass lobe is only a part of the surface.
+Material MixedGlass(double transmission, double metallic, double roughness, double clearcoat, bool thin,
+                    const std::string& name) {
+  Material m;
+  m.name = name;
+  m.base = {0.9, 0.8, 0.6};
+  m.transmission = transmission;
+  m.metallic = metallic;
+  m.roughness = roughness;
+  m.clearcoat = clearcoat;
+  m.cc_roughness = 0.2;
+  m.thin = thin;
+  return m;
+}
+Material CoatedGlass() { return MixedGlass(0.7, 0, 0.25, 1, false, "CoatedGlass"); }
+Material ThinMixture() { return MixedGlass(0.5, 0.4, 0.3, 0, true, "ThinMixture"); }
 
 struct Sample {
   V3 wi;
@@ -380,7 +397,11 @@ std::vector<Case> NonDeltaCases() {
           {Glass(0.3, true, "ThinGlass")},
           {Glass(0.3, true, "ThinGlass"), true},
           {Clearcoat()},
-          {Mixture()}};
+          {Mixture()},
+          {Mixture(), true},
+          {CoatedGlass()},
+          {CoatedGlass(), true},
+          {ThinMixture(), true}};
 }
 
 const std::vector<double> kChi2Cosines = {0.9, 0.5, 0.1};
@@ -551,46 +572,126 @@ INSTANTIATE_TEST_SUITE_P(Cases, BsdfMaterial, ::testing::ValuesIn(NonDeltaCases(
 //   f_radiance(wo, wi) = f_importance(wi, wo)      (Veach 1997, eq. 5.16 / pbrt-v4 9.5.2),
 // equivalently f_radiance(wo, wi) / eta_i^2 = f_radiance(wi, wo) / eta_o^2. Thin-walled
 // transmission does not bend: f(wo, wi) = f(wi, wo) in both modes. Reflection from inside
-// is reciprocal too.
-TEST(Bsdf, RefractionObeysTheAdjointRelation) {
-  std::mt19937_64 rng(11);
+// is reciprocal too. And bsdf_pdf is positive both ways wherever f is: a bidirectional
+// method needs the reverse pdf bsdf_pdf(wi, wo) of every vertex it can connect.
+
+// A direction near the specular continuation of w through (transmit) or off the smooth
+// interface, so that the narrow lobes of smooth-ish materials are probed where they are
+// large, not only where they are nearly 0. Total internal reflection gives the reflection.
+V3 NearSpecular(V3 w, const Material& m, bool transmit, double spread, std::mt19937_64& rng) {
+  std::normal_distribution<double> g(0, spread);
+  V3 r{-w.x, -w.y, w.z};
+  if (transmit && m.thin) {
+    r = -w;
+  } else if (transmit) {
+    double eta = w.z > 0 ? m.ior : 1 / m.ior, c = std::fabs(w.z);
+    double sin2_t = (1 - c * c) / (eta * eta);
+    if (sin2_t < 1) r = {-w.x / eta, -w.y / eta, -std::copysign(std::sqrt(1 - sin2_t), w.z)};
+  }
+  V3 p{r.x + g(rng), r.y + g(rng), r.z + g(rng)};
+  double l = Len(p);
+  p = {p.x / l, p.y / l, p.z / l};
+  if (p.z * r.z < 0) p.z = -p.z;
+  return p;
+}
+
+// Checks the adjoint relation, reciprocity and the reverse pdf of m on 8000 direction
+// pairs: wo on either side, wi on the other (transmission) or, one in four, the same side;
+// half of them uniform, half near the specular direction. Returns how many transmitting
+// pairs have f > 0 (out of about 6000).
+int CheckAdjoint(const Material& m, uint64_t seed) {
+  std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
   Probe& probe = Probe::Get();
+  std::vector<V3> a, b;
+  for (int i = 0; i < 8000; ++i) {
+    V3 wa = Dir(u(rng), 2 * kPi * u(rng)), wb = Dir(u(rng), 2 * kPi * u(rng));
+    if (i % 2) wa = -wa;
+    bool transmit = i % 4 != 3;
+    if (i % 8 >= 4) {
+      // Away from grazing angles, where float rounding of cos_o and cos_i alone is beyond
+      // the tolerances below.
+      wa = Dir(std::copysign(0.05 + 0.95 * u(rng), wa.z), 2 * kPi * u(rng));
+      do wb = NearSpecular(wa, m, transmit, 0.1 * u(rng), rng);
+      while (std::fabs(wb.z) < 0.05);
+    } else {
+      wb.z = transmit ? -std::copysign(wb.z, wa.z) : std::copysign(wb.z, wa.z);
+    }
+    a.push_back(wa);
+    b.push_back(wb);
+  }
+  std::vector<Eval> rad_ab = probe.EvalMany(m, a, b, 1), imp_ab = probe.EvalMany(m, a, b, 0);
+  std::vector<Eval> rad_ba = probe.EvalMany(m, b, a, 1), imp_ba = probe.EvalMany(m, b, a, 0);
+  int bad = 0, transmitted = 0, no_pdf = 0, skipped = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    bool transmission = a[i].z * b[i].z < 0;
+    double etap = transmission && !m.thin ? (a[i].z > 0 ? m.ior : 1 / m.ior) : 1.0;
+    // Pairs nearly at grazing incidence on their microfacet h are left out: there Fresnel
+    // from the optically denser side is evaluated next to the critical angle, where a
+    // direction's float length (1 +- 6e-8) moves cos_t by as much as its value (and f, and
+    // whether f is 0, with it). Such pairs are a few percent.
+    V3 wb = b[i];
+    if (transmission && m.thin) wb.z = -wb.z;
+    double s = transmission && !m.thin ? etap : 1;
+    V3 h{a[i].x + s * wb.x, a[i].y + s * wb.y, a[i].z + s * wb.z};
+    double hl = Len(h), oh = (a[i].x * h.x + a[i].y * h.y + a[i].z * h.z) / hl,
+           ih = (wb.x * h.x + wb.y * h.y + wb.z * h.z) / hl;
+    if (!(std::min(std::fabs(oh), std::fabs(ih)) > 0.02)) {
+      ++skipped;
+      continue;
+    }
+    // Refraction through a rough interface is evaluated in float through (i.h + o.h / etap)^2,
+    // a difference of terms of opposite sign: the two directions round differently, up to
+    // ~2e-3 relative near the edge of the lobe's support (the same formulas in double agree
+    // to 1e-15). A wrong adjoint factor would be off by etap^2 = 2.25, a lobe weighted
+    // differently from the two sides by 1 / ((1 - metallic) transmission) or more.
+    double tol = transmission && !m.thin ? 5e-3 : 1e-4;
+    bool good = true, positive = false;
+    for (int ch = 0; ch < 3; ++ch) {
+      double fr = rad_ab[i].f[ch], fi = imp_ab[i].f[ch];
+      positive = positive || fr > 0;
+      good = good && Close(fr, imp_ba[i].f[ch], tol, 1e-7) && Close(fr * etap * etap, fi, 1e-5, 1e-7);
+      if (m.thin || !transmission) good = good && Close(fr, rad_ba[i].f[ch], tol, 1e-7);
+    }
+    if (transmission && positive) ++transmitted;
+    if (!good && ++bad <= 3)
+      ADD_FAILURE() << m.name << ": wo (" << a[i].x << ", " << a[i].y << ", " << a[i].z << ") wi (" << b[i].x << ", "
+                    << b[i].y << ", " << b[i].z << "): f_rad(wo, wi) " << rad_ab[i].f[0] << " f_imp(wo, wi) "
+                    << imp_ab[i].f[0] << " f_rad(wi, wo) " << rad_ba[i].f[0] << " f_imp(wi, wo) " << imp_ba[i].f[0];
+    if (positive && !(rad_ab[i].pdf > 0 && rad_ba[i].pdf > 0) && ++no_pdf <= 3)
+      ADD_FAILURE() << m.name << ": f(wo, wi) " << rad_ab[i].f[0] << " > 0 at wo.z " << a[i].z << " wi.z " << b[i].z
+                    << " but bsdf_pdf(wo, wi) " << rad_ab[i].pdf << ", reverse bsdf_pdf(wi, wo) " << rad_ba[i].pdf;
+  }
+  EXPECT_EQ(bad, 0) << m.name << ": pairs that break the adjoint relation";
+  EXPECT_EQ(no_pdf, 0) << m.name << ": pairs with f > 0 and a pdf of 0 one way";
+  EXPECT_LT(skipped, int(a.size()) / 20) << m.name;
+  std::cout << "  " << m.name << ": " << a.size() - skipped << " pairs checked (" << transmitted
+            << " transmitting with f > 0), " << skipped << " at grazing microfacet incidence left out\n";
+  return transmitted;
+}
+
+TEST(Bsdf, RefractionObeysTheAdjointRelation) {
   for (bool thin : {false, true}) {
     Material m = Glass(0.3, thin, thin ? "ThinGlass" : "RoughGlass");
-    std::vector<V3> a, b;
-    for (int i = 0; i < 4000; ++i) {
-      // a on either side; b on the other side (transmission) or, one in four, the same side.
-      V3 wa = Dir(u(rng), 2 * kPi * u(rng)), wb = Dir(u(rng), 2 * kPi * u(rng));
-      if (i % 2) wa = -wa;
-      if (i % 4 != 3) wb.z = -std::copysign(wb.z, wa.z);
-      else wb.z = std::copysign(wb.z, wa.z);
-      a.push_back(wa);
-      b.push_back(wb);
-    }
-    std::vector<Eval> rad_ab = probe.EvalMany(m, a, b, 1), imp_ab = probe.EvalMany(m, a, b, 0);
-    std::vector<Eval> rad_ba = probe.EvalMany(m, b, a, 1), imp_ba = probe.EvalMany(m, b, a, 0);
-    int bad = 0, transmitted = 0;
-    for (size_t i = 0; i < a.size(); ++i) {
-      bool transmission = a[i].z * b[i].z < 0;
-      double etap = transmission && !thin ? (a[i].z > 0 ? m.ior : 1 / m.ior) : 1.0;
-      double fr = rad_ab[i].f[0], fi = imp_ab[i].f[0];
-      if (transmission && fr > 0) ++transmitted;
-      // Refraction through a rough interface is evaluated in float through (i.h + o.h / etap)^2,
-      // a difference of terms of opposite sign: the two directions round differently, up to
-      // ~2e-3 relative near the edge of the lobe's support (the same formulas in double agree
-      // to 1e-15). A wrong adjoint factor would be off by etap^2 = 2.25.
-      double tol = transmission && !thin ? 5e-3 : 1e-4;
-      bool good = Close(fr, imp_ba[i].f[0], tol, 1e-7) && Close(fr * etap * etap, fi, 1e-5, 1e-7);
-      if (thin || !transmission) good = good && Close(fr, rad_ba[i].f[0], tol, 1e-7);
-      if (!good && ++bad <= 3)
-        ADD_FAILURE() << m.name << ": wo (" << a[i].x << ", " << a[i].y << ", " << a[i].z << ") wi (" << b[i].x
-                      << ", " << b[i].y << ", " << b[i].z << "): f_rad(wo, wi) " << fr << " f_imp(wo, wi) " << fi
-                      << " f_rad(wi, wo) " << rad_ba[i].f[0] << " f_imp(wi, wo) " << imp_ba[i].f[0];
-    }
-    EXPECT_EQ(bad, 0) << m.name;
-    EXPECT_GT(transmitted, 500) << m.name;
+    EXPECT_GT(CheckAdjoint(m, 11), 1000) << m.name;
   }
+}
+
+// The same for transmission mixed with the opaque lobes: the glass lobe must carry the
+// same weight seen from outside and from inside, or light going in and light coming out
+// of an object disagree (f_radiance(wo, wi) != f_importance(wi, wo)).
+TEST(Bsdf, MixedTransmissionIsReciprocal) {
+  std::vector<Material> materials = {
+      MixedGlass(0.3, 0, 0.3, 0, false, "Transmission03"),
+      MixedGlass(0.7, 0, 0.1, 0, false, "Transmission07Smoothish"),
+      MixedGlass(0.5, 0.4, 0.3, 0, false, "Metal04Transmission05"),
+      MixedGlass(0.5, 0.4, 0.1, 0, false, "Metal04Transmission05Smoothish"),
+      CoatedGlass(),
+      MixedGlass(0.3, 0.4, 0.1, 1, false, "CoatedMetal04Transmission03Smoothish"),
+      Mixture(),
+      ThinMixture(),
+      MixedGlass(0.5, 0.4, 0.3, 1, true, "ThinCoatedMixture")};
+  for (const Material& m : materials) EXPECT_GT(CheckAdjoint(m, 13), 1000) << m.name;
 }
 
 // 1. The chi-square test can fail: roughness 0.3 samples against the roughness 0.35 pdf.
@@ -618,6 +719,12 @@ TEST(Bsdf, AlbedoOfDeltaAndWhiteMaterials) {
   CheckAlbedo(SmoothMirror(), false, 20000);
   CheckAlbedo(SmoothGlass(), false, 20000);
   CheckAlbedo(SmoothGlass(), true, 20000);
+  // A coat over glass: the light the coat reflects does not reach the interface below.
+  Material coated = SmoothGlass();
+  coated.name = "SmoothCoatedGlass";
+  coated.clearcoat = 1;
+  CheckAlbedo(coated, false, 20000);
+  CheckAlbedo(coated, true, 20000);
   Material white = Lambert();
   white.name = "WhiteLambert";
   white.base = {1, 1, 1};
@@ -706,6 +813,37 @@ TEST(Bsdf, SmoothGlassFollowsFresnelAndSnell) {
     EXPECT_EQ(bad, 0);
     double frac = double(reflected) / n;
     EXPECT_NEAR(frac, F, 4 * std::sqrt(F * (1 - F) / n) + 1e-4) << "reflection probability";
+  }
+}
+
+// 6. From inside an object whose surface only partly transmits (w = (1 - metallic)
+// transmission), smooth glass refracts out with probability w (1 - F), as light from
+// outside refracts in, and reflects the rest, 1 - w (1 - F), back in: nothing is lost
+// inside, so every sample weighs 1 (white base, no coat, importance mode).
+TEST(Bsdf, SmoothMixtureFromInsideKeepsItsEnergy) {
+  Material m = MixedGlass(0.5, 0.4, 0, 0, false, "SmoothMixture");
+  m.base = {1, 1, 1};
+  const double w = (1 - m.metallic) * m.transmission;
+  const size_t n = 100000;
+  for (double cos_o : {1.0, 0.9, 0.8, 0.5}) {
+    SCOPED_TRACE("inside cos " + std::to_string(cos_o));
+    V3 wo = Dir(-cos_o, 0.4);
+    double R = 1 - w * (1 - FresnelHost(wo.z, m.ior));
+    std::vector<Sample> s = Probe::Get().SampleMany(m, wo, 0, n, 21);
+    size_t reflected = 0;
+    int bad = 0;
+    for (const Sample& x : s) {
+      bool refl = x.wi.z * wo.z > 0;
+      reflected += refl;
+      bool good = x.ok && x.delta && x.lobe == kLobeGlass && Close(x.pdf, refl ? R : 1 - R, 1e-4);
+      for (int ch = 0; ch < 3; ++ch) good = good && Close(x.weight[ch], 1.0, 1e-5);
+      if (!good && ++bad <= 3)
+        ADD_FAILURE() << "ok " << x.ok << " delta " << x.delta << " lobe " << x.lobe << " wi.z " << x.wi.z
+                      << " weight " << x.weight[0] << " pdf " << x.pdf << " expected reflection probability " << R;
+    }
+    EXPECT_EQ(bad, 0);
+    double frac = double(reflected) / n;
+    EXPECT_NEAR(frac, R, 4 * std::sqrt(R * (1 - R) / n) + 1e-4) << "reflection probability";
   }
 }
 
