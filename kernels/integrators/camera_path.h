@@ -112,9 +112,9 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
           float pdf_b;
           float3 f = bsdf_eval(&sh.bsdf, wo_l, wi_l, 1, &pdf_b);
           if (!is_black(f)) {
-            float3 po = offset_ray_origin(sh.p, sh.ng, ls.wi, eps);
-            float tmax = ls.dist < SL_INF ? ls.dist * (1.0f - 1e-4f) - eps : SL_INF;
-            if (!occluded(s, po, ls.wi, tmax)) {
+            bool visible = ls.dist < SL_INF ? segment_unoccluded(s, sh.p, sh.ng, ls.p, eps)
+                                            : !occluded(s, offset_ray_origin(sh.p, sh.ng, ls.wi, eps), ls.wi, SL_INF);
+            if (visible) {
               /* Ratios in solid angle at x(j): the cosine at the light cancels. */
               float rI = ls.delta ? 0.0f : pdf_b / ls.pdf;
               float rL = 0.0f;

@@ -62,8 +62,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
       float cos_l = dot(e.n, wc);
       if (cos_l > 0.0f || light->two_sided) {
         cos_l = fabs(cos_l);
-        float3 po = offset_ray_origin(e.p, e.n, wc, eps);
-        if (!occluded(s, po, wc, d * (1.0f - 1e-4f) - eps)) {
+        if (segment_unoccluded(s, e.p, e.n, cam_p, eps)) {
           float3 le = triangle_light_radiance(s, light, e.b.x, e.b.y, dot(e.n, wc) > 0.0f ? e.n : -e.n, wc);
           float pdf_cam = camera_pdf_dir(s->cam, cos_cam);
           float w = 1.0f;
@@ -120,8 +119,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
         float pdf_unused;
         float3 f = bsdf_eval(&sh.bsdf, wo_l, wc_l, 0, &pdf_unused);
         if (!is_black(f)) {
-          float3 po = offset_ray_origin(sh.p, sh.ng, wc, eps);
-          if (!occluded(s, po, wc, dc * (1.0f - 1e-4f) - eps)) {
+          if (segment_unoccluded(s, sh.p, sh.ng, cam_p, eps)) {
             float pdf_cam = camera_pdf_dir(s->cam, cos_cam);
             float w = 1.0f;
             if (camera_strategies) {

@@ -137,4 +137,16 @@ inline bool occluded(const SceneData* s, float3 o, float3 d, float tmax) {
   return false;
 }
 
+/* Whether the segment from surface point p (geometric normal ng) to the point q is free.
+ * The ray starts off the surface, on q's side, and is aimed at q from there: aiming along
+ * the direction from p instead would, at grazing angles to q's surface, meet that surface
+ * up to a few epsilons before the end and call an emitter's own point occluded. */
+inline bool segment_unoccluded(const SceneData* s, float3 p, float3 ng, float3 q, float eps) {
+  float3 po = offset_ray_origin(p, ng, q - p, eps);
+  float3 v = q - po;
+  float len = length(v);
+  if (!(len > 0.0f)) return true;
+  return !occluded(s, po, v / len, len * (1.0f - 1e-4f) - eps);
+}
+
 #endif

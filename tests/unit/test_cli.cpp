@@ -53,6 +53,33 @@ TEST(Cli, RendersTheDefaultSceneToExrLayersAndPng) {
   EXPECT_NE(r.err.find("M paths/s"), std::string::npos) << r.err;
 }
 
+// Every method writes both layers, and they sum to the image; light tracing says how
+// many pixels it cannot reach on a scene with a glass sphere and a mirror sphere.
+TEST(Cli, EveryMethodWritesLayersThatSumToTheImage) {
+  std::string dir = test::TempDir();
+  const std::string spheres = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
+  for (std::string method : {"pt", "lt", "ibpt"}) {
+    CliRun r = Selmlt("render " + spheres + " -o " + dir + "/" + method + ".exr --method " + method +
+                      " --spp 2 --width 32 --height 32");
+    ASSERT_EQ(r.code, 0) << method << ": " << r.err;
+    std::string f = dir + "/" + method + ".exr";
+    Image img = ReadImage(f), d = ReadImage(f, "direct"), i = ReadImage(f, "indirect");
+    double sd = 0, si = 0;
+    for (size_t k = 0; k < img.data.size(); ++k) {
+      EXPECT_NEAR(img.data[k], d.data[k] + i.data[k], 1e-5f * (1 + img.data[k])) << method;
+      sd += d.data[k];
+      si += i.data[k];
+    }
+    EXPECT_GT(sd, 0) << method;
+    EXPECT_GT(si, 0) << method;
+    EXPECT_EQ(r.err.find("light tracing cannot reach them") != std::string::npos, method == "lt") << method << ": "
+                                                                                                    << r.err;
+  }
+  CliRun bad = Selmlt("render " + spheres + " -o " + dir + "/x.exr --method bdpt --spp 1");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_FALSE(fs::exists(dir + "/x.exr"));
+}
+
 TEST(Cli, UnwritableOutputFailsBeforeAnyWork) {
   std::string dir = test::TempDir();
   CliRun r = Selmlt("render " + CornellBox() + " -o " + dir + "/no/such/dir/a.exr --spp 1");

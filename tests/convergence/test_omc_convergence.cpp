@@ -1,0 +1,247 @@
+// Path tracing, light tracing and IBPT are independent estimators of the same image: they
+// must agree with each other, layer by layer (direct, indirect), and with Tungsten's
+// references. Each method renders twice with different seeds, so that the variance of
+// every pixel is measured (half the squared difference of the two renders), not assumed;
+// block means are then compared by their z-scores.
+#include <gtest/gtest.h>
+
+#include <selmlt/image.h>
+#include <selmlt/render.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+
+#include "test_support.h"
+
+using namespace selmlt;
+
+namespace {
+
+enum class Layer { kDirect, kIndirect, kAll };
+const char* LayerName(Layer l) { return l == Layer::kDirect ? "direct" : l == Layer::kIndirect ? "indirect" : "all"; }
+
+// The mean of two independent renders and, per pixel value, the variance of that mean.
+struct Estimate {
+  Image direct, indirect, all;
+  Image var_direct, var_indirect, var_all;
+  std::vector<GBufferTexel> gbuffer;
+  const Image& Mean(Layer l) const { return l == Layer::kDirect ? direct : l == Layer::kIndirect ? indirect : all; }
+  const Image& Var(Layer l) const {
+    return l == Layer::kDirect ? var_direct : l == Layer::kIndirect ? var_indirect : var_all;
+  }
+};
+
+Estimate RenderTwice(const std::string& path, const std::string& method, long spp, int size, uint32_t seed) {
+  RenderResult r[2];
+  for (int i = 0; i < 2; ++i) {
+    LoadOptions lo;
+    lo.width = size;
+    lo.height = size;
+    Scene scene = LoadScene(path, lo);
+    RenderSettings st;
+    st.method = method;
+    st.spp = spp;
+    st.seed = seed + 7919u * uint32_t(i);
+    st.progress = false;
+    r[i] = Render(scene, st);
+  }
+  Estimate e;
+  e.gbuffer = r[0].gbuffer;
+  auto combine = [](const Image& a, const Image& b, Image* mean, Image* var) {
+    *mean = a;
+    *var = a;
+    for (size_t i = 0; i < a.data.size(); ++i) {
+      mean->data[i] = 0.5f * (a.data[i] + b.data[i]);
+      // Var of one render ~ (a - b)^2 / 2; of the mean of two, half that.
+      var->data[i] = 0.25f * (a.data[i] - b.data[i]) * (a.data[i] - b.data[i]);
+    }
+  };
+  combine(r[0].direct, r[1].direct, &e.direct, &e.var_direct);
+  combine(r[0].indirect, r[1].indirect, &e.indirect, &e.var_indirect);
+  combine(r[0].Combined(), r[1].Combined(), &e.all, &e.var_all);
+  return e;
+}
+
+struct Agreement {
+  double median_z2 = 0;    // median squared z-score of block means (0.455 for a normal z)
+  double tail = 0;         // fraction of block values with |z| > 4
+  double global_z = 0;     // z-score of the difference of the means over all used blocks
+  double mean_ratio = 0;   // mean of A over mean of B on the used blocks
+  size_t blocks = 0;
+};
+
+// Compares 4x4 block means of a and b over the blocks `use` accepts (block x, y). The
+// variance of a block mean is the sum of its pixels' variances over 16^2 (pixels are
+// independent); var_b may be a constant relative variance for a reference image.
+Agreement Compare(const Image& a, const Image& var_a, const Image& b, std::function<double(int, int, int)> var_b,
+                  std::function<bool(int, int)> use) {
+  const int B = 4;
+  Agreement g;
+  std::vector<double> z2;
+  double diff = 0, var_diff = 0, sa = 0, sb = 0;
+  for (int by = 0; by < a.height / B; ++by)
+    for (int bx = 0; bx < a.width / B; ++bx) {
+      if (!use(bx, by)) continue;
+      for (int c = 0; c < 3; ++c) {
+        double ma = 0, mb = 0, va = 0, vb = 0;
+        for (int y = by * B; y < by * B + B; ++y)
+          for (int x = bx * B; x < bx * B + B; ++x) {
+            ma += a.at(x, y, c);
+            mb += b.at(x, y, c);
+            va += var_a.at(x, y, c);
+            vb += var_b(x, y, c);
+          }
+        ma /= B * B;
+        mb /= B * B;
+        va /= B * B * B * B;
+        vb /= B * B * B * B;
+        // Blocks that are black in both (outside the box, no light) say nothing.
+        if (ma == 0 && mb == 0) continue;
+        z2.push_back((ma - mb) * (ma - mb) / (va + vb + 1e-20));
+        diff += ma - mb;
+        var_diff += va + vb;
+        sa += ma;
+        sb += mb;
+        ++g.blocks;
+      }
+    }
+  if (z2.empty()) return g;
+  std::sort(z2.begin(), z2.end());
+  g.median_z2 = z2[z2.size() / 2];
+  g.tail = double(z2.end() - std::upper_bound(z2.begin(), z2.end(), 16.0)) / double(z2.size());
+  g.global_z = diff / std::sqrt(var_diff + 1e-30);
+  g.mean_ratio = sa / sb;
+  return g;
+}
+
+// Agreement of two estimates of the same scene. Caustics and glints of a small lamp in
+// glass make some estimators heavy-tailed (a block's rare bright samples may be missing
+// from both renders, and then its measured variance is too small), so the statistics are
+// robust ones: the median of z^2 over all block values (0.455 for a normal z, a little
+// more for the t-distribution of 32 degrees of freedom that the measured variances give;
+// a bias common to the blocks moves it, and 0.7 is 4 standard errors of the median of
+// 500 values above 0.47), the fraction of |z| > 4 (6e-5 for a normal z), and the z of
+// the difference of the whole-image means.
+void ExpectAgree(const Estimate& a, const char* na, const Estimate& b, const char* nb, Layer layer,
+                 std::function<bool(int, int)> use, const std::string& scene) {
+  const Image& vb = b.Var(layer);
+  Agreement g = Compare(a.Mean(layer), a.Var(layer), b.Mean(layer),
+                        [&](int x, int y, int c) { return double(vb.at(x, y, c)); }, use);
+  std::printf("%s %s: %s vs %s: %zu block values, median z^2 %.3f, |z| > 4: %.4f, global z %.2f, mean ratio %.5f\n",
+              scene.c_str(), LayerName(layer), na, nb, g.blocks, g.median_z2, g.tail, g.global_z, g.mean_ratio);
+  ASSERT_GT(g.blocks, 200u);
+  EXPECT_LT(g.median_z2, 0.7) << scene << " " << LayerName(layer) << ": " << na << " vs " << nb;
+  EXPECT_LT(g.tail, 0.02) << scene << " " << LayerName(layer) << ": " << na << " vs " << nb;
+  EXPECT_LT(std::fabs(g.global_z), 4.5) << scene << " " << LayerName(layer) << ": " << na << " vs " << nb;
+}
+
+// Blocks that light tracing renders in full: no pixel in the block or next to it has its
+// centre on a delta surface (the G-buffer flag). The ring matters: a pixel whose centre
+// sees the floor beside a glass sphere still sees the sphere over part of its area, which
+// light tracing leaves black (2 % of the indirect light of CornellBox-Sphere's floor).
+std::function<bool(int, int)> ReachableByLightTracing(const Estimate& e, int width) {
+  return [&e, width](int bx, int by) {
+    const int height = int(e.gbuffer.size()) / width;
+    for (int y = std::max(0, by * 4 - 1); y < std::min(height, by * 4 + 5); ++y)
+      for (int x = std::max(0, bx * 4 - 1); x < std::min(width, bx * 4 + 5); ++x)
+        if (e.gbuffer[size_t(y) * width + x].flags & SL_GB_DELTA_CAMERA_VERTEX) return false;
+    return true;
+  };
+}
+
+// Samples per pixel per render for each method. `pt_layers` says which layers path
+// tracing is held to: where the light arrives through smooth glass from a small lamp
+// (the glass torus), its caustic estimator is so heavy-tailed that no test budget
+// converges it (median z^2 2.9 against IBPT at 4096 spp at 48x48), which is the reason
+// the other two methods exist; there it is checked on the direct layer only, and away
+// from the lamp's glints in the glass (camera -> glass -> lamp, for which PT and IBPT use
+// the same camera-path estimator, equally heavy-tailed).
+void MethodsAgree(const std::string& path, const std::string& name, int size, long pt_spp, long lt_spp, long ibpt_spp,
+                  std::vector<Layer> pt_layers = {Layer::kDirect, Layer::kIndirect, Layer::kAll}) {
+  Estimate pt = RenderTwice(path, "pt", pt_spp, size, 101);
+  Estimate lt = RenderTwice(path, "lt", lt_spp, size, 202);
+  Estimate ibpt = RenderTwice(path, "ibpt", ibpt_spp, size, 303);
+  std::function<bool(int, int)> all = [](int, int) { return true; };
+  std::function<bool(int, int)> reachable = ReachableByLightTracing(lt, size);
+  for (Layer layer : {Layer::kDirect, Layer::kIndirect, Layer::kAll}) {
+    ExpectAgree(lt, "lt", ibpt, "ibpt", layer, reachable, name);
+    if (std::find(pt_layers.begin(), pt_layers.end(), layer) == pt_layers.end()) continue;
+    ExpectAgree(pt, "pt", ibpt, "ibpt", layer, pt_layers.size() == 3 ? all : reachable, name);
+    ExpectAgree(lt, "lt", pt, "pt", layer, reachable, name);
+  }
+}
+
+}  // namespace
+
+TEST(MethodsAgree, ProjectCornellBox) {
+  MethodsAgree(test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf", "cornell-box", 64, 128, 128, 64);
+}
+
+// Caustics through rough and smooth glass on a floor.
+TEST(MethodsAgree, GlassTorus) {
+  MethodsAgree(test::SourceDir() + "/scenes/glass-torus/glass-torus.gltf", "glass-torus", 64, 256, 256, 128,
+               {Layer::kDirect});
+}
+
+// The caustic under a smooth glass sphere, a mirror sphere: light tracing leaves the
+// spheres' pixels black, IBPT renders them.
+TEST(MethodsAgree, SharedCornellBoxSphere) {
+  MethodsAgree(test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf", "CornellBox-Sphere", 64,
+               1024, 128, 64);
+}
+
+// LT and IBPT against Tungsten's converged BDPT renders (../shared/refs), whose own noise
+// is given in refs/README.md as a relMSE per 128x128 pixel (var = relMSE (R^2 + 0.01)).
+class TungstenReference : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(TungstenReference, LightTracingAndIbptMatch) {
+  const std::string method = GetParam();
+  struct Case {
+    const char* scene;
+    const char* ref;
+    double ref_relmse;
+  } cases[] = {{"/scenes/conv-cornell-box-measured/cornell-box.gltf", "/refs/cornell-box-tungsten-128.exr", 2.9e-5},
+               {"/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf", "/refs/CornellBox-Sphere-tungsten-128.exr",
+                5.1e-5}};
+  for (const Case& c : cases) {
+    const std::string dir = test::SharedDir();
+    Image ref = ReadImage(dir + c.ref);
+    Estimate e = RenderTwice(dir + c.scene, method, method == "lt" ? 128 : 64, 128, 11);
+    // Light tracing: only blocks it can reach. Both: not the blocks on the emitter's
+    // outline, where a pixel mixes radiance 10-20 with the ceiling's ~0.5 and depends on
+    // the sub-pixel placement of the light's edge (each renderer's own triangle set-up)
+    // more than on light transport.
+    auto reachable = ReachableByLightTracing(e, 128);
+    auto use = [&](int bx, int by) {
+      if (method == "lt" && !reachable(bx, by)) return false;
+      double lo = 1e30, hi = 0;
+      for (int y = by * 4; y < by * 4 + 4; ++y)
+        for (int x = bx * 4; x < bx * 4 + 4; ++x) {
+          double v = ref.at(x, y, 1);
+          lo = std::min(lo, v);
+          hi = std::max(hi, v);
+        }
+      return !(hi > 2.0 && hi > 1.5 * lo);
+    };
+    Agreement g = Compare(e.all, e.var_all, ref,
+                          [&](int x, int y, int ch) {
+                            double r = ref.at(x, y, ch);
+                            return c.ref_relmse * (r * r + 0.01);
+                          },
+                          use);
+    std::printf("%s %s vs tungsten: %zu block values, median z^2 %.3f, |z| > 4: %.4f, global z %.2f, mean ratio %.5f\n",
+                c.scene, method.c_str(), g.blocks, g.median_z2, g.tail, g.global_z, g.mean_ratio);
+    ASSERT_GT(g.blocks, 1500u);
+    EXPECT_LT(g.median_z2, 0.7) << c.scene << " " << method;
+    EXPECT_LT(g.tail, 0.02) << c.scene << " " << method;
+    // Across renderers the whole-image mean is held to 0.5 %, as for path tracing against
+    // the measured Cornell box: at this precision it resolves modelling differences (the
+    // mirror's Schlick match, tessellated spheres, ray offsets), not light transport. On
+    // CornellBox-Sphere all three of our methods sit 0.2-0.4 % below Tungsten.
+    EXPECT_NEAR(g.mean_ratio, 1.0, 0.005) << c.scene << " " << method;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, TungstenReference, ::testing::Values("lt", "ibpt"));
