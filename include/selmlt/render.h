@@ -41,7 +41,8 @@ struct RenderStats {
   size_t device_bytes = 0;     // device memory the render allocated
   int bvh_nodes = 0, bvh_depth = 0;
   // Light tracing only: pixels whose first hit is a delta surface (mirror, smooth glass),
-  // which no light path can reach; they stay black (G-buffer flag SL_GB_DELTA_CAMERA_VERTEX).
+  // or that see the environment, which no light path can reach; they stay black
+  // (G-buffer flags SL_GB_DELTA_CAMERA_VERTEX, SL_GB_MISS).
   long unreachable_pixels = 0;
 };
 

@@ -23,7 +23,14 @@
  * sides (its delta factor appears in every strategy that can sample the path and cancels);
  * a strategy that would have to connect at it (explicit at x(k-1), light at x1) has pdf 0.
  * Russian roulette is left out of the pdfs: the weights still sum to 1.
- * Area densities use the geometric normal's cosine on both sides. */
+ * Area densities use the geometric normal's cosine on both sides.
+ *
+ * Known limitation: each side measures a segment's angles along its own ray, which
+ * starts off the surface by the ray epsilon, so the two sides' values of one factor
+ * differ by O(eps / segment length). The weights then sum to 1 only to that order: a
+ * small bias on segments a few tens of eps long. The fix is to take every MIS factor from
+ * vertex positions (re-evaluating the forward pdf there), as tests/unit/test_mis.cpp's
+ * reference does, or to start rays on the line through the vertex. */
 #ifndef SL_MIS_H
 #define SL_MIS_H
 

@@ -53,6 +53,8 @@ inline float spot_falloff(const __global Light* l, float3 w_from_light) {
 inline bool light_sample_li(const SceneData* s, int index, float3 p, float2 u, LightSample* ls) {
   const __global Light* l = &s->lights[index];
   ls->delta = 0;
+  ls->p = ls->n = (float3)(0.0f);
+  ls->b = (float2)(0.0f);
   if (l->type == SL_LIGHT_TRIANGLE) {
     const __global Triangle* t = &s->tris[l->triangle];
     float2 b = uniform_triangle(u);

@@ -118,8 +118,9 @@ int CmdRender(const std::string& scene_path, const std::string& out, const std::
   if (r.stats.unreachable_pixels > 0) {
     long total = long(scene.camera.width) * scene.camera.height;
     std::fprintf(stderr,
-                 "note: %ld of %ld pixels (%.1f%%) see a delta surface (mirror or smooth glass) first; light tracing "
-                 "cannot reach them and leaves them black (flagged in the gbuffer layer; --method ibpt renders them)\n",
+                 "note: %ld of %ld pixels (%.1f%%) see a delta surface (mirror or smooth glass) or the environment "
+                 "first; light tracing cannot reach them and leaves them black (flagged in the gbuffer layer; "
+                 "--method ibpt renders them)\n",
                  r.stats.unreachable_pixels, total, 100.0 * double(r.stats.unreachable_pixels) / double(total));
   }
   WriteOutputs(r, scene, st, out, png, exposure);
@@ -222,8 +223,8 @@ int main(int argc, char** argv) {
   render->add_option("-o,--output", out, "Output EXR (layers: RGB image, direct, indirect, gbuffer)")->required();
   render->add_option("--png", png, "Also write a tone-mapped sRGB PNG");
   render->add_option("--method", st.method,
-                     "Rendering method: pt (path tracing), lt (light tracing; pixels that see a mirror or smooth glass "
-                     "first stay black), ibpt (instant bidirectional path tracing)")
+                     "Rendering method: pt (path tracing), lt (light tracing; pixels that see a mirror, smooth glass "
+                     "or the environment first stay black), ibpt (instant bidirectional path tracing)")
       ->check(CLI::IsMember(MethodNames()))
       ->capture_default_str();
   auto* spp_opt = render->add_option("--spp", st.spp, "Samples per pixel (default 16 unless --time is given)")

@@ -48,9 +48,11 @@ RenderResult Render(Scene& scene, const RenderSettings& settings) {
   RenderSession session(scene, settings, method->layers);
   session.RenderGBuffer();
   if (!method->layers.camera) {
-    // Light paths cannot end on the camera through a delta surface: count those pixels.
+    // Light paths cannot end on the camera through a delta surface, nor reach it from a
+    // light at infinity seen directly: count those pixels.
+    const bool env = scene.globals.env_light >= 0;
     for (const GBufferTexel& g : session.film->ReadGBuffer())
-      if (g.flags & SL_GB_DELTA_CAMERA_VERTEX) ++session.stats.unreachable_pixels;
+      if ((g.flags & SL_GB_DELTA_CAMERA_VERTEX) || (env && (g.flags & SL_GB_MISS))) ++session.stats.unreachable_pixels;
   }
   method->render(session);
   return session.Result();

@@ -89,12 +89,13 @@ Checked CheckScene(const std::string& path, int max_depth, uint32_t seed) {
     ++c.events;
     ++c.count[{strategy, k}];
     // The integrators measure angles along rays that leave each surface from an origin
-    // offset by the ray epsilon, the reference between vertex positions. Where a pdf is
-    // steep in the angle (a segment near grazing, a sharp glossy lobe) that moves a weight
-    // by up to a few 1e-3, and by a few 1e-2 where a segment is within a degree or two of
-    // tangent or a glossy lobe is a fraction of a degree wide (one event in a thousand
-    // here). A wrong factor in a running ratio moves weights by 1e-2 to 1e-1 on thousands
-    // of events (checked by breaking one on purpose).
+    // offset by the ray epsilon eps, the reference between vertex positions; the two sides
+    // of IBPT therefore differ by O(eps / segment length) in a factor. That moves weights
+    // by up to a few 1e-3, and by several 1e-2 where a segment is only tens of eps long
+    // (a 9 mm path through the bathroom's glass pane with eps 0.25 mm: one event in a
+    // thousand here), a small bias left for later (see the note in mis.h). A wrong factor
+    // in a running ratio moves weights by 1e-2 to 1e-1 on thousands of events (checked by
+    // breaking one on purpose).
     c.sum_err += err;
     if (err > 1e-3) ++c.beyond_1e3;
     if (err > 1e-2) ++c.beyond_1e2;
