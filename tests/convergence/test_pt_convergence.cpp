@@ -1,12 +1,13 @@
-// Path tracing converges to analytic answers (furnaces) and to the independent
-// reference of the measured Cornell box. Tolerances come from the noise each render
-// measures of itself, not from constants tuned until they pass.
+// Path tracing converges to analytic answers (furnaces; the environment furnace for every
+// method) and to the independent reference of the measured Cornell box. Tolerances come
+// from the noise each render measures of itself, not from constants tuned until they pass.
 #include <gtest/gtest.h>
 
 #include <selmlt/image.h>
 #include <selmlt/render.h>
 
 #include <cmath>
+#include <string>
 
 #include "scene_builder.h"
 #include "test_support.h"
@@ -77,10 +78,15 @@ INSTANTIATE_TEST_SUITE_P(Albedos, WhiteFurnace, ::testing::Values(0.0f, 0.5f, 0.
 
 // A convex Lambertian object under a uniform environment of radiance 1 reflects exactly
 // its albedo (it cannot see itself); the background is the environment itself.
+// Every method: light tracing starts its paths on a disk outside the scene (the
+// environment as a light at infinity) and cannot see the background, which it leaves black.
 TEST(EnvironmentFurnace, ConvexSphereReflectsItsAlbedo) {
+  for (const char* method : {"pt", "lt", "ibpt"})
   for (float a : {0.5f, 1.0f}) {
     Scene scene = test::MakeEnvironmentSphere(a);
-    RenderResult r = Render(scene, Quiet(128));
+    RenderSettings st = Quiet(128);
+    st.method = method;
+    RenderResult r = Render(scene, st);
     Image img = r.Combined();
     // Pixels on the silhouette mix sphere and background: only pixels whose whole 3x3
     // neighbourhood has the same first hit count.
@@ -98,8 +104,8 @@ TEST(EnvironmentFurnace, ConvexSphereReflectsItsAlbedo) {
     MeanAndError s = PixelMean(img, on_sphere), b = PixelMean(img, background);
     ASSERT_GT(s.n, 100u);
     ASSERT_GT(b.n, 100u);
-    EXPECT_NEAR(s.mean, a, 4.5 * s.standard_error + 2e-3 * a) << "albedo " << a;
-    EXPECT_NEAR(b.mean, 1.0, 1e-4);
+    EXPECT_NEAR(s.mean, a, 4.5 * s.standard_error + 2e-3 * a) << method << " albedo " << a;
+    EXPECT_NEAR(b.mean, std::string(method) == "lt" ? 0.0 : 1.0, 1e-4) << method;
   }
 }
 
