@@ -3,25 +3,15 @@
 #include "integrators/camera_path.h"
 
 #if !defined(SL_SOURCE_ARRAY)
-/* One work item per pixel, `spp` samples each, added to the film. direct.w counts the
- * samples of the pixel. */
+#include "integrators/pixel_samples.h"
+
+/* One work item per pixel, `spp` samples each, added to the film. */
 __kernel void pt_render(SL_SCENE_PARAMS, __global float4* film_direct, __global float4* film_indirect, uint seed,
                         uint first_sample, uint spp) {
   int pixel = get_global_id(0);
   SL_SCENE_INIT(s);
-  int w = s.cam->width;
-  if (pixel >= w * s.cam->height) return;
-  int px = pixel % w, py = pixel / w;
-  float3 sd = (float3)(0.0f), si = (float3)(0.0f);
-  for (uint k = 0; k < spp; ++k) {
-    SampleSource ss;
-    sample_source_init(&ss, seed, (uint)pixel, first_sample + k);
-    SplitRadiance r = camera_path_trace(&s, &ss, px, py, 0, 0, 0);
-    sd += r.direct;
-    si += r.indirect;
-  }
-  film_direct[pixel] += (float4)(sd, (float)spp);
-  film_indirect[pixel] += (float4)(si, 0.0f);
+  if (pixel >= s.cam->width * s.cam->height) return;
+  render_pixel_samples(&s, pixel, seed, first_sample, spp, film_direct, film_indirect, 0, 0, 0);
 }
 #endif
 
