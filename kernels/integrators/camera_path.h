@@ -38,15 +38,21 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
   float3 sigma = (float3)(0.0f);
   float eta_scale = 1.0f;
   bool prev_delta = true; /* x(j-1) is the camera or scattered by a delta lobe: no explicit strategy */
-  float3 prev_p = o;
+  float3 prev_p = o, prev_ng = (float3)(0.0f);
   const float eps = s->g->ray_epsilon;
   const int max_depth = s->g->max_depth;
   int nrec = 0;
-  /* MIS state (mis.h): the pdf of the direction sampled at x(j-1) (pseudo 1 when delta),
-   * the running ratio a, the light side's density of x(j-2) (finished at x(j-1)), and
-   * |cos| at x(j-1) of the segment to x(j). */
+  /* MIS state (mis.h). fwd_w: solid-angle pdf of the direction from x(j-1) to x(j) (the
+   * camera's for j = 1, pseudo 1 after a delta lobe); mis_a: the running ratio a. Under
+   * the light strategy every factor is evaluated between vertex positions, as the light
+   * side evaluates it, not along the rays (which start off the surface): so x(j-1)'s
+   * BSDF, frame and direction back to x(j-2) are kept, with |cos| at x(j-2) and the
+   * squared length of that segment. */
   float fwd_w = camera_pdf_dir(s->cam, dot(d, f4to3(s->cam->forward)));
-  float mis_a = 1.0f, rev_pending = 1.0f, cos_prev = 1.0f;
+  float mis_a = 1.0f, cos_prev = 1.0f, dist2 = 1.0f;
+  BsdfParams prev_bsdf;
+  Frame prev_frame;
+  float3 prev_wo = (float3)(0.0f);
 #ifdef SL_MIS_PROBE
   float4 pv[SL_PROBE_VERTS + 2];
 #define SL_PV_SET(i, v) if ((i) < SL_PROBE_VERTS) pv[i] = (v)
@@ -61,8 +67,12 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
         float pl = light_pdf_vertex(el);
         float rE = prev_delta ? 0.0f : pl / fwd_w;
         float rL = 0.0f;
-        if (light_strategy && k > 0)
-          rL = pl * light_emit_density(s, el, (float3)(0.0f), -d, 1.0f, cos_prev) * mis_a * rev_pending / fwd_w;
+        if (light_strategy && k > 0) {
+          /* x(j) is at infinity along d: its c is fwd_w itself (solid angle). */
+          float rev = k == 1 ? 1.0f : pdf_area(mis_pdf_between(&prev_bsdf, &prev_frame, prev_delta, d, prev_wo), cos_prev,
+                                               dist2);
+          rL = pl * light_emit_density(s, el, (float3)(0.0f), -d, 1.0f, fabs(dot(prev_ng, d))) * mis_a * rev / fwd_w;
+        }
         add_split(&r, beta * f4to3(s->g->env_radiance) * mis_weight(rE, rL), k <= 1);
       }
 #endif
@@ -73,9 +83,26 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
     surface_from_hit(s, &h, d, &sh);
     if (record && nrec < max_record) record[nrec++] = (float4)(sh.p, (float)h.tri);
     float3 seg = sh.p - prev_p;
-    float dist2 = dot(seg, seg);
-    float fwd_area = pdf_area(fwd_w, fabs(dot(sh.ng, d)), dist2); /* c_j */
-    if (light_strategy) mis_a *= rev_pending / fwd_area;
+    float seg_len2 = dot(seg, seg);
+    /* The direction from x(j-1) to x(j) between the positions (the camera ray starts at
+     * the camera itself: there it is d). */
+    float3 wseg = k == 0 ? d : seg * rsqrt(seg_len2);
+    float fwd_area;
+    if (light_strategy && k > 0) {
+      /* r_(j-2): the light side samples x(j-2) from x(j-1), coming from x(j). */
+      float rev = k == 1 ? 1.0f : pdf_area(mis_pdf_between(&prev_bsdf, &prev_frame, prev_delta, wseg, prev_wo), cos_prev,
+                                           dist2);
+      fwd_w = mis_pdf_between(&prev_bsdf, &prev_frame, prev_delta, prev_wo, wseg);
+      cos_prev = fabs(dot(prev_ng, wseg)); /* now at x(j-1), towards x(j) */
+      dist2 = seg_len2;
+      fwd_area = pdf_area(fwd_w, fabs(dot(sh.ng, wseg)), dist2); /* c_j */
+      mis_a *= rev / fwd_area;
+    } else {
+      cos_prev = fabs(dot(prev_ng, wseg));
+      dist2 = seg_len2;
+      fwd_area = pdf_area(fwd_w, fabs(dot(sh.ng, wseg)), dist2);
+      if (light_strategy) mis_a /= fwd_area;
+    }
 
     if (!is_black(sh.emission)) {
       int li = s->tri_info[h.tri].light;
@@ -85,7 +112,7 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
       float rL = 0.0f;
       if (light_strategy) {
         float3 n_out = dot(sh.ng, d) < 0.0f ? sh.ng : -sh.ng; /* the face that emits towards x(j-1) */
-        float e = k == 0 ? 1.0f : light_emit_density(s, l, n_out, -d, dist2, cos_prev);
+        float e = k == 0 ? 1.0f : light_emit_density(s, l, n_out, -wseg, dist2, cos_prev);
         rL = pl * e * mis_a;
       }
       float w = mis_weight(rE, rL);
@@ -97,7 +124,7 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
     }
     if (k >= max_depth) break;
 
-    float3 wo = -d;
+    float3 wo = -wseg; /* between positions, as the light side sees this vertex */
     float3 wo_l = to_local(&sh.frame, wo);
     /* The light side makes the same check where it leaves a vertex towards the camera. */
     if (!sides_consistent(&sh, wo, wo_l.z)) break;
@@ -157,7 +184,9 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
       eta_scale *= sqr(etap);
     }
     if (light_strategy) {
-      rev_pending = k == 0 ? 1.0f : pdf_area(bs.delta ? 1.0f : bsdf_pdf(&sh.bsdf, bs.wi, wo_l), cos_prev, dist2);
+      prev_bsdf = sh.bsdf;
+      prev_frame = sh.frame;
+      prev_wo = wo;
       if (k == 0 && bs.delta) mis_a = 0.0f; /* the light strategy cannot connect at x1 */
     }
 #ifdef SL_MIS_PROBE
@@ -166,7 +195,7 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
     sigma = medium_after(s, &sh, wo, wi, sigma);
     prev_delta = bs.delta;
     fwd_w = bs.delta ? 1.0f : bs.pdf;
-    cos_prev = fabs(dot(sh.ng, wi));
+    prev_ng = sh.ng;
     prev_p = sh.p;
     o = offset_ray_origin(sh.p, sh.ng, wi, eps);
     d = wi;

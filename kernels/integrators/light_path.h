@@ -81,16 +81,17 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
   float3 beta = e.beta;
   float3 throughput = (float3)(1.0f); /* beta / e.beta: what Russian roulette looks at */
   float3 sigma = (float3)(0.0f);
-  float3 prev_p = e.p;
-  /* MIS state (mis.h): pdf of the direction sampled at y(m-1) (pseudo 1 when delta),
-   * the running ratio b, r'_(m-2) finished at y(m-1), r'_0 / f_0 once y2 is known, and
-   * whether y1 scattered through a delta lobe (then the explicit strategy cannot make the
-   * path). cos_prev is |cos| at y(m-1) of the segment to y(m); at the light it is the
-   * cosine the camera side's c_k uses. */
-  float fwd_w = e.pdf_dir;
-  float mis_b = 1.0f, rev_pending = 1.0f, r0_over_f0 = 0.0f;
-  bool y1_delta = false;
-  float cos_prev = e.type == SL_LIGHT_TRIANGLE ? fabs(dot(e.n, e.w)) : 1.0f;
+  float3 prev_p = e.p, prev_ng = e.n;
+  /* MIS state (mis.h), every factor evaluated between vertex positions as the camera side
+   * does: the running ratio b, r'_0 / f_0 once y2 is known, whether y1 scattered through a
+   * delta lobe (then the explicit strategy cannot make the path), and y(m-1)'s BSDF, frame,
+   * direction back to y(m-2) and lobe kind, with |cos| at y(m-2) and the squared length of
+   * that segment. */
+  float mis_b = 1.0f, r0_over_f0 = 0.0f, cos_prev = 1.0f, dist2 = 1.0f;
+  bool y1_delta = false, prev_delta = false;
+  BsdfParams prev_bsdf;
+  Frame prev_frame;
+  float3 prev_wo = (float3)(0.0f);
 
   for (int m = 1; m <= max_depth; ++m) {
     Hit h;
@@ -99,13 +100,33 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
     SurfaceHit sh;
     surface_from_hit(s, &h, d, &sh);
     float3 seg = sh.p - prev_p;
-    float dist2 = dot(seg, seg);
-    float cos_in = fabs(dot(sh.ng, d));
-    /* f_m: emission density for m = 1 (distant lights: per unit disk area), BSDF after. */
-    float fwd_area = m == 1 && light_is_distant(e.type) ? e.pdf_dir * cos_in : pdf_area(fwd_w, cos_in, dist2);
-    if (camera_strategies) mis_b *= rev_pending / fwd_area;
-    float3 wo = -d;
+    float seg_len2 = dot(seg, seg);
+    float3 wseg = seg * rsqrt(seg_len2); /* y(m-1) -> y(m) between the positions */
+    float cos_in = fabs(dot(sh.ng, wseg));
+    if (camera_strategies) {
+      /* f_m: the emission density for m = 1, the BSDF at y(m-1) after; and r'_(m-2): the
+       * camera side samples y(m-2) from y(m-1), coming from y(m). */
+      float fwd_area, rev = 1.0f;
+      if (m == 1) {
+        fwd_area = light_emit_density(s, light, e.n, light_is_distant(e.type) ? d : wseg, seg_len2, cos_in);
+      } else {
+        fwd_area = pdf_area(mis_pdf_between(&prev_bsdf, &prev_frame, prev_delta, prev_wo, wseg), cos_in, seg_len2);
+        float pdf_rev = mis_pdf_between(&prev_bsdf, &prev_frame, prev_delta, wseg, prev_wo);
+        if (m == 2) {
+          r0_over_f0 = pdf_rev * light_vertex_receiver_factor(e.type, cos_prev, dist2) / e.pdf_vertex;
+          y1_delta = prev_delta;
+        } else {
+          rev = pdf_area(pdf_rev, cos_prev, dist2);
+        }
+      }
+      mis_b *= rev / fwd_area;
+    }
+    cos_prev = fabs(dot(prev_ng, wseg)); /* now at y(m-1), towards y(m) */
+    dist2 = seg_len2;
+    float3 wo = -wseg;
     float3 wo_l = to_local(&sh.frame, wo);
+    /* Both sides check the directions they leave a vertex by. */
+    if (!sides_consistent(&sh, wo, wo_l.z)) break;
     bool delta_surface = bsdf_all_delta(&sh.bsdf);
 
     /* Connect y_m to the camera: the light strategy, a path of m + 1 segments. */
@@ -115,7 +136,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
       float dc = sqrt(d2c);
       float3 wc = (cam_p - sh.p) / dc;
       float3 wc_l = to_local(&sh.frame, wc);
-      if (sides_consistent(&sh, wc, wc_l.z) && sides_consistent(&sh, wo, wo_l.z)) {
+      if (sides_consistent(&sh, wc, wc_l.z)) {
         float pdf_unused;
         float3 f = bsdf_eval(&sh.bsdf, wo_l, wc_l, 0, &pdf_unused);
         if (!is_black(f)) {
@@ -156,26 +177,21 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
     float2 u_dir = sample_2d(ss, SL_STREAM_LIGHT, light_dim(m - 1, SL_DIM_DIRECTION));
     if (!bsdf_sample(&sh.bsdf, wo_l, u_lobe, u_dir, 0, &bs)) break;
     float3 wi = to_world(&sh.frame, bs.wi);
-    if (!sides_consistent(&sh, wi, bs.wi.z) || !sides_consistent(&sh, wo, wo_l.z)) break;
+    if (!sides_consistent(&sh, wi, bs.wi.z)) break;
     float corr = adjoint_shading_factor(&sh, wo, wi);
     beta *= bs.weight * corr;
     throughput *= bs.weight * corr;
     if (camera_strategies) {
-      float pdf_rev = bs.delta ? 1.0f : bsdf_pdf(&sh.bsdf, bs.wi, wo_l);
-      if (m == 1) {
-        r0_over_f0 = pdf_rev * light_vertex_receiver_factor(e.type, cos_prev, dist2) / e.pdf_vertex;
-        rev_pending = 1.0f;
-        y1_delta = bs.delta;
-      } else {
-        rev_pending = pdf_area(pdf_rev, cos_prev, dist2);
-      }
+      prev_bsdf = sh.bsdf;
+      prev_frame = sh.frame;
+      prev_wo = wo;
+      prev_delta = bs.delta;
     }
 #ifdef SL_MIS_PROBE
     SL_PV_SET(m, mis_probe_vertex(h.tri, h.b1, h.b2, bs.delta));
 #endif
     sigma = medium_after(s, &sh, wo, wi, sigma);
-    fwd_w = bs.delta ? 1.0f : bs.pdf;
-    cos_prev = fabs(dot(sh.ng, wi));
+    prev_ng = sh.ng;
     prev_p = sh.p;
     o = offset_ray_origin(sh.p, sh.ng, wi, eps);
     d = wi;

@@ -25,12 +25,12 @@
  * Russian roulette is left out of the pdfs: the weights still sum to 1.
  * Area densities use the geometric normal's cosine on both sides.
  *
- * Known limitation: each side measures a segment's angles along its own ray, which
- * starts off the surface by the ray epsilon, so the two sides' values of one factor
- * differ by O(eps / segment length). The weights then sum to 1 only to that order: a
- * small bias on segments a few tens of eps long. The fix is to take every MIS factor from
- * vertex positions (re-evaluating the forward pdf there), as tests/unit/test_mis.cpp's
- * reference does, or to start rays on the line through the vertex. */
+ * Every factor is evaluated between vertex positions, on both sides: directions are
+ * x(i+1) - x(i) normalised, and the forward pdf of a sampled direction is evaluated again
+ * between the positions once the next vertex is known. The rays themselves start off the
+ * surface by the ray epsilon, so their directions differ from those by O(eps / segment
+ * length); if each side used its own rays, the two would disagree on the same factor and
+ * the weights of short segments (a path through a thin glass pane) would not sum to 1. */
 #ifndef SL_MIS_H
 #define SL_MIS_H
 
@@ -42,6 +42,12 @@
 inline float mis_weight(float r1, float r2) {
   float d = 1.0f + r1 * r1 + r2 * r2;
   return isfinite(d) ? 1.0f / d : 0.0f; /* a ratio of +inf (or NaN) means weight 0 */
+}
+
+/* Solid-angle pdf that the BSDF `b` (frame f) samples wi given wo, both world space;
+ * the pseudo pdf 1 for a vertex that scattered through a delta lobe. */
+inline float mis_pdf_between(const BsdfParams* b, const Frame* f, bool delta, float3 wo, float3 wi) {
+  return delta ? 1.0f : bsdf_pdf(b, to_local(f, wo), to_local(f, wi));
 }
 
 /* Area density at a receiver of a solid-angle density at the sender. */

@@ -209,13 +209,17 @@ TEST_P(TungstenReference, LightTracingAndIbptMatch) {
     const std::string dir = test::SharedDir();
     Image ref = ReadImage(dir + c.ref);
     Estimate e = RenderTwice(dir + c.scene, method, method == "lt" ? 128 : 64, 128, 11);
-    // Light tracing: only blocks it can reach. Both: not the blocks on the emitter's
-    // outline, where a pixel mixes radiance 10-20 with the ceiling's ~0.5 and depends on
-    // the sub-pixel placement of the light's edge (each renderer's own triangle set-up)
-    // more than on light transport.
+    // Only blocks light tracing can reach, for both methods: what the camera sees in the
+    // mirror and glass spheres is 0.7-1.0 % darker here than in Tungsten's render (ours
+    // measured with IBPT at 2x128 spp; PT and IBPT agree on those pixels, MethodsAgree),
+    // a difference of the specular models (Tungsten's conductor fitted to glTF's Schlick
+    // F0 = 0.95) that per-block z-scores of 1e-3 noise resolve. And not the blocks on the
+    // emitter's outline, where a pixel mixes radiance 10-20 with the ceiling's ~0.5 and
+    // depends on the sub-pixel placement of the light's edge (each renderer's own triangle
+    // set-up) more than on light transport.
     auto reachable = ReachableByLightTracing(e, 128);
     auto use = [&](int bx, int by) {
-      if (method == "lt" && !reachable(bx, by)) return false;
+      if (!reachable(bx, by)) return false;
       double lo = 1e30, hi = 0;
       for (int y = by * 4; y < by * 4 + 4; ++y)
         for (int x = bx * 4; x < bx * 4 + 4; ++x) {

@@ -27,8 +27,8 @@ constexpr int kProbeVerts = 10, kProbeEvents = 24, kEventSize = 1 + kProbeVerts;
 
 struct Checked {
   std::map<std::pair<int, int>, int> count;  // (strategy, k) -> events checked
-  int events = 0, mismatches = 0, beyond_1e3 = 0, beyond_1e2 = 0;
-  double sum_err = 0;
+  int events = 0, mismatches = 0;
+  double sum_err = 0, worst = 0;
 };
 
 Checked CheckScene(const std::string& path, int max_depth, uint32_t seed) {
@@ -88,18 +88,13 @@ Checked CheckScene(const std::string& path, int max_depth, uint32_t seed) {
     double err = std::fabs(double(got) - expected[strategy]);
     ++c.events;
     ++c.count[{strategy, k}];
-    // The integrators measure angles along rays that leave each surface from an origin
-    // offset by the ray epsilon eps, the reference between vertex positions; the two sides
-    // of IBPT therefore differ by O(eps / segment length) in a factor. That moves weights
-    // by up to a few 1e-3, and by several 1e-2 where a segment is only tens of eps long
-    // (a 9 mm path through the bathroom's glass pane with eps 0.25 mm: one event in a
-    // thousand here), a small bias left for later (see the note in mis.h). A wrong factor
-    // in a running ratio moves weights by 1e-2 to 1e-1 on thousands of events (checked by
+    // Both sides and the reference evaluate every factor between the same vertex
+    // positions (mis.h), so only float rounding separates them (worst seen: ~2e-6). A
+    // factor off by 1 % in a running ratio moves weights by up to 5e-3 (checked by
     // breaking one on purpose).
     c.sum_err += err;
-    if (err > 1e-3) ++c.beyond_1e3;
-    if (err > 1e-2) ++c.beyond_1e2;
-    if (err > 0.2) {
+    c.worst = std::max(c.worst, err);
+    if (!(err < 1e-4)) {
       if (c.mismatches < 10)
         ADD_FAILURE() << path << ": strategy " << strategy << " k " << k << " weight " << got << " expected "
                       << expected[strategy] << " (all three: " << expected[0] << " " << expected[1] << " "
@@ -122,12 +117,9 @@ TEST(IbptMis, RunningRatiosGiveTheWholePathWeightsAtEveryLength) {
        {test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf",
         test::SourceDir() + "/scenes/glass-torus/glass-torus.gltf", test::SourceDir() + "/scenes/bathroom/bathroom.gltf"}) {
     Checked c = CheckScene(path, max_depth, 5);
-    std::printf("%s: %d events, %d beyond 1e-3, %d beyond 1e-2, mean |w - w_ref| %.2e\n", path.c_str(), c.events, c.beyond_1e3, c.beyond_1e2,
-                c.sum_err / c.events);
+    std::printf("%s: %d events, mean |w - w_ref| %.2e, worst %.2e\n", path.c_str(), c.events, c.sum_err / c.events,
+                c.worst);
     EXPECT_EQ(c.mismatches, 0) << path;
-    EXPECT_LT(c.beyond_1e3, c.events / 100) << path;
-    EXPECT_LE(c.beyond_1e2, std::max(2, c.events / 1000)) << path;
-    EXPECT_LT(c.sum_err / c.events, 1e-4) << path;
     for (auto& [key, n] : c.count) total[key] += n;
   }
   // Every strategy is exercised at every path length the depth allows (the explicit
