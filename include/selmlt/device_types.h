@@ -107,6 +107,16 @@ typedef struct {
  * needs it too (selmlt info says which materials light tracing cannot see). */
 #define SL_DELTA_ALPHA 1e-3f
 
+/* True when every lobe of a material is a delta lobe (a mirror or smooth glass), from
+ * its GGX alphas and lobe weights: light tracing cannot connect such a vertex to the
+ * camera. The kernels' bsdf_all_delta and `selmlt info` both ask this. */
+SL_INLINE int sl_all_delta_lobes(float alpha, float metallic, float transmission, float clearcoat, float cc_alpha) {
+  if (alpha >= SL_DELTA_ALPHA) return 0;
+  int diffuse = (1.0f - metallic) * (1.0f - transmission) > 0.0f;
+  int rough_coat = clearcoat > 0.0f && cc_alpha >= SL_DELTA_ALPHA;
+  return !diffuse && !rough_coat;
+}
+
 typedef struct {
   sl_float4 base_color;     /* rgba factor (linear) */
   sl_float4 emission;       /* rgb = emissiveFactor * emissiveStrength, w unused */

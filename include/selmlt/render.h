@@ -44,6 +44,9 @@ struct RenderStats {
   // or that see the environment, which no light path can reach; they stay black
   // (G-buffer flags SL_GB_DELTA_CAMERA_VERTEX, SL_GB_MISS).
   long unreachable_pixels = 0;
+  // Non-finite sums found in the film at read-back (written to the image as 0). The
+  // kernels drop invalid contributions, so this is 0 unless something is wrong.
+  size_t nonfinite_film_values = 0;
 };
 
 struct RenderResult {

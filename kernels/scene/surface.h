@@ -85,10 +85,7 @@ inline BsdfParams material_bsdf(const SceneData* s, const __global Material* m, 
 /* True when every lobe of b is a delta lobe (a mirror or smooth glass): light tracing
  * cannot connect such a vertex to anything. */
 inline bool bsdf_all_delta(const BsdfParams* b) {
-  if (b->alpha >= SL_DELTA_ALPHA) return false;
-  bool diffuse = (1.0f - b->metallic) * (1.0f - b->transmission) > 0.0f;
-  bool coat_rough = b->clearcoat > 0.0f && b->cc_alpha >= SL_DELTA_ALPHA;
-  return !diffuse && !coat_rough;
+  return sl_all_delta_lobes(b->alpha, b->metallic, b->transmission, b->clearcoat, b->cc_alpha);
 }
 
 inline void surface_from_hit(const SceneData* s, const Hit* h, float3 d, SurfaceHit* sh) {

@@ -115,6 +115,9 @@ int CmdRender(const std::string& scene_path, const std::string& out, const std::
                r.stats.device.c_str(), r.stats.program_from_cache ? "from cache" : "compiled", r.stats.program_seconds,
                r.stats.setup_seconds, r.stats.render_seconds, r.stats.spp, r.stats.paths_per_second / 1e6,
                r.stats.interrupted ? " (interrupted)" : "");
+  if (r.stats.nonfinite_film_values > 0)
+    std::fprintf(stderr, "warning: %zu non-finite film values read as 0 (a bug: please report the scene)\n",
+                 r.stats.nonfinite_film_values);
   if (r.stats.unreachable_pixels > 0) {
     long total = long(scene.camera.width) * scene.camera.height;
     std::fprintf(stderr,
@@ -172,14 +175,11 @@ int CmdInfo(const std::string& path, bool env_white) {
                 (m.flags & SL_MAT_DOUBLE_SIDED) ? " double-sided" : "");
   }
   // Light tracing cannot connect a purely specular surface to the camera (mirror or smooth
-  // glass: every lobe a delta, as kernels/scene/surface.h's bsdf_all_delta decides).
+  // glass). Textures may change this per texel; the material's factors decide here.
   int specular_only = 0;
-  for (const Material& m : s.materials) {
-    bool smooth = m.roughness * m.roughness < SL_DELTA_ALPHA;
-    bool diffuse = (1 - m.metallic) * (1 - m.transmission) > 0;
-    bool rough_coat = m.clearcoat > 0 && m.clearcoat_roughness * m.clearcoat_roughness >= SL_DELTA_ALPHA;
-    if (smooth && !diffuse && !rough_coat) ++specular_only;
-  }
+  for (const Material& m : s.materials)
+    specular_only += sl_all_delta_lobes(m.roughness * m.roughness, m.metallic, m.transmission, m.clearcoat,
+                                        m.clearcoat_roughness * m.clearcoat_roughness);
   if (specular_only)
     std::printf("light tracing: %d purely specular material(s) (mirror or smooth glass); with --method lt, pixels "
                 "that see them first stay black\n", specular_only);

@@ -34,11 +34,12 @@ void DeviceFilm::Clear() {
   dc_.queue.finish();
 }
 
-void DeviceFilm::ReadRadiance(Image* d, Image* i, long spp) const {
+size_t DeviceFilm::ReadRadiance(Image* d, Image* i, long spp) const {
   size_t n = size_t(width) * height;
   *d = Image(width, height, 3);
   *i = Image(width, height, 3);
   std::vector<sl_float4> a(n), b(n);
+  size_t bad = 0;
   // Non-finite sums (which the kernels should never produce) read as 0: no NaN or Inf
   // leaves the film.
   auto add = [&](const cl::Buffer& db, const cl::Buffer& ib, bool per_pixel_count) {
@@ -50,6 +51,7 @@ void DeviceFilm::ReadRadiance(Image* d, Image* i, long spp) const {
       float dv[3] = {a[p].x, a[p].y, a[p].z}, iv[3] = {b[p].x, b[p].y, b[p].z};
       for (int c = 0; c < 3; ++c) {
         float x = dv[c] * inv, y = iv[c] * inv;
+        bad += !std::isfinite(x) + !std::isfinite(y);
         d->data[p * 3 + c] += std::isfinite(x) ? x : 0.0f;
         i->data[p * 3 + c] += std::isfinite(y) ? y : 0.0f;
       }
@@ -57,6 +59,7 @@ void DeviceFilm::ReadRadiance(Image* d, Image* i, long spp) const {
   };
   if (layers.camera) add(direct, indirect, true);
   if (layers.splat) add(splat_direct, splat_indirect, false);
+  return bad;
 }
 
 std::vector<GBufferTexel> DeviceFilm::ReadGBuffer() const {

@@ -25,7 +25,9 @@ class DeviceFilm {
   void Clear();
   // Reads the sums back and normalises them: camera sums by their per-pixel count,
   // splat sums by `spp` (the light paths per pixel).
-  void ReadRadiance(Image* direct, Image* indirect, long spp) const;
+  // Returns how many non-finite sums it found (and read as 0): the kernels drop every
+  // invalid contribution, so anything but 0 is a bug the tests look for.
+  size_t ReadRadiance(Image* direct, Image* indirect, long spp) const;
   std::vector<GBufferTexel> ReadGBuffer() const;
 
   cl::Buffer direct, indirect;              // camera sums (if layers.camera)

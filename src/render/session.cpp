@@ -52,10 +52,11 @@ void RenderSession::RenderGBuffer() {
 
 RenderResult RenderSession::Result() {
   RenderResult r;
-  film->ReadRadiance(&r.direct, &r.indirect, spp_done);
+  size_t bad = film->ReadRadiance(&r.direct, &r.indirect, spp_done);
   r.gbuffer = film->ReadGBuffer();
   r.stats = stats;
   r.stats.spp = spp_done;
+  r.stats.nonfinite_film_values = bad;
   double pixels = double(film->width) * film->height;
   r.stats.paths_per_second = stats.render_seconds > 0 ? pixels * double(spp_done) / stats.render_seconds : 0;
   return r;

@@ -46,6 +46,13 @@ Estimate RenderTwice(const std::string& path, const std::string& method, long sp
     st.seed = seed + 7919u * uint32_t(i);
     st.progress = false;
     r[i] = Render(scene, st);
+    // Every contribution of every method is finite and not negative (the kernels drop
+    // the others): nothing non-finite reached the film's sums.
+    EXPECT_EQ(r[i].stats.nonfinite_film_values, 0u) << method << " " << path;
+    size_t invalid = 0;
+    for (const Image* img : {&r[i].direct, &r[i].indirect})
+      for (float v : img->data) invalid += !(std::isfinite(v) && v >= 0.0f);
+    EXPECT_EQ(invalid, 0u) << method << " " << path;
   }
   Estimate e;
   e.gbuffer = r[0].gbuffer;
