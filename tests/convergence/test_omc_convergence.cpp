@@ -33,13 +33,18 @@ struct Estimate {
   }
 };
 
-Estimate RenderTwice(const std::string& path, const std::string& method, long spp, int size, uint32_t seed) {
+// `edit`, if given, changes the loaded scene (e.g. adds lights) before each render.
+using SceneEdit = std::function<void(Scene&)>;
+
+Estimate RenderTwice(const std::string& path, const std::string& method, long spp, int size, uint32_t seed,
+                     const SceneEdit& edit = nullptr) {
   RenderResult r[2];
   for (int i = 0; i < 2; ++i) {
     LoadOptions lo;
     lo.width = size;
     lo.height = size;
     Scene scene = LoadScene(path, lo);
+    if (edit) edit(scene);
     RenderSettings st;
     st.method = method;
     st.spp = spp;
@@ -166,10 +171,11 @@ std::function<bool(int, int)> ReachableByLightTracing(const Estimate& e, int wid
 // from the lamp's glints in the glass (camera -> glass -> lamp, for which PT and IBPT use
 // the same camera-path estimator, equally heavy-tailed).
 void MethodsAgree(const std::string& path, const std::string& name, int size, long pt_spp, long lt_spp, long ibpt_spp,
-                  std::vector<Layer> pt_layers = {Layer::kDirect, Layer::kIndirect, Layer::kAll}) {
-  Estimate pt = RenderTwice(path, "pt", pt_spp, size, 101);
-  Estimate lt = RenderTwice(path, "lt", lt_spp, size, 202);
-  Estimate ibpt = RenderTwice(path, "ibpt", ibpt_spp, size, 303);
+                  std::vector<Layer> pt_layers = {Layer::kDirect, Layer::kIndirect, Layer::kAll},
+                  const SceneEdit& edit = nullptr) {
+  Estimate pt = RenderTwice(path, "pt", pt_spp, size, 101, edit);
+  Estimate lt = RenderTwice(path, "lt", lt_spp, size, 202, edit);
+  Estimate ibpt = RenderTwice(path, "ibpt", ibpt_spp, size, 303, edit);
   std::function<bool(int, int)> all = [](int, int) { return true; };
   std::function<bool(int, int)> reachable = ReachableByLightTracing(lt, size);
   for (Layer layer : {Layer::kDirect, Layer::kIndirect, Layer::kAll}) {
@@ -184,6 +190,38 @@ void MethodsAgree(const std::string& path, const std::string& name, int size, lo
 
 TEST(MethodsAgree, ProjectCornellBox) {
   MethodsAgree(test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf", "cornell-box", 64, 128, 128, 64);
+}
+
+// Punctual lights (emission sampled from a point and from a cone, no camera path can hit
+// them) beside the box's area light: a point light under the ceiling and a spot aimed at
+// the floor, which carries most of the power (a 5 % error in the spot's emission pdf
+// moves light tracing by 1.8 %, global z -11: checked by breaking it on purpose).
+TEST(MethodsAgree, PunctualLightsInTheCornellBox) {
+  auto add_lights = [](Scene& scene) {
+    float lo[3], hi[3];
+    for (int k = 0; k < 3; ++k) lo[k] = scene.bounds_min[k], hi[k] = scene.bounds_max[k];
+    const float cx = 0.5f * (lo[0] + hi[0]), cz = 0.5f * (lo[2] + hi[2]), h = hi[1] - lo[1];
+    Light point{};
+    point.type = SL_LIGHT_POINT;
+    point.triangle = -1;
+    point.position = {cx - 0.2f * h, lo[1] + 0.75f * h, cz, 1};
+    point.radiance = {1.0f * h * h, 0.9f * h * h, 0.8f * h * h, 0};
+    Light spot = point;
+    spot.type = SL_LIGHT_SPOT;
+    spot.position = {cx + 0.2f * h, lo[1] + 0.8f * h, cz, 1};
+    spot.direction = {0.3f, -1.0f, 0.1f, 0};
+    float len = std::sqrt(0.3f * 0.3f + 1.0f + 0.1f * 0.1f);
+    spot.direction = {0.3f / len, -1.0f / len, 0.1f / len, 0};
+    spot.radiance = {18.0f * h * h, 20.0f * h * h, 24.0f * h * h, 0};
+    spot.cos_inner = std::cos(0.35f);
+    spot.cos_outer = std::cos(0.6f);
+    scene.lights.push_back(point);
+    scene.lights.push_back(spot);
+    scene.features |= kFeaturePunctualLights;
+    FinalizeLights(scene);
+  };
+  MethodsAgree(test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf", "cornell-box+punctual", 64, 128, 128, 64,
+               {Layer::kDirect, Layer::kIndirect, Layer::kAll}, add_lights);
 }
 
 // Caustics through rough and smooth glass on a floor.
