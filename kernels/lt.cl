@@ -13,7 +13,7 @@ __kernel void lt_render(SL_SCENE_PARAMS, __global float4* splat_direct, __global
   for (uint k = 0; k < spp; ++k) {
     SampleSource ss;
     sample_source_init(&ss, seed, (uint)path, first_sample + k);
-    light_path_trace(&s, &ss, splat_direct, splat_indirect, 0);
+    light_path_trace(&s, &ss, splat_direct, splat_indirect, 0, path_select_all(), 0);
   }
 }
 #endif

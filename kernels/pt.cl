@@ -28,7 +28,7 @@ __kernel void pt_trace_one(SL_SCENE_PARAMS, __global const float* u, int stride,
 #else
   sample_source_init(&ss, seed, (uint)(py * s.cam->width + px), sample);
 #endif
-  SplitRadiance r = camera_path_trace(&s, &ss, px, py, record, max_record, 0);
+  SplitRadiance r = camera_path_trace(&s, &ss, pixel_sample_position(&ss, px, py), record, max_record, 0, path_select_all());
   out[0] = (float4)(r.direct, 0.0f);
   out[1] = (float4)(r.indirect, 0.0f);
 }

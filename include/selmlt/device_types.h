@@ -246,4 +246,43 @@ SL_INLINE float sl_hash_uniform(sl_uint key, sl_int stream, sl_int dim) {
   return (float)(h >> 8) * (1.0f / 16777216.0f);
 }
 
+/* ---- MMLT chains (kernels/mmlt.cl, src/render/mmlt.cpp) ---------------------------- */
+
+/* One primary-sample-space coordinate of a chain, mutated lazily (kernels/sampling/
+ * source_pss.h): `value` is current as of iteration `last_mod`; `backup` and
+ * `backup_mod` hold what it was before this iteration touched it, for rejection. */
+typedef struct {
+  float value;
+  sl_uint last_mod;
+  float backup;
+  sl_uint backup_mod;
+} PssCoord;
+
+/* Layout of a chain's coordinates: SL_NUM_STREAMS streams of `stride` coordinates each,
+ * stride = 4 length + 6 for a chain of paths with `length` segments (sampling/dims.h:
+ * the camera stream, the longest, reads up to dimension 4 length + 1). */
+SL_INLINE sl_int sl_pss_stride(sl_int length) { return 4 * length + 6; }
+
+/* One Markov chain of the population. The host seeds `length`, `coord_offset`,
+ * `bootstrap_index` and `key`; the kernels own the rest. */
+typedef struct {
+  sl_float4 current;       /* contribution of the current state (rgb), w = its target value */
+  sl_int pixel;            /* pixel of the current state */
+  sl_int length;           /* path segments of every state of this chain (its depth) */
+  sl_int coord_offset;     /* first PssCoord of this chain */
+  float large_sum;         /* sum of the targets of its large-step proposals: independent */
+  float large_sum2;        /*   samples, so they refine b (and their squares its error) */
+  sl_uint key;             /* seed of this chain's mutation numbers */
+  sl_uint iteration;       /* mutations done */
+  sl_uint last_large;      /* iteration of the last accepted large step */
+  float pending;           /* weight of the current state not yet splatted (lazy splatting) */
+  sl_uint large_proposed;
+  sl_uint large_accepted;
+  sl_uint small_proposed;
+  sl_uint small_accepted;
+  sl_uint rejection_run;   /* rejections in a row now */
+  sl_uint max_rejection_run;
+  sl_uint bootstrap_index; /* the bootstrap path the chain started from (replayed) */
+} MmltChain;
+
 #endif

@@ -14,7 +14,7 @@
 namespace selmlt {
 
 struct RenderSettings {
-  std::string method = "pt";  // one of MethodNames(): pt, lt, ibpt
+  std::string method = "pt";  // one of MethodNames(): pt, lt, ibpt, mmlt
   long spp = 0;               // samples per pixel; 0 with time = 0 means 16
   double time_seconds = 0;    // wall-clock budget for the sampling passes; 0 = none
   int max_depth = 64;         // pbrt-v4 maxdepth: scattering events (1 = direct light only)
@@ -27,6 +27,17 @@ struct RenderSettings {
   // Called at checkpoints with the film so far (for --checkpoint); may be empty.
   std::function<void(const struct RenderResult&)> checkpoint;
   double checkpoint_seconds = 0;
+
+  // MMLT (--method mmlt). Budget: time_seconds, or mutations_per_pixel (default 16).
+  double mutations_per_pixel = 0;
+  int chains = 8192;              // chain population (spread over path lengths by their share of b)
+  double large_step = 0.3;        // probability of a large step
+  double small_step_sigma = 0.01; // standard deviation of a small step in primary sample space
+  std::string mmlt_light = "all"; // "all": every path length; "indirect": three segments and longer
+  long bootstrap = 100000;        // independent paths that estimate b and seed the chains
+  // Per-pixel importance alpha in (0, 1], row-major, width x height; empty = 1
+  // everywhere. The MMLT target is luminance x alpha, so the image estimates alpha x I.
+  std::vector<float> importance;
 };
 
 struct RenderStats {
@@ -47,6 +58,25 @@ struct RenderStats {
   // Non-finite sums found in the film at read-back (written to the image as 0). The
   // kernels drop invalid contributions, so this is 0 unless something is wrong.
   size_t nonfinite_film_values = 0;
+
+  // MMLT only.
+  struct Mmlt {
+    // The normalisation b (mean target over primary sample space): from the bootstrap
+    // alone, and refined by the chains' large steps (what the image is scaled by).
+    double bootstrap_b = 0, bootstrap_b_stderr = 0;
+    double b = 0, b_stderr = 0;
+    long b_samples = 0;
+    std::vector<double> b_per_length;  // index = path segments (0 unused)
+    std::vector<long> chains_per_length;
+    long chains = 0;
+    long bootstrap_paths = 0;
+    double bootstrap_seconds = 0;
+    long mutations_per_chain = 0;
+    double mutations_per_pixel = 0, mutations_per_second = 0;
+    double large_acceptance = 0, small_acceptance = 0;
+    long max_rejection_run = 0;    // longest run of rejections of any chain: a stuck-chain signal
+    size_t device_bytes = 0;       // chains and their coordinates
+  } mmlt;
 };
 
 struct RenderResult {

@@ -10,6 +10,7 @@
 #define SL_CAMERA_PATH_H
 
 #include "integrators/mis.h"
+#include "integrators/path_select.h"
 #include "lights/emission.h"
 
 typedef struct {
@@ -23,17 +24,23 @@ inline void add_split(SplitRadiance* r, float3 c, bool direct) {
   else r->indirect += c;
 }
 
-/* Traces one camera path through pixel (px, py). When `record` is not 0 the path's
- * vertices (xyz, w = triangle index) are written there, up to max_record of them, and
- * record[max_record] receives the vertex count: tests compare paths built from
- * different sample sources. `light_strategy` is a compile-time constant at every call. */
-inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int px, int py, __global float4* record,
-                                       int max_record, const int light_strategy SL_PROBE_ARG) {
+/* The film position of a sample of pixel (px, py): the pixel's corner plus the camera
+ * stream's pixel dimensions (a box filter of one pixel). */
+inline float2 pixel_sample_position(SampleSource* ss, int px, int py) {
+  return (float2)((float)px, (float)py) + sample_2d(ss, SL_STREAM_CAMERA, SL_DIM_PIXEL);
+}
+
+/* Traces one camera path through the film position `film` (pixels). When `record` is
+ * not 0 the path's vertices (xyz, w = triangle index) are written there, up to
+ * max_record of them, and record[max_record] receives the vertex count: tests compare
+ * paths built from different sample sources. `light_strategy` is a compile-time
+ * constant at every call; `sel` restricts the path to one length and strategy (MMLT). */
+inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, float2 film, __global float4* record,
+                                       int max_record, const int light_strategy, PathSelect sel SL_PROBE_ARG) {
   SplitRadiance r;
   r.direct = r.indirect = (float3)(0.0f);
-  float2 up = sample_2d(ss, SL_STREAM_CAMERA, SL_DIM_PIXEL);
   float3 o = f4to3(s->cam->position);
-  float3 d = camera_direction(s->cam, (float)px + up.x, (float)py + up.y);
+  float3 d = camera_direction(s->cam, film.x, film.y);
   float3 beta = (float3)(1.0f);
   float3 sigma = (float3)(0.0f);
   float eta_scale = 1.0f;
@@ -62,7 +69,7 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
     Hit h;
     if (!intersect_closest(s, o, d, SL_INF, &h)) {
 #ifdef SL_FEATURE_ENVIRONMENT
-      if (s->g->env_light >= 0) {
+      if (s->g->env_light >= 0 && path_select_takes(sel, k + 1, SL_STRATEGY_IMPLICIT)) {
         const __global Light* el = &s->lights[s->g->env_light];
         float pl = light_pdf_vertex(el);
         float rE = prev_delta ? 0.0f : pl / fwd_w;
@@ -104,7 +111,7 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
       if (light_strategy) mis_a /= fwd_area;
     }
 
-    if (!is_black(sh.emission)) {
+    if (!is_black(sh.emission) && path_select_takes(sel, k + 1, SL_STRATEGY_IMPLICIT)) {
       int li = s->tri_info[h.tri].light;
       const __global Light* l = &s->lights[li];
       float pl = light_pdf_vertex(l);
@@ -122,7 +129,7 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
       mis_probe_event(probe, SL_STRATEGY_IMPLICIT, k + 1, w, li, pv, false);
 #endif
     }
-    if (k >= max_depth) break;
+    if (k >= max_depth || (sel.length && k + 1 >= sel.length)) break;
 
     float3 wo = -wseg; /* between positions, as the light side sees this vertex */
     float3 wo_l = to_local(&sh.frame, wo);
@@ -130,7 +137,7 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
     if (!sides_consistent(&sh, wo, wo_l.z)) break;
 
     /* Next-event estimation: the explicit strategy. */
-    if (s->g->num_lights > 0) {
+    if (s->g->num_lights > 0 && path_select_takes(sel, k + 2, SL_STRATEGY_EXPLICIT)) {
       int li = light_select(s, sample_1d(ss, SL_STREAM_CONNECT, connect_dim(k, SL_DIM_NEE_SELECT)));
       LightSample ls;
       if (light_sample_li(s, li, sh.p, sample_2d(ss, SL_STREAM_CONNECT, connect_dim(k, SL_DIM_NEE_POS)), &ls)) {
@@ -170,6 +177,8 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
       }
     }
 
+    if (sel.length && sel.strategy == SL_STRATEGY_EXPLICIT && k + 2 >= sel.length) break;
+
     /* Continue the path by sampling the BSDF. */
     BsdfSample bs;
     float u_lobe = sample_1d(ss, SL_STREAM_CAMERA, camera_dim(k, SL_DIM_LOBE));
@@ -200,7 +209,7 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, int
     o = offset_ray_origin(sh.p, sh.ng, wi, eps);
     d = wi;
 
-    if (k + 1 >= s->g->rr_depth) {
+    if (!sel.length && k + 1 >= s->g->rr_depth) {
       float q = fmax(0.0f, 1.0f - max3(beta) * eta_scale);
       if (sample_1d(ss, SL_STREAM_CAMERA, camera_dim(k, SL_DIM_RR)) < q) break;
       beta /= 1.0f - q;

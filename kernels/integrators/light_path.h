@@ -17,6 +17,7 @@
 
 #include "film/splat.h"
 #include "integrators/mis.h"
+#include "integrators/path_select.h"
 #include "lights/emission.h"
 
 /* Shading-normal correction of the adjoint BSDF for a light path arriving from wo and
@@ -29,15 +30,24 @@ inline float adjoint_shading_factor(const SurfaceHit* sh, float3 wo, float3 wi) 
   return on * ig / (og * in);
 }
 
-/* Splats one contribution of the light sub-path to `pixel`, split by path length. */
-inline void splat_split(__global float4* splat_direct, __global float4* splat_indirect, int pixel, float3 c,
-                        bool direct) {
+/* Splats one contribution of the light sub-path to `pixel`, split by path length; or,
+ * when `out` is not 0 (one selected contribution, MMLT), hands it back instead. */
+inline void splat_split(__global float4* splat_direct, __global float4* splat_indirect, PathContribution* out,
+                        int pixel, float3 c, bool direct) {
   if (!is_valid_radiance(c) || is_black(c)) return;
+  if (out) {
+    out->c = c;
+    out->pixel = pixel;
+    return;
+  }
   splat_add(direct ? splat_direct : splat_indirect, pixel, c);
 }
 
+/* `sel` restricts the path to one length (and the light strategy) and `out` then
+ * receives that contribution (MMLT); otherwise every connection is splatted. */
 inline void light_path_trace(const SceneData* s, SampleSource* ss, __global float4* splat_direct,
-                             __global float4* splat_indirect, const int camera_strategies SL_PROBE_ARG) {
+                             __global float4* splat_indirect, const int camera_strategies, PathSelect sel,
+                             PathContribution* out SL_PROBE_ARG) {
   LightEmission e;
   if (!light_sample_emission(s, ss, &e)) return;
   const __global Light* light = &s->lights[e.index];
@@ -53,7 +63,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
   /* The emitter seen by the camera (one segment): area lights only; a point light's
    * image is a delta no camera path can render, and distant lights' light vertex is at
    * infinity. */
-  if (e.type == SL_LIGHT_TRIANGLE) {
+  if (e.type == SL_LIGHT_TRIANGLE && path_select_takes(sel, 1, SL_STRATEGY_LIGHT)) {
     int pixel;
     float cos_cam, d2;
     if (camera_project(s->cam, e.p, &pixel, &cos_cam, &d2)) {
@@ -67,7 +77,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
           float pdf_cam = camera_pdf_dir(s->cam, cos_cam);
           float w = 1.0f;
           if (camera_strategies) w = mis_weight(pdf_area(pdf_cam, cos_l, d2) / e.pdf_vertex, 0.0f);
-          splat_split(splat_direct, splat_indirect, pixel, le * (cos_l * pdf_cam / (d2 * e.pdf_vertex) * w), true);
+          splat_split(splat_direct, splat_indirect, out, pixel, le * (cos_l * pdf_cam / (d2 * e.pdf_vertex) * w), true);
 #ifdef SL_MIS_PROBE
           mis_probe_event(probe, SL_STRATEGY_LIGHT, 1, w, e.index, pv, true);
 #endif
@@ -76,6 +86,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
     }
   }
 
+  if (sel.length == 1) return;
   float3 o = e.type == SL_LIGHT_TRIANGLE ? offset_ray_origin(e.p, e.n, e.w, eps) : e.p;
   float3 d = e.w;
   float3 beta = e.beta;
@@ -132,7 +143,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
     /* Connect y_m to the camera: the light strategy, a path of m + 1 segments. */
     int pixel;
     float cos_cam, d2c;
-    if (!delta_surface && camera_project(s->cam, sh.p, &pixel, &cos_cam, &d2c)) {
+    if (!delta_surface && path_select_takes(sel, m + 1, SL_STRATEGY_LIGHT) && camera_project(s->cam, sh.p, &pixel, &cos_cam, &d2c)) {
       float dc = sqrt(d2c);
       float3 wc = (cam_p - sh.p) / dc;
       float3 wc_l = to_local(&sh.frame, wc);
@@ -160,7 +171,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
             }
             float3 tr = medium_transmittance(medium_after(s, &sh, wo, wc, sigma), dc);
             float3 c = beta * f * (adjoint_shading_factor(&sh, wo, wc) * fabs(wc_l.z) * pdf_cam / d2c * w) * tr;
-            splat_split(splat_direct, splat_indirect, pixel, c, m <= 1);
+            splat_split(splat_direct, splat_indirect, out, pixel, c, m <= 1);
 #ifdef SL_MIS_PROBE
             SL_PV_SET(m, mis_probe_vertex(h.tri, h.b1, h.b2, false));
             mis_probe_event(probe, SL_STRATEGY_LIGHT, m + 1, w, e.index, pv, true);
@@ -169,7 +180,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
         }
       }
     }
-    if (m >= max_depth) break;
+    if (m >= max_depth || (sel.length && m + 1 >= sel.length)) break;
 
     /* Continue by sampling the adjoint BSDF. */
     BsdfSample bs;
@@ -196,7 +207,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
     o = offset_ray_origin(sh.p, sh.ng, wi, eps);
     d = wi;
 
-    if (m >= s->g->rr_depth) {
+    if (!sel.length && m >= s->g->rr_depth) {
       float q = fmax(0.0f, 1.0f - max3(throughput));
       if (sample_1d(ss, SL_STREAM_LIGHT, light_dim(m - 1, SL_DIM_RR)) < q) break;
       beta /= 1.0f - q;

@@ -17,10 +17,10 @@ inline void render_pixel_samples(const SceneData* s, int pixel, uint seed, uint 
   for (uint k = 0; k < spp; ++k) {
     SampleSource ss;
     sample_source_init(&ss, seed, (uint)pixel, first_sample + k);
-    SplitRadiance r = camera_path_trace(s, &ss, px, py, 0, 0, bidirectional);
+    SplitRadiance r = camera_path_trace(s, &ss, pixel_sample_position(&ss, px, py), 0, 0, bidirectional, path_select_all());
     sd += r.direct;
     si += r.indirect;
-    if (bidirectional) light_path_trace(s, &ss, splat_direct, splat_indirect, 1);
+    if (bidirectional) light_path_trace(s, &ss, splat_direct, splat_indirect, 1, path_select_all(), 0);
   }
   film_direct[pixel] += (float4)(sd, (float)spp);
   film_indirect[pixel] += (float4)(si, 0.0f);

@@ -8,7 +8,7 @@
 #define SL_DIMS_H
 
 /* SL_STREAM_CAMERA: the camera sub-path. */
-#define SL_DIM_PIXEL 0        /* 2: position inside the pixel */
+#define SL_DIM_PIXEL 0        /* 2: position inside the pixel (MMLT: on the whole film) */
 #define SL_DIM_CAMERA_VERTEX 2 /* first per-vertex dimension */
 #define SL_CAMERA_STRIDE 4     /* per vertex: lobe, direction (2), russian roulette */
 #define SL_DIM_LOBE 0
@@ -26,6 +26,7 @@
 #define SL_CONNECT_STRIDE 4    /* per vertex: light select, point on light (2), spare */
 #define SL_DIM_NEE_SELECT 0
 #define SL_DIM_NEE_POS 1
+#define SL_DIM_STRATEGY 3      /* vertex 0's spare: MMLT's choice of strategy (integrators/mmlt_path.h) */
 
 inline int camera_dim(int vertex, int offset) { return SL_DIM_CAMERA_VERTEX + vertex * SL_CAMERA_STRIDE + offset; }
 inline int light_dim(int vertex, int offset) { return SL_DIM_LIGHT_VERTEX + vertex * SL_LIGHT_STRIDE + offset; }

@@ -7,6 +7,8 @@
  * sample_1d(source, stream, dim). */
 #if defined(SL_SOURCE_ARRAY)
 #include "sampling/source_array.h"
+#elif defined(SL_SOURCE_PSS)
+#include "sampling/source_pss.h"
 #else
 #include "sampling/source_hash.h"
 #endif

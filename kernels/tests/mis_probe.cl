@@ -19,8 +19,8 @@ __kernel void mis_probe_trace(SL_SCENE_PARAMS, __global float4* film_direct, __g
   probe_state.out = events + (size_t)pixel * SL_PROBE_EVENTS * SL_PROBE_EVENT_SIZE;
   probe_state.count = 0;
   MisProbe* probe = &probe_state;
-  SplitRadiance r = camera_path_trace(&s, &ss, pixel % w, pixel / w, 0, 0, 1, probe);
-  light_path_trace(&s, &ss, splat_direct, splat_indirect, 1, probe);
+  SplitRadiance r = camera_path_trace(&s, &ss, pixel_sample_position(&ss, pixel % w, pixel / w), 0, 0, 1, path_select_all(), probe);
+  light_path_trace(&s, &ss, splat_direct, splat_indirect, 1, path_select_all(), 0, probe);
   film_direct[pixel] = (float4)(r.direct, 1.0f);
   film_indirect[pixel] = (float4)(r.indirect, 0.0f);
   counts[pixel] = probe->count;

@@ -84,13 +84,39 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
       {"selmlt:interrupted", r.stats.interrupted ? "yes" : "no"},
       {"selmlt:device", r.stats.device},
   };
+  if (st.method == "mmlt") {
+    attrs["selmlt:mutations_per_pixel"] = std::to_string(r.stats.mmlt.mutations_per_pixel);
+    attrs["selmlt:mmlt_b"] = std::to_string(r.stats.mmlt.b);
+    attrs["selmlt:mmlt_light"] = st.mmlt_light;
+  }
   size_t bad = WriteExr(exr, layers, attrs);
   if (bad) std::fprintf(stderr, "warning: %zu non-finite values written as 0 in %s\n", bad, exr.c_str());
   if (!png.empty()) WritePng(png, layers[0].image, exposure);
 }
 
+// The per-pixel importance from an image's first channel: the render's size, every value
+// in (0, 1].
+std::vector<float> ReadImportance(const std::string& path, int width, int height) {
+  Image img = ReadImage(path);
+  if (img.width != width || img.height != height)
+    throw ImageError(path + ": importance is " + std::to_string(img.width) + "x" + std::to_string(img.height) +
+                     ", the render " + std::to_string(width) + "x" + std::to_string(height));
+  std::vector<float> a(size_t(width) * height);
+  for (size_t i = 0; i < a.size(); ++i) {
+    float v = img.data[i * img.channels];
+    if (!(v > 0.0f && v <= 1.0f))
+      throw ImageError(path + ": importance must lie in (0, 1]; pixel (" + std::to_string(i % width) + ", " +
+                       std::to_string(i / width) + ") is " + std::to_string(v));
+    a[i] = v;
+  }
+  return a;
+}
+
 int CmdRender(const std::string& scene_path, const std::string& out, const std::string& png, RenderSettings st,
-              int width, int height, int camera, float exposure, bool env_white, double checkpoint) {
+              int width, int height, int camera, float exposure, bool env_white, double checkpoint,
+              const std::string& importance) {
+  if (st.method != "mmlt" && (st.mutations_per_pixel > 0 || !importance.empty()))
+    throw std::invalid_argument("--mutations-per-pixel and --importance apply to --method mmlt only");
   CheckWritable(out);
   if (!png.empty()) CheckWritable(png);
   LoadOptions lo;
@@ -100,6 +126,7 @@ int CmdRender(const std::string& scene_path, const std::string& out, const std::
   lo.height = height;
   Scene scene = LoadScene(scene_path, lo);
   PrintWarnings(scene);
+  if (!importance.empty()) st.importance = ReadImportance(importance, scene.camera.width, scene.camera.height);
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   st.stop = &g_stop;
@@ -115,6 +142,17 @@ int CmdRender(const std::string& scene_path, const std::string& out, const std::
                r.stats.device.c_str(), r.stats.program_from_cache ? "from cache" : "compiled", r.stats.program_seconds,
                r.stats.setup_seconds, r.stats.render_seconds, r.stats.spp, r.stats.paths_per_second / 1e6,
                r.stats.interrupted ? " (interrupted)" : "");
+  if (st.method == "mmlt") {
+    const RenderStats::Mmlt& m = r.stats.mmlt;
+    std::fprintf(stderr,
+                 "mmlt: b = %.6g +- %.2g (bootstrap of %ld paths in %.2f s: %.6g +- %.2g; with the large steps: %ld "
+                 "samples); %ld chains; %.2f mutations/px, %.3f M mutations/s; acceptance: large steps %.1f%%, small "
+                 "steps %.1f%%; longest run of rejections %ld\n",
+                 m.b, m.b_stderr, m.bootstrap_paths, m.bootstrap_seconds, m.bootstrap_b, m.bootstrap_b_stderr,
+                 m.b_samples, m.chains, m.mutations_per_pixel,
+                 m.mutations_per_second / 1e6, 100.0 * m.large_acceptance, 100.0 * m.small_acceptance,
+                 m.max_rejection_run);
+  }
   if (r.stats.nonfinite_film_values > 0)
     std::fprintf(stderr, "warning: %zu non-finite film values read as 0 (a bug: please report the scene)\n",
                  r.stats.nonfinite_film_values);
@@ -207,8 +245,8 @@ int CmdCompare(const std::string& a, const std::string& b, int block) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"selmlt: an OpenCL renderer for hard light (path tracing, light tracing and IBPT now; MMLT and "
-               "the selective method as they land)"};
+  CLI::App app{"selmlt: an OpenCL renderer for hard light (path tracing, light tracing, IBPT and MMLT now; "
+               "the selective method as it lands)"};
   app.require_subcommand(1);
 
   // render
@@ -224,7 +262,8 @@ int main(int argc, char** argv) {
   render->add_option("--png", png, "Also write a tone-mapped sRGB PNG");
   render->add_option("--method", st.method,
                      "Rendering method: pt (path tracing), lt (light tracing; pixels that see a mirror, smooth glass "
-                     "or the environment first stay black), ibpt (instant bidirectional path tracing)")
+                     "or the environment first stay black), ibpt (instant bidirectional path tracing), mmlt "
+                     "(multiplexed Metropolis light transport)")
       ->check(CLI::IsMember(MethodNames()))
       ->capture_default_str();
   auto* spp_opt = render->add_option("--spp", st.spp, "Samples per pixel (default 16 unless --time is given)")
@@ -245,6 +284,28 @@ int main(int argc, char** argv) {
   render->add_flag("--env-white", env_white, "Light the scene with a uniform white environment (radiance 1)");
   render->add_option("--checkpoint", checkpoint, "Write the outputs every SECONDS while rendering")->check(CLI::PositiveNumber);
   render->add_flag("!--no-progress", st.progress, "No progress line");
+  std::string importance;
+  auto* mpp_opt = render->add_option("--mutations-per-pixel", st.mutations_per_pixel,
+                                     "MMLT: mutations per pixel (default 16 unless --time is given)")
+                      ->check(CLI::PositiveNumber);
+  mpp_opt->excludes(spp_opt);
+  render->add_option("--chains", st.chains, "MMLT: Markov chains run in parallel")
+      ->check(CLI::Range(1, 1 << 24))
+      ->capture_default_str();
+  render->add_option("--large-step", st.large_step, "MMLT: probability of a large step")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  render->add_option("--mmlt-light", st.mmlt_light,
+                     "MMLT: all (every path) or indirect (paths of three segments and more; direct light is "
+                     "left to an OMC method)")
+      ->check(CLI::IsMember({"all", "indirect"}))
+      ->capture_default_str();
+  render->add_option("--bootstrap", st.bootstrap, "MMLT: independent paths that estimate the normalisation and seed the chains")
+      ->check(CLI::Range(1L, 1L << 30))
+      ->capture_default_str();
+  render->add_option("--importance", importance,
+                     "MMLT: per-pixel importance image (first channel, values in (0, 1], the render's size); the "
+                     "image then estimates importance x radiance");
 
   auto* devices = app.add_subcommand("devices", "List OpenCL platforms and devices (the default marked *)");
 
@@ -268,7 +329,7 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*render) return CmdRender(scene_path, out, png, st, width, height, camera, exposure, env_white, checkpoint);
+    if (*render) return CmdRender(scene_path, out, png, st, width, height, camera, exposure, env_white, checkpoint, importance);
     if (*devices) return CmdDevices();
     if (*info) return CmdInfo(info_path, info_env);
     if (*compare) return CmdCompare(ca, cb, block);

@@ -34,7 +34,7 @@ void DeviceFilm::Clear() {
   dc_.queue.finish();
 }
 
-size_t DeviceFilm::ReadRadiance(Image* d, Image* i, long spp) const {
+size_t DeviceFilm::ReadRadiance(Image* d, Image* i, double splat_divisor) const {
   size_t n = size_t(width) * height;
   *d = Image(width, height, 3);
   *i = Image(width, height, 3);
@@ -46,7 +46,7 @@ size_t DeviceFilm::ReadRadiance(Image* d, Image* i, long spp) const {
     dc_.queue.enqueueReadBuffer(db, CL_TRUE, 0, n * sizeof(sl_float4), a.data());
     dc_.queue.enqueueReadBuffer(ib, CL_TRUE, 0, n * sizeof(sl_float4), b.data());
     for (size_t p = 0; p < n; ++p) {
-      float count = per_pixel_count ? a[p].w : float(spp);
+      float count = per_pixel_count ? a[p].w : float(splat_divisor);
       float inv = count > 0 ? 1.0f / count : 0.0f;
       float dv[3] = {a[p].x, a[p].y, a[p].z}, iv[3] = {b[p].x, b[p].y, b[p].z};
       for (int c = 0; c < 3; ++c) {

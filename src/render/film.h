@@ -24,10 +24,11 @@ class DeviceFilm {
   DeviceFilm(DeviceContext& dc, int width, int height, FilmLayers layers);
   void Clear();
   // Reads the sums back and normalises them: camera sums by their per-pixel count,
-  // splat sums by `spp` (the light paths per pixel).
+  // splat sums by `splat_divisor` (the light paths per pixel; for MMLT the mutations
+  // per chain over the pixel count).
   // Returns how many non-finite sums it found (and read as 0): the kernels drop every
   // invalid contribution, so anything but 0 is a bug the tests look for.
-  size_t ReadRadiance(Image* direct, Image* indirect, long spp) const;
+  size_t ReadRadiance(Image* direct, Image* indirect, double splat_divisor) const;
   std::vector<GBufferTexel> ReadGBuffer() const;
 
   cl::Buffer direct, indirect;              // camera sums (if layers.camera)

@@ -12,12 +12,14 @@ struct Method {
   const char* name;
   FilmLayers layers;  // only what the method writes is allocated
   void (*render)(RenderSession&);
+  bool light_paths_only;  // cannot reach pixels that see a delta surface first
 };
 
 const Method kMethods[] = {
-    {"pt", {true, false}, RenderPathTracing},
-    {"lt", {false, true}, RenderLightTracing},
-    {"ibpt", {true, true}, RenderIbpt},
+    {"pt", {true, false}, RenderPathTracing, false},
+    {"lt", {false, true}, RenderLightTracing, true},
+    {"ibpt", {true, true}, RenderIbpt, false},
+    {"mmlt", {false, true}, RenderMmlt, false},
 };
 
 }  // namespace
@@ -47,7 +49,7 @@ RenderResult Render(Scene& scene, const RenderSettings& settings) {
   if (settings.spp < 0 || settings.time_seconds < 0) throw std::invalid_argument("--spp and --time must be positive");
   RenderSession session(scene, settings, method->layers);
   session.RenderGBuffer();
-  if (!method->layers.camera) {
+  if (method->light_paths_only) {
     // Light paths cannot end on the camera through a delta surface, nor reach it from a
     // light at infinity seen directly: count those pixels.
     const bool env = scene.globals.env_light >= 0;

@@ -52,13 +52,23 @@ void RenderSession::RenderGBuffer() {
 
 RenderResult RenderSession::Result() {
   RenderResult r;
-  size_t bad = film->ReadRadiance(&r.direct, &r.indirect, spp_done);
+  double pixels = double(film->width) * film->height;
+  size_t bad = film->ReadRadiance(&r.direct, &r.indirect, mmlt_chains > 0 ? double(spp_done) / pixels : double(spp_done));
   r.gbuffer = film->ReadGBuffer();
   r.stats = stats;
-  r.stats.spp = spp_done;
   r.stats.nonfinite_film_values = bad;
-  double pixels = double(film->width) * film->height;
-  r.stats.paths_per_second = stats.render_seconds > 0 ? pixels * double(spp_done) / stats.render_seconds : 0;
+  if (mmlt_chains > 0) {
+    r.stats.spp = 0;
+    r.stats.mmlt.mutations_per_chain = spp_done;
+    double mutations = double(spp_done) * double(mmlt_chains);
+    r.stats.mmlt.mutations_per_pixel = mutations / pixels;
+    double mutating = stats.render_seconds - stats.mmlt.bootstrap_seconds;
+    r.stats.mmlt.mutations_per_second = mutating > 0 ? mutations / mutating : 0;
+    r.stats.paths_per_second = r.stats.mmlt.mutations_per_second;
+  } else {
+    r.stats.spp = spp_done;
+    r.stats.paths_per_second = stats.render_seconds > 0 ? pixels * double(spp_done) / stats.render_seconds : 0;
+  }
   return r;
 }
 
@@ -88,32 +98,43 @@ void RunSamplePasses(RenderSession& s, const std::string& file, const char* name
   });
 }
 
-PassLoop::PassLoop(RenderSession& s, const char* label) : s_(s), label_(label) {
+namespace {
+PassPlan SamplesPerPixelPlan(const RenderSession& s) {
+  PassPlan p;
+  p.target = s.settings.spp;
+  p.budget_seconds = s.settings.time_seconds;
+  if (p.target <= 0 && p.budget_seconds <= 0) p.target = 16;
+  p.work_per_count = double(s.film->width) * s.film->height;
+  return p;
+}
+}  // namespace
+
+PassLoop::PassLoop(RenderSession& s, const char* label) : PassLoop(s, label, SamplesPerPixelPlan(s)) {}
+
+PassLoop::PassLoop(RenderSession& s, const char* label, PassPlan plan) : s_(s), label_(label), plan_(plan) {
   tty_ = ::isatty(2);
-  target_spp_ = s.settings.spp;
-  budget_ = s.settings.time_seconds;
-  if (target_spp_ <= 0 && budget_ <= 0) target_spp_ = 16;
 }
 
 bool PassLoop::Done() const {
-  if (target_spp_ > 0 && s_.spp_done >= target_spp_) return true;
-  if (budget_ > 0 && s_.spp_done > 0 && s_.stats.render_seconds >= budget_) return true;
+  if (plan_.target > 0 && s_.spp_done >= plan_.target) return true;
+  if (plan_.budget_seconds > 0 && s_.spp_done > 0 && s_.stats.render_seconds >= plan_.budget_seconds) return true;
   return false;
 }
 
 void PassLoop::Progress(bool final) {
   double el = s_.stats.render_seconds;
-  double pixels = double(s_.film->width) * s_.film->height;
-  double rate = el > 0 ? pixels * double(s_.spp_done) / el / 1e6 : 0;
+  double rate = el > 0 ? plan_.work_per_count * double(s_.spp_done) / el / 1e6 : 0;
   double remaining = 0;
-  if (target_spp_ > 0 && s_.spp_done > 0) remaining = el / double(s_.spp_done) * double(target_spp_ - s_.spp_done);
-  if (budget_ > 0) remaining = std::max(0.0, budget_ - el);
-  if (target_spp_ > 0)
-    std::fprintf(stderr, "%s%s  %ld/%ld spp  elapsed %.1f s  remaining %.1f s  %.2f M paths/s   ", tty_ ? "\r" : "", label_,
-                 s_.spp_done, target_spp_, el, remaining, rate);
+  if (plan_.target > 0 && s_.spp_done > 0) remaining = el / double(s_.spp_done) * double(plan_.target - s_.spp_done);
+  if (plan_.budget_seconds > 0) remaining = std::max(0.0, plan_.budget_seconds - el);
+  char done[64];
+  if (plan_.target > 0)
+    std::snprintf(done, sizeof done, "%.6g/%.6g", double(s_.spp_done) * plan_.shown_per_count,
+                  double(plan_.target) * plan_.shown_per_count);
   else
-    std::fprintf(stderr, "%s%s  %ld spp  elapsed %.1f s  remaining %.1f s  %.2f M paths/s   ", tty_ ? "\r" : "", label_, s_.spp_done,
-                 el, remaining, rate);
+    std::snprintf(done, sizeof done, "%.6g", double(s_.spp_done) * plan_.shown_per_count);
+  std::fprintf(stderr, "%s%s  %s %s  elapsed %.1f s  remaining %.1f s  %.2f M %s/s   ", tty_ ? "\r" : "", label_, done,
+               plan_.unit, el, remaining, rate, plan_.rate_unit);
   // On a terminal the line is rewritten in place; in a log, one line per report.
   if (final || !tty_) std::fprintf(stderr, "\n");
   std::fflush(stderr);

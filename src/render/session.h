@@ -32,8 +32,23 @@ struct RenderSession {
   std::unique_ptr<DeviceFilm> film;
   std::string options;  // feature defines + sample source
   RenderStats stats;
-  long spp_done = 0;
+  long spp_done = 0;  // samples per pixel done (MMLT: mutations per chain)
   size_t work_group_size = 64;
+  // MMLT: the chain population's size; the splat film is then normalised by
+  // mutations per chain / pixels rather than by samples per pixel.
+  long mmlt_chains = 0;
+};
+
+// What a pass loop counts. Samples per pixel by default; MMLT counts mutations per chain
+// and shows mutations per pixel.
+struct PassPlan {
+  long target = 0;             // counts to do (0: until the time budget)
+  double budget_seconds = 0;   // 0: until the target
+  double work_per_count = 1;   // paths (or mutations) one count stands for, for the rate
+  double shown_per_count = 1;  // what one count is in the progress line's unit
+  const char* unit = "spp";
+  const char* rate_unit = "paths";
+  long max_per_pass = 256;
 };
 
 // Drives a loop of passes against the sample or time budget, prints the progress line,
@@ -41,7 +56,8 @@ struct RenderSession {
 // samples per pixel starting at sample index `first`.
 class PassLoop {
  public:
-  PassLoop(RenderSession& session, const char* label);
+  PassLoop(RenderSession& session, const char* label);  // samples per pixel, from the settings
+  PassLoop(RenderSession& session, const char* label, PassPlan plan);
   template <class F>
   void Run(F&& pass);
 
@@ -51,8 +67,7 @@ class PassLoop {
   bool tty_;
   RenderSession& s_;
   const char* label_;
-  long target_spp_;
-  double budget_;
+  PassPlan plan_;
   std::chrono::steady_clock::time_point start_, last_print_, last_checkpoint_;
 };
 
@@ -64,7 +79,7 @@ void PassLoop::Run(F&& pass) {
   start_ = last_print_ = last_checkpoint_ = std::chrono::steady_clock::now();
   while (!Done()) {
     long count = per_pass;
-    if (target_spp_ > 0) count = std::min(count, target_spp_ - s_.spp_done);
+    if (plan_.target > 0) count = std::min(count, plan_.target - s_.spp_done);
     auto t0 = std::chrono::steady_clock::now();
     pass(s_.spp_done, count);
     double dt = Seconds(t0);
@@ -73,8 +88,8 @@ void PassLoop::Run(F&& pass) {
     // Size the next pass to the target launch length, and no longer than the time left.
     double per_sample = dt / double(count);
     double want = s_.settings.pass_seconds;
-    if (budget_ > 0) want = std::min(want, std::max(0.0, budget_ - s_.stats.render_seconds));
-    per_pass = std::clamp<long>(long(want / std::max(per_sample, 1e-9)), 1, 256);
+    if (plan_.budget_seconds > 0) want = std::min(want, std::max(0.0, plan_.budget_seconds - s_.stats.render_seconds));
+    per_pass = std::clamp<long>(long(want / std::max(per_sample, 1e-9)), 1, plan_.max_per_pass);
     if (s_.settings.progress && Seconds(last_print_) > (tty_ ? 0.5 : 5.0)) {
       Progress(false);
       last_print_ = std::chrono::steady_clock::now();
@@ -102,5 +117,6 @@ void RunSamplePasses(RenderSession& session, const std::string& file, const char
 void RenderPathTracing(RenderSession& session);
 void RenderLightTracing(RenderSession& session);
 void RenderIbpt(RenderSession& session);
+void RenderMmlt(RenderSession& session);
 
 }  // namespace selmlt

@@ -1,0 +1,154 @@
+/* Multiplexed Metropolis light transport: a population of Markov chains in primary
+ * sample space, one per work item (src/render/mmlt.cpp drives them).
+ *
+ * One file, built three ways, because the sample source is chosen at build time:
+ *  - SL_SOURCE_HASH: mmlt_bootstrap, independent paths of every length that estimate the
+ *    normalisation b per length and from which the host picks the chains' start states;
+ *  - SL_SOURCE_PSS: mmlt_start (replays a chain's bootstrap path from its stored hash
+ *    numbers) and mmlt_mutate (large and small steps, expected-value splatting);
+ *  - SL_SOURCE_ARRAY: mmlt_replay, a chain's coordinates read back and fed through the
+ *    plain array source (tests: the PSS vector reconstructs the chain's path).
+ *
+ * The target function is f(x) = luminance(c(x)) * alpha(pixel(x)), alpha the per-pixel
+ * importance. Each mutation splats the proposal y with weight a = min(1, f(y)/f(x)) and
+ * the current state x with 1 - a, both as c / luminance(c) times length_scale[n] =
+ * b_n / (chains of length n): then the film, multiplied by pixels / (mutations per
+ * chain), estimates alpha * I (eq. 3 of METHOD.md, not divided by alpha again). The
+ * current state's weight accumulates while it stays current and is splatted once, when
+ * it changes or at the end of a launch (lazy splatting). */
+#include "common/prelude.h"
+#include "integrators/mmlt_path.h"
+
+/* The sample index of bootstrap path keys (sl_path_key(seed, bootstrap index, this)). */
+#define SL_MMLT_BOOTSTRAP_SAMPLE 0xb0075eedu
+
+#if defined(SL_SOURCE_HASH)
+/* Bootstrap path `first + i` has length min_length + (index mod num_lengths); out[i] is
+ * its target. */
+__kernel void mmlt_bootstrap(SL_SCENE_PARAMS, __global const float* importance, __global float* out, int min_length,
+                             int num_lengths, uint seed, uint first, uint count) {
+  uint i = get_global_id(0);
+  SL_SCENE_INIT(s);
+  if (i >= count) return;
+  uint index = first + i;
+  int length = min_length + (int)(index % (uint)num_lengths);
+  SampleSource ss;
+  sample_source_init(&ss, seed, index, SL_MMLT_BOOTSTRAP_SAMPLE);
+  PathContribution pc = mmlt_path_contribution(&s, &ss, length);
+  out[i] = mmlt_target(pc, importance);
+}
+#endif
+
+#if defined(SL_SOURCE_PSS)
+inline void mmlt_splat(__global float4* film, int pixel, float3 c, float weight) {
+  float y = luminance(c);
+  if (!(weight > 0.0f) || !(y > 0.0f) || pixel < 0) return;
+  float3 v = c * (weight / y);
+  if (is_valid_radiance(v)) splat_add(film, pixel, v);
+}
+
+/* Fills each chain's coordinates with its bootstrap path's numbers and evaluates that
+ * path as the chain's current state. */
+__kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global PssCoord* coords,
+                         __global const float* importance, uint seed, int num_chains) {
+  int c = get_global_id(0);
+  SL_SCENE_INIT(s);
+  if (c >= num_chains) return;
+  MmltChain ch = chains[c];
+  int stride = sl_pss_stride(ch.length);
+  __global PssCoord* x = coords + ch.coord_offset;
+  uint key = sl_path_key(seed, ch.bootstrap_index, SL_MMLT_BOOTSTRAP_SAMPLE);
+  for (int stream = 0; stream < SL_NUM_STREAMS; ++stream)
+    for (int dim = 0; dim < stride; ++dim) {
+      PssCoord pc;
+      pc.value = pc.backup = sl_hash_uniform(key, stream, dim);
+      pc.last_mod = pc.backup_mod = 0;
+      x[stream * stride + dim] = pc;
+    }
+  SampleSource ss;
+  pss_source_init(&ss, x, stride, ch.key, 0, 0, 0, 0.0f);
+  PathContribution pc = mmlt_path_contribution(&s, &ss, ch.length);
+  ch.current = (float4)(pc.c, mmlt_target(pc, importance));
+  ch.pixel = pc.pixel;
+  ch.iteration = ch.last_large = 0;
+  ch.pending = 0.0f;
+  ch.large_proposed = ch.large_accepted = ch.small_proposed = ch.small_accepted = 0;
+  ch.large_sum = ch.large_sum2 = 0.0f;
+  ch.rejection_run = ch.max_rejection_run = 0;
+  chains[c] = ch;
+}
+
+/* `mutations` Metropolis steps of every chain: a large step (every coordinate redrawn)
+ * with probability large_step, else a small step (Gaussian perturbation of width sigma). */
+__kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global PssCoord* coords,
+                          __global const float* importance, __global const float* length_scale,
+                          __global float4* splat_direct, __global float4* splat_indirect, int num_chains,
+                          uint mutations, float large_step, float sigma) {
+  int c = get_global_id(0);
+  SL_SCENE_INIT(s);
+  if (c >= num_chains) return;
+  MmltChain ch = chains[c];
+  int stride = sl_pss_stride(ch.length);
+  __global PssCoord* x = coords + ch.coord_offset;
+  /* Direct light is paths of one and two segments, as the other methods tag it. */
+  __global float4* film = ch.length <= 2 ? splat_direct : splat_indirect;
+  const float scale = length_scale[ch.length];
+  float3 cx = f4to3(ch.current);
+  float fx = ch.current.w;
+  for (uint j = 0; j < mutations; ++j) {
+    uint it = ch.iteration + 1;
+    uint ckey = pss_iteration_key(ch.key, it);
+    int large = sl_hash_uniform(ckey, SL_PSS_CONTROL, 0) < large_step;
+    SampleSource ss;
+    pss_source_init(&ss, x, stride, ch.key, it, ch.last_large, large, sigma);
+    PathContribution y = mmlt_path_contribution(&s, &ss, ch.length);
+    float fy = mmlt_target(y, importance);
+    float a = fx > 0.0f ? fmin(1.0f, fy / fx) : 1.0f;
+    if (fy > 0.0f) mmlt_splat(film, y.pixel, y.c, a * scale);
+    ch.pending += 1.0f - a;
+    if (large) {
+      ++ch.large_proposed;
+      ch.large_sum += fy;
+      ch.large_sum2 += fy * fy;
+    } else {
+      ++ch.small_proposed;
+    }
+    if (sl_hash_uniform(ckey, SL_PSS_CONTROL, 1) < a) {
+      mmlt_splat(film, ch.pixel, cx, ch.pending * scale);
+      ch.pending = 0.0f;
+      cx = y.c;
+      fx = fy;
+      ch.pixel = y.pixel;
+      if (large) {
+        ch.last_large = it;
+        ++ch.large_accepted;
+      } else {
+        ++ch.small_accepted;
+      }
+      ch.rejection_run = 0;
+    } else {
+      pss_restore(&ss);
+      ch.max_rejection_run = max(ch.max_rejection_run, ++ch.rejection_run);
+    }
+    ch.iteration = it;
+  }
+  mmlt_splat(film, ch.pixel, cx, ch.pending * scale);
+  ch.pending = 0.0f;
+  ch.current = (float4)(cx, fx);
+  chains[c] = ch;
+}
+#endif
+
+#if defined(SL_SOURCE_ARRAY)
+/* The path of `length` segments that the numbers u[stream * stride + dim] make:
+ * out[0] = (contribution, pixel). */
+__kernel void mmlt_replay(SL_SCENE_PARAMS, __global const float* u, int length, __global float4* out) {
+  if (get_global_id(0) != 0) return;
+  SL_SCENE_INIT(s);
+  SampleSource ss;
+  ss.u = u;
+  ss.stride = sl_pss_stride(length);
+  PathContribution pc = mmlt_path_contribution(&s, &ss, length);
+  out[0] = (float4)(pc.c, (float)pc.pixel);
+}
+#endif

@@ -1,0 +1,96 @@
+/* Sample source: a Markov chain's primary-sample-space vector (MMLT), mutated lazily.
+ *
+ * Every coordinate the path code reads is brought up to the current iteration only when
+ * it is read (pbrt-v3's lazy scheme): a coordinate last touched before the chain's last
+ * accepted large step is first redrawn as the uniform number that step gave it; then a
+ * large step replaces it with a fresh uniform, and a small step adds a Gaussian of
+ * standard deviation sigma sqrt(n), n = the iterations since it was last current (n
+ * small steps of sigma compose to one of sigma sqrt(n)), wrapped onto [0,1). The value
+ * before this iteration is backed up, so a rejection restores every coordinate touched
+ * (pss_restore) and the chain is exactly where it was.
+ *
+ * The numbers a mutation needs are counter-based (a hash of the chain key, the iteration
+ * and the coordinate index), so nothing but the coordinates is stored. At iteration 0 (a
+ * chain's start) reads return the stored values unchanged: the start state is the
+ * bootstrap path the host picked, replayed from the same hash numbers. */
+#ifndef SL_SOURCE_PSS_H
+#define SL_SOURCE_PSS_H
+
+/* Purposes of the mutation numbers (the "stream" argument of sl_hash_uniform), apart
+ * from the path streams. */
+#define SL_PSS_CATCH_UP 8
+#define SL_PSS_LARGE 9
+#define SL_PSS_NORMAL_A 10
+#define SL_PSS_NORMAL_B 11
+#define SL_PSS_CONTROL 12 /* per iteration: dim 0 large step or not, dim 1 acceptance */
+
+typedef struct {
+  __global PssCoord* x; /* this chain's coordinates: x[stream * stride + dim] */
+  int stride;
+  uint iteration;       /* the iteration being proposed (0 = replay the stored values) */
+  uint last_large;      /* the chain's last accepted large step */
+  int large;            /* this iteration is a large step */
+  float sigma;          /* small-step size */
+  uint iter_key;        /* hash key of this iteration's numbers */
+  uint catch_key;       /* hash key of the last accepted large step's numbers */
+} SampleSource;
+
+inline uint pss_iteration_key(uint chain_key, uint iteration) { return sl_path_key(chain_key, iteration, 0x5bd1e995u); }
+
+inline void pss_source_init(SampleSource* s, __global PssCoord* x, int stride, uint chain_key, uint iteration,
+                            uint last_large, int large, float sigma) {
+  s->x = x;
+  s->stride = stride;
+  s->iteration = iteration;
+  s->last_large = last_large;
+  s->large = large;
+  s->sigma = sigma;
+  s->iter_key = pss_iteration_key(chain_key, iteration);
+  s->catch_key = pss_iteration_key(chain_key, last_large);
+}
+
+/* Standard normal number from two hash uniforms (Box-Muller). */
+inline float pss_normal(uint key, int index) {
+  float u1 = fmax(sl_hash_uniform(key, SL_PSS_NORMAL_A, index), 1e-7f);
+  float u2 = sl_hash_uniform(key, SL_PSS_NORMAL_B, index);
+  return sqrt(-2.0f * log(u1)) * cos(2.0f * SL_PI * u2);
+}
+
+inline float sample_1d(SampleSource* s, int stream, int dim) {
+  if (dim >= s->stride) return 0.5f; /* beyond the chain's length: never read by its paths */
+  int index = stream * s->stride + dim;
+  __global PssCoord* c = &s->x[index];
+  uint lm = c->last_mod;
+  if (lm == s->iteration) return c->value;
+  float v = c->value;
+  if (lm < s->last_large) {
+    v = sl_hash_uniform(s->catch_key, SL_PSS_LARGE, index);
+    lm = s->last_large;
+  }
+  c->backup = v;
+  c->backup_mod = lm;
+  if (s->large) {
+    v = sl_hash_uniform(s->iter_key, SL_PSS_LARGE, index);
+  } else {
+    v += s->sigma * sqrt((float)(s->iteration - lm)) * pss_normal(s->iter_key, index);
+    v -= floor(v);
+    v = fmin(v, 0x1.fffffep-1f); /* v - floor(v) of a tiny negative v rounds to 1 */
+  }
+  c->value = v;
+  c->last_mod = s->iteration;
+  return v;
+}
+
+/* After a rejection: every coordinate this iteration touched goes back. */
+inline void pss_restore(SampleSource* s) {
+  int n = SL_NUM_STREAMS * s->stride;
+  for (int i = 0; i < n; ++i) {
+    __global PssCoord* c = &s->x[i];
+    if (c->last_mod == s->iteration) {
+      c->value = c->backup;
+      c->last_mod = c->backup_mod;
+    }
+  }
+}
+
+#endif
