@@ -66,11 +66,11 @@ __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global P
       x[stream * stride + dim] = pc;
     }
   SampleSource ss;
-  pss_source_init(&ss, x, stride, ch.key, 0, 0, 0, 0.0f);
+  pss_source_init(&ss, x, stride, ch.key, 0, 0, 0, 0, 0, 0.0f);
   PathContribution pc = mmlt_path_contribution(&s, &ss, ch.length);
   ch.current = (float4)(pc.c, mmlt_target(pc, importance));
   ch.pixel = pc.pixel;
-  ch.iteration = ch.last_large = 0;
+  ch.iteration = ch.last_large = ch.last_large_proposal = 0;
   ch.pending = 0.0f;
   ch.large_proposed = ch.large_accepted = ch.small_proposed = ch.small_accepted = 0;
   ch.large_sum = ch.large_sum2 = 0.0f;
@@ -97,10 +97,11 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
   float fx = ch.current.w;
   for (uint j = 0; j < mutations; ++j) {
     uint it = ch.iteration + 1;
-    uint ckey = pss_iteration_key(ch.key, it);
+    uint proposal = ch.large_proposed + ch.small_proposed + 1;
+    uint ckey = pss_proposal_key(ch.key, proposal);
     int large = sl_hash_uniform(ckey, SL_PSS_CONTROL, 0) < large_step;
     SampleSource ss;
-    pss_source_init(&ss, x, stride, ch.key, it, ch.last_large, large, sigma);
+    pss_source_init(&ss, x, stride, ch.key, it, proposal, ch.last_large, ch.last_large_proposal, large, sigma);
     PathContribution y = mmlt_path_contribution(&s, &ss, ch.length);
     float fy = mmlt_target(y, importance);
     float a = fx > 0.0f ? fmin(1.0f, fy / fx) : 1.0f;
@@ -121,16 +122,17 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
       ch.pixel = y.pixel;
       if (large) {
         ch.last_large = it;
+        ch.last_large_proposal = proposal;
         ++ch.large_accepted;
       } else {
         ++ch.small_accepted;
       }
       ch.rejection_run = 0;
+      ch.iteration = it;
     } else {
       pss_restore(&ss);
       ch.max_rejection_run = max(ch.max_rejection_run, ++ch.rejection_run);
     }
-    ch.iteration = it;
   }
   mmlt_splat(film, ch.pixel, cx, ch.pending * scale);
   ch.pending = 0.0f;
@@ -140,15 +142,18 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
 #endif
 
 #if defined(SL_SOURCE_ARRAY)
-/* The path of `length` segments that the numbers u[stream * stride + dim] make:
- * out[0] = (contribution, pixel). */
-__kernel void mmlt_replay(SL_SCENE_PARAMS, __global const float* u, int length, __global float4* out) {
-  if (get_global_id(0) != 0) return;
+/* The path that chain c's coordinate values make, fed through the plain array source:
+ * u holds the values at the chains' coord_offsets (PssCoord.value, nothing else);
+ * out[c] = (contribution, pixel). */
+__kernel void mmlt_replay(SL_SCENE_PARAMS, __global const float* u, __global const MmltChain* chains, int num_chains,
+                          __global float4* out) {
+  int c = get_global_id(0);
   SL_SCENE_INIT(s);
+  if (c >= num_chains) return;
   SampleSource ss;
-  ss.u = u;
-  ss.stride = sl_pss_stride(length);
-  PathContribution pc = mmlt_path_contribution(&s, &ss, length);
-  out[0] = (float4)(pc.c, (float)pc.pixel);
+  ss.u = u + chains[c].coord_offset;
+  ss.stride = sl_pss_stride(chains[c].length);
+  PathContribution pc = mmlt_path_contribution(&s, &ss, chains[c].length);
+  out[c] = (float4)(pc.c, (float)pc.pixel);
 }
 #endif

@@ -273,8 +273,9 @@ typedef struct {
   float large_sum;         /* sum of the targets of its large-step proposals: independent */
   float large_sum2;        /*   samples, so they refine b (and their squares its error) */
   sl_uint key;             /* seed of this chain's mutation numbers */
-  sl_uint iteration;       /* mutations done */
+  sl_uint iteration;       /* accepted mutations: the clock of the lazy coordinates */
   sl_uint last_large;      /* iteration of the last accepted large step */
+  sl_uint last_large_proposal; /* its proposal number (keys its numbers) */
   float pending;           /* weight of the current state not yet splatted (lazy splatting) */
   sl_uint large_proposed;
   sl_uint large_accepted;
@@ -283,6 +284,7 @@ typedef struct {
   sl_uint rejection_run;   /* rejections in a row now */
   sl_uint max_rejection_run;
   sl_uint bootstrap_index; /* the bootstrap path the chain started from (replayed) */
+  sl_uint pad[3];
 } MmltChain;
 
 #endif

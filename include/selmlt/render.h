@@ -75,6 +75,7 @@ struct RenderStats {
     double mutations_per_pixel = 0, mutations_per_second = 0;
     double large_acceptance = 0, small_acceptance = 0;
     long max_rejection_run = 0;    // longest run of rejections of any chain: a stuck-chain signal
+    size_t nonfinite_chain_values = 0;  // chains whose state is not finite and >= 0 (a bug if not 0)
     size_t device_bytes = 0;       // chains and their coordinates
   } mmlt;
 };

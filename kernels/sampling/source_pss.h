@@ -9,6 +9,13 @@
  * before this iteration is backed up, so a rejection restores every coordinate touched
  * (pss_restore) and the chain is exactly where it was.
  *
+ * The clock is the count of *accepted* mutations: this is then exactly the chain in which
+ * every coordinate is perturbed at every proposal, and the perturbations of rejected
+ * proposals are undone (a coordinate the path does not read cannot change the
+ * acceptance). Counting every proposal instead makes the step of a coordinate depend on
+ * how long the chain was stuck, which biases the image (by 2 % in corners of the Cornell
+ * box, measured). The numbers are keyed by the proposal count, which never repeats.
+ *
  * The numbers a mutation needs are counter-based (a hash of the chain key, the iteration
  * and the coordinate index), so nothing but the coordinates is stored. At iteration 0 (a
  * chain's start) reads return the stored values unchanged: the start state is the
@@ -27,26 +34,28 @@
 typedef struct {
   __global PssCoord* x; /* this chain's coordinates: x[stream * stride + dim] */
   int stride;
-  uint iteration;       /* the iteration being proposed (0 = replay the stored values) */
-  uint last_large;      /* the chain's last accepted large step */
+  uint iteration;       /* the clock: accepted mutations + 1 while proposing (0 = replay) */
+  uint last_large;      /* the clock at the chain's last accepted large step */
   int large;            /* this iteration is a large step */
   float sigma;          /* small-step size */
-  uint iter_key;        /* hash key of this iteration's numbers */
+  uint iter_key;        /* hash key of this proposal's numbers */
   uint catch_key;       /* hash key of the last accepted large step's numbers */
 } SampleSource;
 
-inline uint pss_iteration_key(uint chain_key, uint iteration) { return sl_path_key(chain_key, iteration, 0x5bd1e995u); }
+inline uint pss_proposal_key(uint chain_key, uint proposal) { return sl_path_key(chain_key, proposal, 0x5bd1e995u); }
 
+/* `proposal` numbers the proposals of the chain (1, 2, ...), `large_proposal` the one
+ * that made its last accepted large step. */
 inline void pss_source_init(SampleSource* s, __global PssCoord* x, int stride, uint chain_key, uint iteration,
-                            uint last_large, int large, float sigma) {
+                            uint proposal, uint last_large, uint large_proposal, int large, float sigma) {
   s->x = x;
   s->stride = stride;
   s->iteration = iteration;
   s->last_large = last_large;
   s->large = large;
   s->sigma = sigma;
-  s->iter_key = pss_iteration_key(chain_key, iteration);
-  s->catch_key = pss_iteration_key(chain_key, last_large);
+  s->iter_key = pss_proposal_key(chain_key, proposal);
+  s->catch_key = pss_proposal_key(chain_key, large_proposal);
 }
 
 /* Standard normal number from two hash uniforms (Box-Muller). */

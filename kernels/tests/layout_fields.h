@@ -29,10 +29,10 @@
   X(GBufferTexel, flags) X(GBufferTexel, normal)                                              \
   X(PssCoord, value) X(PssCoord, last_mod) X(PssCoord, backup) X(PssCoord, backup_mod)         \
   X(MmltChain, current) X(MmltChain, pixel) X(MmltChain, length) X(MmltChain, coord_offset)    \
-  X(MmltChain, large_sum) X(MmltChain, large_sum2) X(MmltChain, key) X(MmltChain, iteration) X(MmltChain, last_large) \
+  X(MmltChain, large_sum) X(MmltChain, large_sum2) X(MmltChain, key) X(MmltChain, iteration) X(MmltChain, last_large) X(MmltChain, last_large_proposal) \
   X(MmltChain, pending) X(MmltChain, large_proposed) X(MmltChain, large_accepted)              \
   X(MmltChain, small_proposed) X(MmltChain, small_accepted) X(MmltChain, rejection_run)        \
-  X(MmltChain, max_rejection_run) X(MmltChain, bootstrap_index)
+  X(MmltChain, max_rejection_run) X(MmltChain, bootstrap_index) X(MmltChain, pad)
 #define SL_LAYOUT_STRUCTS(X) \
   X(BvhNode) X(Triangle) X(TriangleInfo) X(Vertex) X(TextureRef) X(Material) X(TextureInfo) X(Light) X(Camera) \
   X(SceneGlobals) X(GBufferTexel) X(PssCoord) X(MmltChain)

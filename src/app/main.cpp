@@ -153,6 +153,9 @@ int CmdRender(const std::string& scene_path, const std::string& out, const std::
                  m.mutations_per_second / 1e6, 100.0 * m.large_acceptance, 100.0 * m.small_acceptance,
                  m.max_rejection_run);
   }
+  if (r.stats.mmlt.nonfinite_chain_values > 0)
+    std::fprintf(stderr, "warning: %zu MMLT chains hold a non-finite or negative state (a bug: please report the scene)\n",
+                 r.stats.mmlt.nonfinite_chain_values);
   if (r.stats.nonfinite_film_values > 0)
     std::fprintf(stderr, "warning: %zu non-finite film values read as 0 (a bug: please report the scene)\n",
                  r.stats.nonfinite_film_values);

@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <numeric>
 #include <random>
 #include <stdexcept>
@@ -253,8 +254,21 @@ void RenderMmlt(RenderSession& s) {
   // b_n, refined after every pass by the chains' large steps: each is an independent
   // uniform sample of primary sample space, as a bootstrap path is, and there are far
   // more of them (b's error scales a whole length's image, so it matters). A pass splats
-  // with the estimate made before it.
+  // with the estimate made before it; at read-back each layer (direct: lengths 1-2,
+  // indirect: the rest) is scaled from the sum of the estimates its passes used to the
+  // latest one, so the image carries the best b there is (the lengths within a layer
+  // keep the weights their passes had).
   std::vector<float> length_scale(max_length + 1, 0.0f);
+  std::vector<double> used(max_length + 1, 0.0);  // sum over passes of scale x mutations per chain
+  auto update_gain = [&](long mutations_per_chain) {
+    double want[2] = {0, 0}, got[2] = {0, 0};
+    for (int n = min_length; n <= max_length; ++n) {
+      int layer = n <= 2 ? 0 : 1;
+      want[layer] += double(length_scale[n]) * double(mutations_per_chain) * double(ms.chains_per_length[n]);
+      got[layer] += used[n] * double(ms.chains_per_length[n]);
+    }
+    for (int layer = 0; layer < 2; ++layer) s.splat_gain[layer] = got[layer] > 0 ? want[layer] / got[layer] : 1.0;
+  };
   auto update_normalisation = [&](bool read_chains) {
     if (read_chains) q.enqueueReadBuffer(chain_buf, CL_TRUE, 0, chains.size() * sizeof(MmltChain), chains.data());
     std::vector<LengthEstimate> all = est;
@@ -302,12 +316,14 @@ void RenderMmlt(RenderSession& s) {
   if (st.mutations_per_pixel > 0 && st.time_seconds > 0)
     plan.target = std::max<long>(1, std::lround(std::ceil(st.mutations_per_pixel * double(pixels) / double(chains.size()))));
   PassLoop loop(s, "mmlt", plan);
-  loop.Run([&](long, long count) {
+  loop.Run([&](long first, long count) {
     k.setArg(mutations_arg, cl_uint(count));
     try {
       q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NDRange(local));
       q.finish();
+      for (int n = min_length; n <= max_length; ++n) used[n] += double(length_scale[n]) * double(count);
       update_normalisation(true);
+      update_gain(first + count);
       q.enqueueWriteBuffer(scale_buf, CL_TRUE, 0, length_scale.size() * sizeof(float), length_scale.data());
     } catch (const cl::Error& e) {
       throw ClFailure("running mmlt_mutate", e);
@@ -315,6 +331,10 @@ void RenderMmlt(RenderSession& s) {
   });
   s.stats.render_seconds += ms.bootstrap_seconds;
 
+  if (std::getenv("SELMLT_DEBUG_MMLT"))
+    for (int n = min_length; n <= max_length; ++n)
+      std::fprintf(stderr, "length %d: b %.6g chains %ld bootstrap mean %.6g\n", n, ms.b_per_length[n],
+                   ms.chains_per_length[n], est[n].Mean());
   // ---- statistics (the chains were read after the last pass) --------------------------------
   double lp = 0, la = 0, sp = 0, sa = 0;
   for (const MmltChain& ch : chains) {
@@ -323,6 +343,10 @@ void RenderMmlt(RenderSession& s) {
     sp += ch.small_proposed;
     sa += ch.small_accepted;
     ms.max_rejection_run = std::max<long>(ms.max_rejection_run, long(ch.max_rejection_run));
+    const float v[6] = {ch.current.x, ch.current.y, ch.current.z, ch.current.w, ch.large_sum, ch.large_sum2};
+    bool ok = ch.pixel >= 0;
+    for (float x : v) ok = ok && std::isfinite(x) && x >= 0;
+    ms.nonfinite_chain_values += !ok;
   }
   ms.large_acceptance = lp > 0 ? la / lp : 0;
   ms.small_acceptance = sp > 0 ? sa / sp : 0;

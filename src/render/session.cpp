@@ -54,6 +54,9 @@ RenderResult RenderSession::Result() {
   RenderResult r;
   double pixels = double(film->width) * film->height;
   size_t bad = film->ReadRadiance(&r.direct, &r.indirect, mmlt_chains > 0 ? double(spp_done) / pixels : double(spp_done));
+  for (int layer = 0; layer < 2; ++layer)
+    if (splat_gain[layer] != 1.0)
+      for (float& v : (layer == 0 ? r.direct : r.indirect).data) v = float(double(v) * splat_gain[layer]);
   r.gbuffer = film->ReadGBuffer();
   r.stats = stats;
   r.stats.nonfinite_film_values = bad;

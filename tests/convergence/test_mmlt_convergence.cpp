@@ -1,0 +1,267 @@
+// MMLT against IBPT, an independent estimator of the same image, and against the
+// normalisation and importance it is built on.
+//
+// MMLT's pixel errors are correlated (a chain moves a little at a time) and heavy-tailed
+// (a chain may stay on a bright path for a while), so the variance of a 4x4 block mean is
+// not the sum of its pixels' variances: every estimator here renders several times with
+// different seeds (MMLT 6, IBPT 4), and the variance of each block mean is the sample
+// variance of its values over their count. MMLT's variance dominates, so a block's z
+// follows about a t-distribution with 5 degrees of freedom (median z^2 0.53, P(|z| > 4)
+// 1 %), with heavier tails where chains stick.
+//
+// The normalisation b scales a whole path length's image at once, so its error moves
+// every block of a run together; the block comparison would then test b again, 700
+// times, with correlated z's. So the image's shape is tested with each MMLT run scaled to
+// the reference's mean, and its scale apart: the whole-image mean against the
+// reference's, and b (bootstrap alone and refined by the large steps) against IBPT's mean
+// luminance, by b's own standard error.
+#include <gtest/gtest.h>
+
+#include <selmlt/image.h>
+#include <selmlt/render.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+
+#include "test_support.h"
+
+using namespace selmlt;
+
+namespace {
+
+constexpr int kMmltRuns = 6, kIbptRuns = 4;
+constexpr int kBlock = 4;
+constexpr int kSize = 64;
+constexpr int kMaxDepth = 8;
+
+enum class Layer { kDirect, kIndirect, kAll };
+const char* LayerName(Layer l) { return l == Layer::kDirect ? "direct" : l == Layer::kIndirect ? "indirect" : "all"; }
+
+using SceneEdit = std::function<void(Scene&)>;
+using SettingsEdit = std::function<void(RenderSettings&)>;
+
+struct Runs {
+  std::vector<RenderResult> r;
+  Image Layered(size_t i, Layer l) const {
+    return l == Layer::kDirect ? r[i].direct : l == Layer::kIndirect ? r[i].indirect : r[i].Combined();
+  }
+};
+
+Runs Render(const std::string& path, const std::string& method, const SettingsEdit& settings, uint32_t seed,
+            const SceneEdit& edit = nullptr) {
+  Runs runs;
+  for (int i = 0; i < (method == "mmlt" ? kMmltRuns : kIbptRuns); ++i) {
+    LoadOptions lo;
+    lo.width = kSize;
+    lo.height = kSize;
+    Scene scene = LoadScene(path, lo);
+    if (edit) edit(scene);
+    RenderSettings st;
+    st.method = method;
+    st.max_depth = kMaxDepth;
+    st.seed = seed + 7919u * uint32_t(i);
+    st.progress = false;
+    settings(st);
+    runs.r.push_back(selmlt::Render(scene, st));
+    const RenderResult& r = runs.r.back();
+    EXPECT_EQ(r.stats.nonfinite_film_values, 0u) << method << " " << path;
+    EXPECT_EQ(r.stats.mmlt.nonfinite_chain_values, 0u) << method << " " << path;
+    size_t invalid = 0;
+    for (const Image* img : {&r.direct, &r.indirect})
+      for (float v : img->data) invalid += !(std::isfinite(v) && v >= 0.0f);
+    EXPECT_EQ(invalid, 0u) << method << " " << path;
+  }
+  return runs;
+}
+
+SettingsEdit Mmlt(double mpp, const SettingsEdit& more = nullptr) {
+  return [=](RenderSettings& st) {
+    st.mutations_per_pixel = mpp;
+    st.chains = 4096;
+    if (more) more(st);
+  };
+}
+SettingsEdit Spp(long spp) {
+  return [=](RenderSettings& st) { st.spp = spp; };
+}
+
+// Block means over the runs and the variance of that mean, per block and channel.
+struct Blocks {
+  std::vector<double> mean, var;
+  double image_mean = 0, image_var = 0;  // of the whole image's mean luminance
+};
+
+// With `mean_to` > 0 every run is first scaled so that its mean luminance is `mean_to`.
+Blocks BlockStats(const Runs& runs, Layer layer, std::function<double(int, int)> scale = nullptr, double mean_to = 0) {
+  const int nb = kSize / kBlock;
+  Blocks b;
+  b.mean.assign(nb * nb * 3, 0.0);
+  b.var.assign(nb * nb * 3, 0.0);
+  std::vector<std::vector<double>> values(runs.r.size());
+  std::vector<double> lum(runs.r.size(), 0.0);
+  for (size_t i = 0; i < runs.r.size(); ++i) {
+    Image img = runs.Layered(i, layer);
+    values[i].assign(nb * nb * 3, 0.0);
+    for (int y = 0; y < kSize; ++y)
+      for (int x = 0; x < kSize; ++x) {
+        double s = scale ? scale(x, y) : 1.0;
+        for (int c = 0; c < 3; ++c) values[i][((y / kBlock) * nb + x / kBlock) * 3 + c] += s * img.at(x, y, c);
+        lum[i] += s * (0.2126 * img.at(x, y, 0) + 0.7152 * img.at(x, y, 1) + 0.0722 * img.at(x, y, 2));
+      }
+    for (double& v : values[i]) v /= kBlock * kBlock;
+    lum[i] /= kSize * kSize;
+    if (mean_to > 0 && lum[i] > 0) {
+      for (double& v : values[i]) v *= mean_to / lum[i];
+      lum[i] = mean_to;
+    }
+  }
+  const double k = double(runs.r.size());
+  for (size_t j = 0; j < b.mean.size(); ++j) {
+    double m = 0, m2 = 0;
+    for (auto& v : values) m += v[j];
+    m /= k;
+    for (auto& v : values) m2 += (v[j] - m) * (v[j] - m);
+    b.mean[j] = m;
+    b.var[j] = m2 / (k - 1) / k;
+  }
+  for (double l : lum) b.image_mean += l / k;
+  for (double l : lum) b.image_var += (l - b.image_mean) * (l - b.image_mean) / (k - 1) / k;
+  return b;
+}
+
+// `a` (MMLT) and `b` (the reference) estimate the same image: its shape block by block,
+// and its mean.
+void ExpectAgree(const Runs& ra, const char* na, const Runs& rb, const char* nb, Layer layer, const std::string& what,
+                 std::function<double(int, int)> b_scale = nullptr) {
+  const Blocks b = BlockStats(rb, layer, b_scale);
+  const Blocks raw = BlockStats(ra, layer);
+  const Blocks a = BlockStats(ra, layer, nullptr, b.image_mean);
+  std::vector<double> z2;
+  for (size_t j = 0; j < a.mean.size(); ++j) {
+    if (a.mean[j] == 0 && b.mean[j] == 0) continue;
+    z2.push_back((a.mean[j] - b.mean[j]) * (a.mean[j] - b.mean[j]) / (a.var[j] + b.var[j] + 1e-20));
+  }
+  ASSERT_GT(z2.size(), 300u) << what;
+  std::sort(z2.begin(), z2.end());
+  double median = z2[z2.size() / 2];
+  double tail = double(z2.end() - std::upper_bound(z2.begin(), z2.end(), 16.0)) / double(z2.size());
+  double gz = (raw.image_mean - b.image_mean) / std::sqrt(raw.image_var + b.image_var + 1e-30);
+  std::printf("%s: %s vs %s: %zu block values, median z^2 %.3f, |z| > 4: %.4f, image mean %.5f vs %.5f (z %.2f)\n",
+              what.c_str(), na, nb, z2.size(), median, tail, raw.image_mean, b.image_mean, gz);
+  // For t with 5 degrees of freedom the median of z^2 is 0.53, and over 600-800 values
+  // it stays within 0.45-0.62; 0.8 is outside that. Stuck chains make the tail heavier
+  // than t's 1 % (3 % measured on CornellBox-Sphere), hence 6 %.
+  EXPECT_LT(median, 0.8) << what << ": " << na << " vs " << nb;
+  EXPECT_LT(tail, 0.06) << what << ": " << na << " vs " << nb;
+  EXPECT_LT(std::fabs(gz), 4.5) << what << ": " << na << " vs " << nb;
+}
+
+void MmltAgreesWithIbpt(const std::string& path, const std::string& name, double mpp, long ibpt_spp) {
+  Runs mmlt = Render(path, "mmlt", Mmlt(mpp), 501);
+  Runs ibpt = Render(path, "ibpt", Spp(ibpt_spp), 601);
+  for (Layer l : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
+    ExpectAgree(mmlt, "mmlt", ibpt, "ibpt", l, name + " " + LayerName(l));
+
+  // The normalisation: the bootstrap's b alone (the mean target, luminance here) and the
+  // b the large steps refined are estimates of the image's mean luminance, which IBPT
+  // measures independently.
+  Blocks all = BlockStats(ibpt, Layer::kAll);
+  for (const RenderResult& r : mmlt.r) {
+    const RenderStats::Mmlt& m = r.stats.mmlt;
+    double zb = (m.bootstrap_b - all.image_mean) / std::sqrt(m.bootstrap_b_stderr * m.bootstrap_b_stderr + all.image_var);
+    double zr = (m.b - all.image_mean) / std::sqrt(m.b_stderr * m.b_stderr + all.image_var);
+    std::printf("%s: bootstrap b %.5f +- %.5f (z %.2f), refined b %.5f +- %.5f (z %.2f), ibpt mean %.5f; %ld chains, "
+                "acceptance large %.3f small %.3f, longest rejection run %ld\n",
+                name.c_str(), m.bootstrap_b, m.bootstrap_b_stderr, zb, m.b, m.b_stderr, zr, all.image_mean, m.chains,
+                m.large_acceptance, m.small_acceptance, m.max_rejection_run);
+    EXPECT_LT(std::fabs(zb), 4.5) << name;
+    EXPECT_LT(std::fabs(zr), 4.5) << name;
+    EXPECT_GT(m.b_samples, m.bootstrap_paths) << name;
+    EXPECT_LT(m.b_stderr, m.bootstrap_b_stderr) << name;
+    EXPECT_NEAR(m.mutations_per_pixel, mpp, 0.05 * mpp) << name;
+  }
+}
+
+// Shrinks every emitting triangle by `f` about its centroid and raises its radiance by
+// 1/f^2: the same power from a tiny, very bright lamp.
+void ShrinkEmitters(Scene& scene, float f) {
+  std::vector<bool> scaled(scene.materials.size(), false);
+  const float k = 1.0f / (f * f);
+  for (Light& l : scene.lights) {
+    if (l.type != SL_LIGHT_TRIANGLE) continue;
+    Triangle& t = scene.triangles[l.triangle];
+    float c[3] = {t.v0.x + (t.e1.x + t.e2.x) / 3, t.v0.y + (t.e1.y + t.e2.y) / 3, t.v0.z + (t.e1.z + t.e2.z) / 3};
+    t.v0 = {c[0] + (t.v0.x - c[0]) * f, c[1] + (t.v0.y - c[1]) * f, c[2] + (t.v0.z - c[2]) * f, 0};
+    t.e1 = {t.e1.x * f, t.e1.y * f, t.e1.z * f, 0};
+    t.e2 = {t.e2.x * f, t.e2.y * f, t.e2.z * f, 0};
+    TriangleInfo& info = scene.triangle_info[l.triangle];
+    info.area *= f * f;
+    l.area *= f * f;
+    l.radiance = {l.radiance.x * k, l.radiance.y * k, l.radiance.z * k, 0};
+    l.power = 0;  // FinalizeLights recomputes it
+    if (!scaled[info.material]) {
+      Material& m = scene.materials[info.material];
+      m.emission = {m.emission.x * k, m.emission.y * k, m.emission.z * k, 0};
+      scaled[info.material] = true;
+    }
+  }
+  FinalizeLights(scene);
+}
+
+}  // namespace
+
+TEST(MmltAgrees, ProjectCornellBox) {
+  MmltAgreesWithIbpt(test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf", "cornell-box", 256, 64);
+}
+
+// Caustics under a glass sphere, a mirror sphere, a small bright lamp: the paths MMLT is
+// for, and the shared scene Tungsten's MMLT figures are measured on.
+TEST(MmltAgrees, SharedCornellBoxSphere) {
+  MmltAgreesWithIbpt(test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf", "CornellBox-Sphere",
+                     512, 128);
+}
+
+// With importance 0.1 on the left half and 1 on the right, the MMLT image is 0.1 x the
+// image on the left and the image on the right (METHOD.md eq. 3: the target is
+// luminance x alpha, and nothing divides by alpha again).
+TEST(MmltImportance, ImageIsImportanceTimesRadiance) {
+  const std::string path = test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf";
+  auto alpha = [](int x, int) { return x < kSize / 2 ? 0.1 : 1.0; };
+  Runs mmlt = Render(path, "mmlt", Mmlt(256, [&](RenderSettings& st) {
+                       st.importance.resize(kSize * kSize);
+                       for (int i = 0; i < kSize * kSize; ++i) st.importance[i] = float(alpha(i % kSize, i / kSize));
+                     }), 701);
+  Runs ibpt = Render(path, "ibpt", Spp(64), 801);
+  ExpectAgree(mmlt, "mmlt(alpha)", ibpt, "alpha x ibpt", Layer::kAll, "cornell-box importance", alpha);
+  // b is the mean of the target, luminance x alpha: about 0.55 of the image's mean with
+  // the box's light spread evenly between the halves.
+  EXPECT_NEAR(mmlt.r[0].stats.mmlt.b / BlockStats(ibpt, Layer::kAll).image_mean, 0.55, 0.05);
+}
+
+// --mmlt-light indirect: nothing in the direct layer, and the indirect layer converges to
+// IBPT's (the selective method takes direct light from its OMC method).
+TEST(MmltIndirect, RendersIndirectLightOnly) {
+  const std::string path = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
+  Runs mmlt = Render(path, "mmlt", Mmlt(256, [](RenderSettings& st) { st.mmlt_light = "indirect"; }), 901);
+  for (const RenderResult& r : mmlt.r) {
+    double direct = 0;
+    for (float v : r.direct.data) direct += v;
+    EXPECT_EQ(direct, 0.0);
+    EXPECT_EQ(r.stats.mmlt.chains_per_length[1] + r.stats.mmlt.chains_per_length[2], 0);
+  }
+  Runs ibpt = Render(path, "ibpt", Spp(128), 1001);
+  ExpectAgree(mmlt, "mmlt indirect", ibpt, "ibpt", Layer::kIndirect, "CornellBox-Sphere indirect only");
+}
+
+// Chains that start on a tiny, very bright emitter (the box's lamp shrunk 1000x about its
+// centre, radiance x 1e6, so the same power): every buffer stays finite and non-negative,
+// and the image still has the box's brightness.
+TEST(MmltStress, TinyBrightEmitter) {
+  const std::string path = test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf";
+  auto shrink = [](Scene& scene) { ShrinkEmitters(scene, 1e-3f); };
+  Runs mmlt = Render(path, "mmlt", Mmlt(128), 1101, shrink);
+  Runs ibpt = Render(path, "ibpt", Spp(32), 1201, shrink);
+  ExpectAgree(mmlt, "mmlt", ibpt, "ibpt", Layer::kAll, "cornell-box with a tiny bright lamp");
+}
