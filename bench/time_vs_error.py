@@ -182,7 +182,10 @@ class RenderRun:
 def render(a, scene, out, method, seconds=None, spp=None, width=None, height=None, seed=None):
     cmd = [a.selmlt, "render", scene.path, "-o", str(out), "--method", method,
            "--width", str(width or scene.width), "--height", str(height or scene.height), "--no-progress"]
-    cmd += ["--time", fmt_num(seconds)] if seconds is not None else ["--spp", str(spp)]
+    if seconds is not None:
+        cmd += ["--time", fmt_num(seconds)]
+    else:
+        cmd += ["--mutations-per-pixel" if method == "mmlt" else "--spp", str(spp)]
     if seed is not None:
         cmd += ["--seed", str(seed)]
     # Whole-process wall time, like peers.csv's wall_s: loading, BVH, program and EXR
@@ -195,7 +198,13 @@ def render(a, scene, out, method, seconds=None, spp=None, width=None, height=Non
         # in the EXR's selmlt:spp attribute, which a method with another summary may
         # still write; paths/s only in the summary.
         m = re.search(r"render [0-9.]+ s, (\d+) spp, ([0-9.eE+-]+) M paths/s", run.stderr)
-        if m:
+        # MMLT has no samples per pixel: its spp column holds mutations per pixel and its
+        # paths/s the mutations per second, from its own summary line.
+        mm = re.search(r"([0-9.]+) mutations/px, ([0-9.eE+-]+) M mutations/s", run.stderr)
+        if mm:
+            run.spp = float(mm.group(1))
+            run.paths_per_s = float(mm.group(2)) * 1e6
+        elif m:
             run.spp = int(m.group(1))
             run.paths_per_s = float(m.group(2)) * 1e6
         else:

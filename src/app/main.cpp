@@ -117,6 +117,8 @@ int CmdRender(const std::string& scene_path, const std::string& out, const std::
               const std::string& importance) {
   if (st.method != "mmlt" && (st.mutations_per_pixel > 0 || !importance.empty()))
     throw std::invalid_argument("--mutations-per-pixel and --importance apply to --method mmlt only");
+  if (st.method == "mmlt" && st.spp > 0)
+    throw std::invalid_argument("--spp does not apply to --method mmlt: use --mutations-per-pixel or --time");
   CheckWritable(out);
   if (!png.empty()) CheckWritable(png);
   LoadOptions lo;
@@ -138,10 +140,15 @@ int CmdRender(const std::string& scene_path, const std::string& out, const std::
                int(scene.triangles.size()), scene.lights.size(), scene.camera.width, scene.camera.height,
                FeatureNames(scene.features).c_str());
   RenderResult r = Render(scene, st);
-  std::fprintf(stderr, "device: %s\nprogram: %s (%.2f s); setup %.2f s; render %.2f s, %ld spp, %.3f M paths/s%s\n",
-               r.stats.device.c_str(), r.stats.program_from_cache ? "from cache" : "compiled", r.stats.program_seconds,
-               r.stats.setup_seconds, r.stats.render_seconds, r.stats.spp, r.stats.paths_per_second / 1e6,
-               r.stats.interrupted ? " (interrupted)" : "");
+  std::fprintf(stderr, "device: %s\nprogram: %s (%.2f s); setup %.2f s; ", r.stats.device.c_str(),
+               r.stats.program_from_cache ? "from cache" : "compiled", r.stats.program_seconds, r.stats.setup_seconds);
+  if (st.method == "mmlt")
+    std::fprintf(stderr, "render %.2f s, %.2f mutations/px, %.3f M mutations/s%s\n", r.stats.render_seconds,
+                 r.stats.mmlt.mutations_per_pixel, r.stats.mmlt.mutations_per_second / 1e6,
+                 r.stats.interrupted ? " (interrupted)" : "");
+  else
+    std::fprintf(stderr, "render %.2f s, %ld spp, %.3f M paths/s%s\n", r.stats.render_seconds, r.stats.spp,
+                 r.stats.paths_per_second / 1e6, r.stats.interrupted ? " (interrupted)" : "");
   if (st.method == "mmlt") {
     const RenderStats::Mmlt& m = r.stats.mmlt;
     std::fprintf(stderr,

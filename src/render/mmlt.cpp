@@ -116,7 +116,7 @@ void RenderMmlt(RenderSession& s) {
     auto t_boot = std::chrono::steady_clock::now();
     for (long first = 0; first < max_boot; first += per_round) {
       if (first >= min_boot && !(st.time_seconds > 0 && Seconds(t_boot) < kBootstrapShare * st.time_seconds)) break;
-      long count = std::min(per_round, max_boot - first);
+      long count = std::min(per_round, (st.time_seconds > 0 ? max_boot : min_boot) - first);
       k.setArg(a, cl_uint(first));
       k.setArg(a + 1, cl_uint(count));
       boot.resize(first + count);

@@ -58,9 +58,9 @@ TEST(Cli, RendersTheDefaultSceneToExrLayersAndPng) {
 TEST(Cli, EveryMethodWritesLayersThatSumToTheImage) {
   std::string dir = test::TempDir();
   const std::string spheres = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
-  for (std::string method : {"pt", "lt", "ibpt"}) {
+  for (std::string method : {"pt", "lt", "ibpt", "mmlt"}) {
     CliRun r = Selmlt("render " + spheres + " -o " + dir + "/" + method + ".exr --method " + method +
-                      " --spp 2 --width 32 --height 32");
+                      (method == "mmlt" ? " --mutations-per-pixel 4" : " --spp 2") + " --width 32 --height 32");
     ASSERT_EQ(r.code, 0) << method << ": " << r.err;
     std::string f = dir + "/" + method + ".exr";
     Image img = ReadImage(f), d = ReadImage(f, "direct"), i = ReadImage(f, "indirect");
@@ -78,6 +78,47 @@ TEST(Cli, EveryMethodWritesLayersThatSumToTheImage) {
   CliRun bad = Selmlt("render " + spheres + " -o " + dir + "/x.exr --method bdpt --spp 1");
   EXPECT_EQ(bad.code, 2);
   EXPECT_FALSE(fs::exists(dir + "/x.exr"));
+}
+
+// MMLT's options, its statistics line, and its refusals: an importance image of the wrong
+// size or with values outside (0, 1], options of MMLT given to another method, --spp.
+TEST(Cli, MmltOptionsStatisticsAndImportance) {
+  std::string dir = test::TempDir();
+  const std::string box = CornellBox();
+  CliRun r = Selmlt("render " + box + " -o " + dir + "/m.exr --method mmlt --mutations-per-pixel 8 --chains 512 "
+                    "--large-step 0.5 --bootstrap 20000 --width 32 --height 32");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* want : {"mmlt: b = ", "bootstrap of 20020 paths", " chains;", "mutations/px", "M mutations/s", "acceptance: large steps",
+                           "small steps", "longest run of rejections"})
+    EXPECT_NE(r.err.find(want), std::string::npos) << want << " missing from: " << r.err;
+  // An importance image: ones on the left half, 0.5 on the right.
+  Image alpha(32, 32, 1);
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x) alpha.data[y * 32 + x] = x < 16 ? 1.0f : 0.5f;
+  WriteExr(dir + "/alpha.exr", {{"", alpha, {"Y"}}}, {});
+  r = Selmlt("render " + box + " -o " + dir + "/a.exr --method mmlt --mutations-per-pixel 4 --width 32 --height 32 "
+             "--importance " + dir + "/alpha.exr");
+  EXPECT_EQ(r.code, 0) << r.err;
+  r = Selmlt("render " + box + " -o " + dir + "/b.exr --method mmlt --mutations-per-pixel 4 --width 16 --height 16 "
+             "--importance " + dir + "/alpha.exr");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("alpha.exr: importance is 32x32, the render 16x16"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/b.exr"));
+  alpha.data[5] = 0.0f;
+  WriteExr(dir + "/zero.exr", {{"", alpha, {"Y"}}}, {});
+  r = Selmlt("render " + box + " -o " + dir + "/c.exr --method mmlt --mutations-per-pixel 4 --width 32 --height 32 "
+             "--importance " + dir + "/zero.exr");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("zero.exr: importance must lie in (0, 1]; pixel (5, 0)"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/c.exr"));
+  r = Selmlt("render " + box + " -o " + dir + "/d.exr --method pt --mutations-per-pixel 4");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("apply to --method mmlt only"), std::string::npos) << r.err;
+  r = Selmlt("render " + box + " -o " + dir + "/e.exr --method mmlt --spp 4");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--spp does not apply to --method mmlt"), std::string::npos) << r.err;
+  r = Selmlt("render " + box + " -o " + dir + "/f.exr --method mmlt --mmlt-light some");
+  EXPECT_EQ(r.code, 2);
 }
 
 TEST(Cli, UnwritableOutputFailsBeforeAnyWork) {
