@@ -34,7 +34,9 @@ struct RenderSettings {
   double large_step = 0.3;        // probability of a large step
   double small_step_sigma = 0.01; // standard deviation of a small step in primary sample space
   std::string mmlt_light = "all"; // "all": every path length; "indirect": three segments and longer
-  long bootstrap = 100000;        // independent paths that estimate b and seed the chains
+  // Independent paths that estimate b and seed the chains; 0 = 100 per chain, at least
+  // 100,000 (pbrt-v3's count).
+  long bootstrap = 0;
   // Per-pixel importance alpha in (0, 1], row-major, width x height; empty = 1
   // everywhere. The MMLT target is luminance x alpha, so the image estimates alpha x I.
   std::vector<float> importance;

@@ -310,9 +310,10 @@ int main(int argc, char** argv) {
                      "left to an OMC method)")
       ->check(CLI::IsMember({"all", "indirect"}))
       ->capture_default_str();
-  render->add_option("--bootstrap", st.bootstrap, "MMLT: independent paths that estimate the normalisation and seed the chains")
-      ->check(CLI::Range(1L, 1L << 30))
-      ->capture_default_str();
+  render->add_option("--bootstrap", st.bootstrap,
+                     "MMLT: independent paths that estimate the normalisation and seed the chains (default 100 per "
+                     "chain, at least 100,000)")
+      ->check(CLI::Range(1L, 1L << 30));
   render->add_option("--importance", importance,
                      "MMLT: per-pixel importance image (first channel, values in (0, 1], the render's size); the "
                      "image then estimates importance x radiance");

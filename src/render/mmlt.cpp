@@ -32,6 +32,7 @@ constexpr long kBootstrapLaunch = 1 << 16;
 // Under a time budget the bootstrap runs for this share of it, up to this many paths.
 constexpr double kBootstrapShare = 0.05;
 constexpr long kBootstrapCap = 1L << 24;
+constexpr long kDefaultBootstrap = 100000;
 
 struct LengthEstimate {
   double sum = 0, sum2 = 0;
@@ -58,7 +59,7 @@ void RenderMmlt(RenderSession& s) {
     throw std::invalid_argument("the small-step size must be in (0, 1)");
   if (st.mmlt_light != "all" && st.mmlt_light != "indirect")
     throw std::invalid_argument("--mmlt-light must be 'all' or 'indirect', not '" + st.mmlt_light + "'");
-  if (st.bootstrap < 1) throw std::invalid_argument("--bootstrap must be at least 1");
+  if (st.bootstrap < 0) throw std::invalid_argument("--bootstrap must be at least 1");
   if (st.mutations_per_pixel < 0) throw std::invalid_argument("--mutations-per-pixel must be positive");
 
   std::vector<float> alpha = st.importance;
@@ -91,9 +92,15 @@ void RenderMmlt(RenderSession& s) {
   // ---- 1. bootstrap -------------------------------------------------------------------
   // At least settings.bootstrap paths; under a time budget it goes on for a share of the
   // budget (b's error scales the whole image, and a bootstrap path costs no more than a
-  // mutation), up to a cap that bounds host memory.
+  // mutation), up to a cap that bounds host memory. By default 100 per chain: a chain
+  // that starts on a rare bright path (a lamp's glint in a mirror) can stay there for
+  // thousands of mutations, so the share of chains that start on such paths must already
+  // be close to their share of b; with 12 bootstrap paths per chain the glints of
+  // CornellBox-Sphere's mirror ball got no chain in most renders (measured: 0.4 x their
+  // brightness, the walls 1.15 x).
   const long per_round = (kBootstrapLaunch / num_lengths) * num_lengths;
-  const long min_boot = (std::max<long>(st.bootstrap, num_lengths) + num_lengths - 1) / num_lengths * num_lengths;
+  const long want_boot = st.bootstrap > 0 ? st.bootstrap : std::max<long>(kDefaultBootstrap, 100L * st.chains);
+  const long min_boot = (std::max<long>(want_boot, num_lengths) + num_lengths - 1) / num_lengths * num_lengths;
   const long max_boot = std::max(min_boot, (kBootstrapCap / per_round) * per_round);
   std::vector<float> boot;
   double program_before = s.stats.program_seconds;

@@ -34,7 +34,7 @@ namespace {
 constexpr int kMmltRuns = 6, kIbptRuns = 4;
 constexpr int kBlock = 4;
 constexpr int kSize = 64;
-constexpr int kMaxDepth = 8;
+constexpr int kMaxDepth = 8;  // except against Tungsten, which renders up to 64 segments
 
 enum class Layer { kDirect, kIndirect, kAll };
 const char* LayerName(Layer l) { return l == Layer::kDirect ? "direct" : l == Layer::kIndirect ? "indirect" : "all"; }
@@ -50,7 +50,7 @@ struct Runs {
 };
 
 Runs Render(const std::string& path, const std::string& method, const SettingsEdit& settings, uint32_t seed,
-            const SceneEdit& edit = nullptr) {
+            const SceneEdit& edit = nullptr, int max_depth = kMaxDepth) {
   Runs runs;
   for (int i = 0; i < (method == "mmlt" ? kMmltRuns : kIbptRuns); ++i) {
     LoadOptions lo;
@@ -60,7 +60,7 @@ Runs Render(const std::string& path, const std::string& method, const SettingsEd
     if (edit) edit(scene);
     RenderSettings st;
     st.method = method;
-    st.max_depth = kMaxDepth;
+    st.max_depth = max_depth;
     st.seed = seed + 7919u * uint32_t(i);
     st.progress = false;
     settings(st);
@@ -158,30 +158,47 @@ void ExpectAgree(const Runs& ra, const char* na, const Runs& rb, const char* nb,
   EXPECT_LT(std::fabs(gz), 4.5) << what << ": " << na << " vs " << nb;
 }
 
-void MmltAgreesWithIbpt(const std::string& path, const std::string& name, double mpp, long ibpt_spp) {
-  Runs mmlt = Render(path, "mmlt", Mmlt(mpp), 501);
-  Runs ibpt = Render(path, "ibpt", Spp(ibpt_spp), 601);
+Runs MmltAgreesWithIbpt(const std::string& path, const std::string& name, double mpp, long ibpt_spp,
+                        int max_depth = kMaxDepth) {
+  Runs mmlt = Render(path, "mmlt", Mmlt(mpp), 501, nullptr, max_depth);
+  Runs ibpt = Render(path, "ibpt", Spp(ibpt_spp), 601, nullptr, max_depth);
   for (Layer l : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
     ExpectAgree(mmlt, "mmlt", ibpt, "ibpt", l, name + " " + LayerName(l));
 
   // The normalisation: the bootstrap's b alone (the mean target, luminance here) and the
-  // b the large steps refined are estimates of the image's mean luminance, which IBPT
-  // measures independently.
+  // b the large steps refined both estimate the image's mean luminance, which IBPT
+  // measures independently. Each run states b's standard error from its samples, but a
+  // lamp's glint in a mirror is a rare, very bright path: a run whose samples miss it
+  // underestimates both b and its error (seen: 0.0944 +- 0.0010 against 0.1016). So the
+  // runs' b values are compared with IBPT by their spread over the runs.
   Blocks all = BlockStats(ibpt, Layer::kAll);
-  for (const RenderResult& r : mmlt.r) {
-    const RenderStats::Mmlt& m = r.stats.mmlt;
-    double zb = (m.bootstrap_b - all.image_mean) / std::sqrt(m.bootstrap_b_stderr * m.bootstrap_b_stderr + all.image_var);
-    double zr = (m.b - all.image_mean) / std::sqrt(m.b_stderr * m.b_stderr + all.image_var);
-    std::printf("%s: bootstrap b %.5f +- %.5f (z %.2f), refined b %.5f +- %.5f (z %.2f), ibpt mean %.5f; %ld chains, "
-                "acceptance large %.3f small %.3f, longest rejection run %ld\n",
-                name.c_str(), m.bootstrap_b, m.bootstrap_b_stderr, zb, m.b, m.b_stderr, zr, all.image_mean, m.chains,
+  auto pooled_z = [&](auto get) {
+    double m = 0, v = 0, k = double(mmlt.r.size());
+    for (const RenderResult& r : mmlt.r) m += get(r.stats.mmlt) / k;
+    for (const RenderResult& r : mmlt.r) v += (get(r.stats.mmlt) - m) * (get(r.stats.mmlt) - m) / (k - 1);
+    return std::make_pair((m - all.image_mean) / std::sqrt(v / k + all.image_var), std::sqrt(v));
+  };
+  auto [zb, spread_b] = pooled_z([](const RenderStats::Mmlt& m) { return m.bootstrap_b; });
+  auto [zr, spread_r] = pooled_z([](const RenderStats::Mmlt& m) { return m.b; });
+  for (size_t i = 0; i < mmlt.r.size(); ++i) {
+    const RenderStats::Mmlt& m = mmlt.r[i].stats.mmlt;
+    Blocks one = BlockStats(Runs{{mmlt.r[i]}}, Layer::kAll);
+    std::printf("%s: bootstrap b %.5f +- %.5f, refined b %.5f +- %.5f, image mean %.5f; %ld chains, acceptance large "
+                "%.3f small %.3f, longest rejection run %ld\n",
+                name.c_str(), m.bootstrap_b, m.bootstrap_b_stderr, m.b, m.b_stderr, one.image_mean, m.chains,
                 m.large_acceptance, m.small_acceptance, m.max_rejection_run);
-    EXPECT_LT(std::fabs(zb), 4.5) << name;
-    EXPECT_LT(std::fabs(zr), 4.5) << name;
+    // The image carries the refined b: each layer is scaled to it at read-back.
+    EXPECT_NEAR(one.image_mean, m.b, 1e-3 * m.b) << name;
     EXPECT_GT(m.b_samples, m.bootstrap_paths) << name;
-    EXPECT_LT(m.b_stderr, m.bootstrap_b_stderr) << name;
     EXPECT_NEAR(m.mutations_per_pixel, mpp, 0.05 * mpp) << name;
   }
+  std::printf("%s: over the runs, bootstrap b z %.2f (spread %.5f), refined b z %.2f (spread %.5f), ibpt mean %.5f\n",
+              name.c_str(), zb, spread_b, zr, spread_r, all.image_mean);
+  EXPECT_LT(std::fabs(zb), 4.5) << name;
+  EXPECT_LT(std::fabs(zr), 4.5) << name;
+  // The large steps make b better than the bootstrap alone.
+  EXPECT_LT(spread_r, spread_b) << name;
+  return mmlt;
 }
 
 // Shrinks every emitting triangle by `f` about its centroid and raises its radiance by
@@ -217,10 +234,22 @@ TEST(MmltAgrees, ProjectCornellBox) {
 }
 
 // Caustics under a glass sphere, a mirror sphere, a small bright lamp: the paths MMLT is
-// for, and the shared scene Tungsten's MMLT figures are measured on.
+// for, and the shared scene Tungsten's MMLT figures are measured on. Up to 64 segments,
+// as Tungsten's reference, which MMLT is compared with too (its 128x128 image in 2x2
+// block means is exactly a 64x64 render with a one-pixel box filter; its own noise,
+// relMSE 5.1e-5 per 128x128 pixel, is below a quarter of that at 64x64).
 TEST(MmltAgrees, SharedCornellBoxSphere) {
-  MmltAgreesWithIbpt(test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf", "CornellBox-Sphere",
-                     512, 128);
+  Runs mmlt = MmltAgreesWithIbpt(test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf",
+                                 "CornellBox-Sphere", 512, 128, 63);
+  Runs tungsten;
+  RenderResult ref;
+  ref.direct = BlockMean(ReadImage(test::SharedDir() + "/refs/CornellBox-Sphere-tungsten-128.exr"), 2);
+  ref.indirect = Image(kSize, kSize, 3);
+  ASSERT_EQ(ref.direct.width, kSize);
+  // Two copies: the reference's own variance, 5.1e-5 (R^2 + 0.01) / 4 per pixel, is
+  // negligible next to MMLT's; with identical copies it counts as 0.
+  tungsten.r = {ref, ref};
+  ExpectAgree(mmlt, "mmlt", tungsten, "tungsten", Layer::kAll, "CornellBox-Sphere against Tungsten");
 }
 
 // With importance 0.1 on the left half and 1 on the right, the MMLT image is 0.1 x the
