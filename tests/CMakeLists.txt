@@ -7,7 +7,8 @@ foreach(label unit convergence stress)
   file(GLOB SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*.cpp)
   if(SRC)
     add_executable(test_${label} ${SRC} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp
-                   ${CMAKE_CURRENT_SOURCE_DIR}/support/scene_builder.cpp)
+                   ${CMAKE_CURRENT_SOURCE_DIR}/support/scene_builder.cpp
+                   ${CMAKE_CURRENT_SOURCE_DIR}/support/checked_render.cpp)
     target_include_directories(test_${label} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
     target_link_libraries(test_${label} PRIVATE selmlt_core GTest::gtest GTest::gtest_main)
     target_compile_definitions(test_${label} PRIVATE

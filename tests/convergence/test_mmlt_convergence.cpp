@@ -25,7 +25,10 @@
 #include <cstdio>
 #include <functional>
 
+#include "checked_render.h"
 #include "test_support.h"
+
+using selmlt::test::SceneEdit;
 
 using namespace selmlt;
 
@@ -39,7 +42,6 @@ constexpr int kMaxDepth = 8;  // except against Tungsten, which renders up to 64
 enum class Layer { kDirect, kIndirect, kAll };
 const char* LayerName(Layer l) { return l == Layer::kDirect ? "direct" : l == Layer::kIndirect ? "indirect" : "all"; }
 
-using SceneEdit = std::function<void(Scene&)>;
 using SettingsEdit = std::function<void(RenderSettings&)>;
 
 struct Runs {
@@ -53,25 +55,13 @@ Runs Render(const std::string& path, const std::string& method, const SettingsEd
             const SceneEdit& edit = nullptr, int max_depth = kMaxDepth) {
   Runs runs;
   for (int i = 0; i < (method == "mmlt" ? kMmltRuns : kIbptRuns); ++i) {
-    LoadOptions lo;
-    lo.width = kSize;
-    lo.height = kSize;
-    Scene scene = LoadScene(path, lo);
-    if (edit) edit(scene);
     RenderSettings st;
     st.method = method;
     st.max_depth = max_depth;
     st.seed = seed + 7919u * uint32_t(i);
     st.progress = false;
     settings(st);
-    runs.r.push_back(selmlt::Render(scene, st));
-    const RenderResult& r = runs.r.back();
-    EXPECT_EQ(r.stats.nonfinite_film_values, 0u) << method << " " << path;
-    EXPECT_EQ(r.stats.mmlt.nonfinite_chain_values, 0u) << method << " " << path;
-    size_t invalid = 0;
-    for (const Image* img : {&r.direct, &r.indirect})
-      for (float v : img->data) invalid += !(std::isfinite(v) && v >= 0.0f);
-    EXPECT_EQ(invalid, 0u) << method << " " << path;
+    runs.r.push_back(test::CheckedRender(path, kSize, st, edit));
   }
   return runs;
 }

@@ -13,7 +13,10 @@
 #include <cstdio>
 #include <functional>
 
+#include "checked_render.h"
 #include "test_support.h"
+
+using selmlt::test::SceneEdit;
 
 using namespace selmlt;
 
@@ -33,31 +36,16 @@ struct Estimate {
   }
 };
 
-// `edit`, if given, changes the loaded scene (e.g. adds lights) before each render.
-using SceneEdit = std::function<void(Scene&)>;
-
 Estimate RenderTwice(const std::string& path, const std::string& method, long spp, int size, uint32_t seed,
                      const SceneEdit& edit = nullptr) {
   RenderResult r[2];
   for (int i = 0; i < 2; ++i) {
-    LoadOptions lo;
-    lo.width = size;
-    lo.height = size;
-    Scene scene = LoadScene(path, lo);
-    if (edit) edit(scene);
     RenderSettings st;
     st.method = method;
     st.spp = spp;
     st.seed = seed + 7919u * uint32_t(i);
     st.progress = false;
-    r[i] = Render(scene, st);
-    // Every contribution of every method is finite and not negative (the kernels drop
-    // the others): nothing non-finite reached the film's sums.
-    EXPECT_EQ(r[i].stats.nonfinite_film_values, 0u) << method << " " << path;
-    size_t invalid = 0;
-    for (const Image* img : {&r[i].direct, &r[i].indirect})
-      for (float v : img->data) invalid += !(std::isfinite(v) && v >= 0.0f);
-    EXPECT_EQ(invalid, 0u) << method << " " << path;
+    r[i] = test::CheckedRender(path, size, st, edit);
   }
   Estimate e;
   e.gbuffer = r[0].gbuffer;
