@@ -8,6 +8,7 @@
 #include <selmlt/scene.h>
 
 #include "gltf_math.h"
+#include "scene_memory.h"
 
 #include <tiny_gltf.h>
 
@@ -27,8 +28,32 @@ namespace {
 using namespace gltf;
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr size_t kMaxAccessorCount = size_t(1) << 28;
-constexpr int kMaxTextureSize = 16384;
+// World-space coordinates beyond this are treated like infinite ones: float ray tracing
+// cannot resolve them (edges, areas and the scene radius would overflow a float).
+constexpr double kMaxCoordinate = 1e18;
+// Emitted radiance and light intensities are clamped to this (finite in float with room
+// for the products the kernels form).
+constexpr double kMaxRadiance = 1e20;
+
+// "2^28" for powers of two, else the number.
+std::string LimitText(size_t v) {
+  for (int k = 10; k < 64; ++k)
+    if (v == (size_t(1) << k)) return "2^" + std::to_string(k);
+  return std::to_string(v);
+}
+
+std::string NumText(double v) {
+  std::ostringstream o;
+  o.precision(6);
+  o << v;
+  return o.str();
+}
+
+// A JSON number as an index: -1 unless it is an integer that fits an int.
+int ToIndex(double v) {
+  if (!(v >= 0 && v <= double(std::numeric_limits<int>::max()))) return -1;
+  return int(v);
+}
 
 const std::set<std::string> kSupportedExtensions = {
     "KHR_materials_emissive_strength", "KHR_materials_ior",      "KHR_materials_transmission",
@@ -100,6 +125,7 @@ bool PeekImageSize(const unsigned char* b, size_t n, int* w, int* h) {
 struct ImageLoadState {
   std::map<int, std::string> failures;  // image index -> why it has no pixels
   const tinygltf::Model* model = nullptr;  // being filled; buffers come before images
+  int max_size = 16384;
 };
 
 // Decodes through tinygltf's stb loader, but never fails the whole parse: an image that
@@ -116,8 +142,11 @@ bool LoadImageCallback(tinygltf::Image* image, const int image_idx, std::string*
     bool ok = size_t(image->bufferView) < views.size();
     if (ok) {
       const auto& bv = views[size_t(image->bufferView)];
-      ok = bv.buffer >= 0 && size_t(bv.buffer) < buffers.size() &&
-           uint64_t(bv.byteOffset) + bv.byteLength <= buffers[size_t(bv.buffer)].data.size();
+      ok = bv.buffer >= 0 && size_t(bv.buffer) < buffers.size();
+      if (ok) {
+        const size_t n = buffers[size_t(bv.buffer)].data.size();
+        ok = bv.byteOffset <= n && bv.byteLength <= n - bv.byteOffset;
+      }
     }
     if (!ok) {
       state->failures[image_idx] =
@@ -126,12 +155,21 @@ bool LoadImageCallback(tinygltf::Image* image, const int image_idx, std::string*
       return true;
     }
   }
+  // glTF images are PNG or JPEG; anything else (which stb might still decode, at a size
+  // it reads from the file) is refused before decoding, as is a size over the limit.
   int w = 0, h = 0;
-  if (PeekImageSize(bytes, size_t(std::max(size, 0)), &w, &h) &&
-      (w > kMaxTextureSize || h > kMaxTextureSize || w <= 0 || h <= 0)) {
-    state->failures[image_idx] = "is " + std::to_string(w) + "x" + std::to_string(h) +
-                                 " (over the " + std::to_string(kMaxTextureSize) + "x" +
-                                 std::to_string(kMaxTextureSize) + " limit)";
+  if (!bytes || size <= 0 || !PeekImageSize(bytes, size_t(size), &w, &h)) {
+    state->failures[image_idx] = "is not a PNG or JPEG image (or its header is damaged)";
+    image->image.clear();
+    return true;
+  }
+  if (w > state->max_size || h > state->max_size || w <= 0 || h <= 0) {
+    state->failures[image_idx] =
+        "is " + std::to_string(w) + "x" + std::to_string(h) + " (" +
+        (w <= 0 || h <= 0 ? std::string("an invalid size")
+                          : "over the " + std::to_string(state->max_size) + "x" +
+                                std::to_string(state->max_size) + " limit") +
+        ")";
     image->image.clear();
     return true;
   }
@@ -200,8 +238,8 @@ TexInfoView ViewOf(const tinygltf::Value* ext, const char* key) {
   TexInfoView v;
   const tinygltf::Value* t = Member(ext, key);
   if (!t || !t->IsObject()) return v;
-  v.index = int(Number(t, "index", -1));
-  v.texcoord = int(Number(t, "texCoord", 0));
+  v.index = ToIndex(Number(t, "index", -1));
+  v.texcoord = ToIndex(Number(t, "texCoord", 0));
   v.json = t;
   return v;
 }
@@ -223,11 +261,14 @@ struct RawTri {
 
 class Loader {
  public:
-  Loader(const std::string& path, const LoadOptions& options) : path_(path), options_(options) {
+  Loader(const std::string& path, const LoadOptions& options, const LoadLimits& limits)
+      : path_(path), options_(options), limits_(limits) {
     scene_.path = path;
   }
 
+  // From a file, or from bytes in memory (base_dir empty: no external files).
   Scene Run();
+  Scene RunFromMemory(const unsigned char* data, size_t size, const std::string& base_dir);
 
  private:
   [[noreturn]] void Fail(const std::string& problem) const {
@@ -241,9 +282,13 @@ class Loader {
   }
 
   void Parse();
+  void ParseBytes(const unsigned char* data, size_t size, const std::string& base_dir,
+                  bool allow_files);
+  void CheckGlbLayout(const unsigned char* data, size_t size) const;
+  Scene Convert();
   void CheckExtensions();
   void WalkNodes();
-  void Visit(int node, const M4& parent, std::vector<char>& state);
+  void Enter(int node, const M4& parent);
   void ConvertMaterials();
   void ConvertMaterial(const tinygltf::Material& src, Material& dst, int& clamped);
   void SetTexRef(const TexInfoView& info, int slot, bool srgb, Material& dst,
@@ -263,6 +308,7 @@ class Loader {
 
   std::string path_;
   LoadOptions options_;
+  LoadLimits limits_;
   Scene scene_;
   tinygltf::Model model_;
   ImageLoadState image_state_;
@@ -278,31 +324,143 @@ class Loader {
   int points_lines_skipped_ = 0;
   int bad_tangents_ = 0;
   int generated_tangent_prims_ = 0;
+  size_t nonunit_normals_ = 0;   // finite, nonzero file normals not of unit length
+  size_t bad_uvs_ = 0;           // non-finite texture coordinates, set to 0
+  int clamped_ = 0;              // out-of-range material values
+  int light_clamped_ = 0;        // out-of-range punctual light values
+
+  // The node walk (an explicit stack, so a deep chain of nodes cannot overflow the
+  // call stack).
+  struct Frame {
+    int node;
+    M4 world;
+    size_t next_child;
+  };
+  std::vector<Frame> walk_;
+  std::vector<char> on_path_;
+  size_t node_instances_ = 0;
 };
 
-void Loader::Parse() {
+// File access for tinygltf's external URIs: regular files only (never a FIFO or a device
+// that would block or never end), within the size limit; none at all from memory.
+struct FsState {
+  bool allow = true;
+  size_t max_bytes = 0;
+};
+
+bool FsFileExists(const std::string& path, void* user) {
+  const auto* st = static_cast<const FsState*>(user);
   std::error_code ec;
-  if (!std::filesystem::exists(path_, ec)) Fail("cannot open (no such file)");
-  if (!std::filesystem::is_regular_file(path_, ec)) Fail("cannot open (not a regular file)");
-  std::ifstream f(path_, std::ios::binary);
-  if (!f) Fail("cannot open");
-  char magic[4] = {0, 0, 0, 0};
-  f.read(magic, 4);
-  const bool binary = f.gcount() == 4 && std::memcmp(magic, "glTF", 4) == 0;
-  f.close();
+  return st->allow && std::filesystem::is_regular_file(path, ec);
+}
+
+std::string FsExpand(const std::string& path, void*) { return path; }
+
+bool FsReadWholeFile(std::vector<unsigned char>* out, std::string* err, const std::string& path,
+                     void* user) {
+  const auto* st = static_cast<const FsState*>(user);
+  auto fail = [&](const std::string& why) {
+    if (err) *err += "'" + path + "' " + why + "\n";
+    return false;
+  };
+  if (!st->allow) return fail("is an external file (not read when loading from memory)");
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return fail("is not a regular file");
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) return fail("cannot be read");
+  if (size > st->max_bytes) return fail("is larger than " + std::to_string(st->max_bytes) + " bytes");
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return fail("cannot be opened");
+  out->resize(size_t(size));
+  if (size > 0) f.read(reinterpret_cast<char*>(out->data()), std::streamsize(size));
+  if (size_t(f.gcount()) != size_t(size)) return fail("cannot be read");
+  return true;
+}
+
+bool FsWriteWholeFile(std::string* err, const std::string&, const std::vector<unsigned char>&,
+                      void*) {
+  if (err) *err += "writing is not supported\n";
+  return false;
+}
+
+uint32_t ReadLe32(const unsigned char* p) {
+  return uint32_t(p[0]) | (uint32_t(p[1]) << 8) | (uint32_t(p[2]) << 16) | (uint32_t(p[3]) << 24);
+}
+
+// The GLB container checked before tinygltf sees it (its own check lets a BIN chunk end
+// up to 8 bytes past the data): header, a JSON chunk, an optional BIN chunk, all inside
+// the bytes and inside the header's length.
+void Loader::CheckGlbLayout(const unsigned char* b, size_t n) const {
+  if (n < 20) Fail("truncated glTF binary (" + std::to_string(n) + " bytes, the header alone is 20)");
+  const uint32_t version = ReadLe32(b + 4), length = ReadLe32(b + 8);
+  if (version != 2) Fail("glTF binary version " + std::to_string(version) + " (only 2 is supported)");
+  if (length > n)
+    Fail("truncated glTF binary (the header says " + std::to_string(length) + " bytes, the file has " +
+         std::to_string(n) + ")");
+  const uint64_t json_len = ReadLe32(b + 12);
+  if (ReadLe32(b + 16) != 0x4E4F534Au) Fail("glTF binary without a JSON chunk first");
+  if (json_len == 0 || 20 + json_len > length)
+    Fail("truncated glTF binary (the JSON chunk of " + std::to_string(json_len) +
+         " bytes does not fit in " + std::to_string(length) + ")");
+  const uint64_t at = 20 + json_len;  // where tinygltf reads the BIN chunk's header
+  if (at + 8 <= length) {
+    const uint64_t bin_len = ReadLe32(b + at);
+    if (at + 8 + bin_len > length)
+      Fail("truncated glTF binary (the BIN chunk of " + std::to_string(bin_len) +
+           " bytes does not fit in " + std::to_string(length) + ")");
+  }
+}
+
+void Loader::ParseBytes(const unsigned char* data, size_t size, const std::string& base_dir,
+                        bool allow_files) {
+  if (size > limits_.max_file_bytes)
+    Fail("is " + std::to_string(size) + " bytes (over the " + std::to_string(limits_.max_file_bytes) +
+         " byte limit)");
+  const bool binary = size >= 4 && std::memcmp(data, "glTF", 4) == 0;
+  if (binary) CheckGlbLayout(data, size);
+  if (!binary && size == 0) Fail("is empty");
 
   tinygltf::TinyGLTF parser;
+  FsState fs_state;
+  fs_state.allow = allow_files;
+  fs_state.max_bytes = limits_.max_file_bytes;
+  tinygltf::FsCallbacks fs{&FsFileExists, &FsExpand, &FsReadWholeFile, &FsWriteWholeFile,
+                           &fs_state};
+  parser.SetFsCallbacks(fs);
   image_state_.model = &model_;
+  image_state_.max_size = limits_.max_texture_size;
   parser.SetImageLoader(&LoadImageCallback, &image_state_);
   std::string err, warn;
-  bool ok = binary ? parser.LoadBinaryFromFile(&model_, &err, &warn, path_)
-                   : parser.LoadASCIIFromFile(&model_, &err, &warn, path_);
+  const unsigned len = unsigned(size);
+  bool ok = binary ? parser.LoadBinaryFromMemory(&model_, &err, &warn, data, len, base_dir)
+                   : parser.LoadASCIIFromString(&model_, &err, &warn,
+                                                reinterpret_cast<const char*>(data), len, base_dir);
   if (!ok) {
     std::string line = FirstLine(err);
     if (line.empty()) line = FirstLine(warn);
     if (line.empty()) line = "cannot parse the glTF file";
     Fail(line);
   }
+}
+
+void Loader::Parse() {
+  std::error_code ec;
+  if (!std::filesystem::exists(path_, ec)) Fail("cannot open (no such file)");
+  if (!std::filesystem::is_regular_file(path_, ec)) Fail("cannot open (not a regular file)");
+  const auto size = std::filesystem::file_size(path_, ec);
+  if (ec) Fail("cannot open (" + ec.message() + ")");
+  if (size > limits_.max_file_bytes)
+    Fail("is " + std::to_string(size) + " bytes (over the " + std::to_string(limits_.max_file_bytes) +
+         " byte limit)");
+  std::ifstream f(path_, std::ios::binary);
+  if (!f) Fail("cannot open");
+  std::vector<unsigned char> bytes(static_cast<size_t>(size));
+  if (size > 0) f.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(size));
+  if (size_t(f.gcount()) != size_t(size)) Fail("cannot read");
+  f.close();
+  std::string base = std::filesystem::path(path_).parent_path().string();
+  if (base.empty()) base = ".";
+  ParseBytes(bytes.data(), bytes.size(), base, true);
 }
 
 void Loader::CheckExtensions() {
@@ -353,11 +511,14 @@ M4 LocalMatrix(const tinygltf::Node& n) {
   return m;
 }
 
-void Loader::Visit(int node, const M4& parent, std::vector<char>& state) {
+// Puts `node` on the walk's stack with its world transform (checks first).
+void Loader::Enter(int node, const M4& parent) {
   if (node < 0 || size_t(node) >= model_.nodes.size())
     Fail("node " + std::to_string(node) + " does not exist");
-  if (state[size_t(node)] == 1) Fail("node cycle through node " + std::to_string(node));
-  state[size_t(node)] = 1;
+  if (on_path_[size_t(node)]) Fail("node cycle through node " + std::to_string(node));
+  if (++node_instances_ > limits_.max_node_instances)
+    Fail("the node graph reaches more than " + LimitText(limits_.max_node_instances) +
+         " node instances (absurd size)");
   const tinygltf::Node& n = model_.nodes[size_t(node)];
   M4 world = Mul(parent, LocalMatrix(n));
   for (double v : world.m)
@@ -377,8 +538,8 @@ void Loader::Visit(int node, const M4& parent, std::vector<char>& state) {
   if (const tinygltf::Value* ext = FindExt(n.extensions, "KHR_lights_punctual")) {
     if (Member(ext, "light")) light_instances_.push_back({node, world});
   }
-  for (int child : n.children) Visit(child, world, state);
-  state[size_t(node)] = 2;
+  on_path_[size_t(node)] = 1;
+  walk_.push_back({node, world, 0});
 }
 
 void Loader::WalkNodes() {
@@ -399,9 +560,23 @@ void Loader::WalkNodes() {
     if (!model_.nodes.empty()) Warn("no scene defined: using every root node");
   }
   // A node reached again through another parent is instanced again; only a path back
-  // to a node that is still being visited is a cycle. state: 0 = new, 1 = on the path.
-  std::vector<char> state(model_.nodes.size(), 0);
-  for (int r : roots) Visit(r, M4{}, state);
+  // to a node that is still being visited (on the path from the root) is a cycle.
+  on_path_.assign(model_.nodes.size(), 0);
+  for (int r : roots) {
+    Enter(r, M4{});
+    while (!walk_.empty()) {
+      Frame& top = walk_.back();
+      const auto& children = model_.nodes[size_t(top.node)].children;
+      if (top.next_child < children.size()) {
+        const int child = children[top.next_child++];
+        const M4 world = top.world;  // Enter may reallocate walk_
+        Enter(child, world);
+      } else {
+        on_path_[size_t(top.node)] = 0;
+        walk_.pop_back();
+      }
+    }
+  }
   // Nodes that are part of a cycle unreachable from the scene are still malformed.
   std::vector<char> color(model_.nodes.size(), 0);
   std::vector<std::pair<int, size_t>> stack;
@@ -456,9 +631,10 @@ int Loader::TextureFor(int gltf_texture, bool srgb, const std::string& what) {
   if (fail_it != image_state_.failures.end()) Fail(img_name + " " + fail_it->second);
   if (img.image.empty() || img.width <= 0 || img.height <= 0)
     Fail(img_name + " is missing or cannot be read");
-  if (img.width > kMaxTextureSize || img.height > kMaxTextureSize)
+  if (img.width > limits_.max_texture_size || img.height > limits_.max_texture_size)
     Fail(img_name + " is " + std::to_string(img.width) + "x" + std::to_string(img.height) +
-         " (over the 16384x16384 limit)");
+         " (over the " + std::to_string(limits_.max_texture_size) + "x" +
+         std::to_string(limits_.max_texture_size) + " limit)");
 
   int flags = srgb ? SL_TEXF_SRGB : 0;
   if (tex.sampler >= 0 && size_t(tex.sampler) < model_.samplers.size()) {
@@ -480,8 +656,10 @@ int Loader::TextureFor(int gltf_texture, bool srgb, const std::string& what) {
   } else {
     const size_t texels = size_t(img.width) * size_t(img.height);
     offset = scene_.texels.size();
-    if (offset + texels > size_t(std::numeric_limits<sl_int>::max()))
-      Fail("textures exceed 2^31 texels in total");
+    if (offset + texels > size_t(std::numeric_limits<sl_int>::max()) ||
+        offset + texels > limits_.max_texels)
+      Fail("textures exceed " + LimitText(std::min(limits_.max_texels + 1, size_t(1) << 31)) +
+           " texels in total");
     const int comp = img.component;
     const int bytes = img.bits == 16 ? 2 : img.bits == 32 ? 4 : 1;
     if (comp < 1 || comp > 4 || img.image.size() < texels * size_t(comp) * size_t(bytes))
@@ -549,6 +727,10 @@ void Loader::SetTexRef(const TexInfoView& info, int slot, bool srgb, Material& d
   ref.texture = TextureFor(info.index, srgb, what);
   ref.texcoord = info.texcoord;
   ref.scale = float(info.scale);
+  if (!std::isfinite(ref.scale)) {
+    ++clamped_;
+    ref.scale = 1;
+  }
   ref.rotation = 0;
   ref.offset[0] = ref.offset[1] = 0;
   ref.uv_scale[0] = ref.uv_scale[1] = 1;
@@ -562,12 +744,20 @@ void Loader::SetTexRef(const TexInfoView& info, int slot, bool srgb, Material& d
     double off[2] = {0, 0}, sc[2] = {1, 1};
     NumberArray(tt, "offset", off, 2);
     NumberArray(tt, "scale", sc, 2);
+    double rot = Number(tt, "rotation", 0);
+    const double def[5] = {0, 0, 1, 1, 0};
+    double* vals[5] = {&off[0], &off[1], &sc[0], &sc[1], &rot};
+    for (int k = 0; k < 5; ++k)
+      if (!std::isfinite(float(*vals[k]))) {
+        ++clamped_;
+        *vals[k] = def[k];
+      }
     ref.offset[0] = float(off[0]);
     ref.offset[1] = float(off[1]);
     ref.uv_scale[0] = float(sc[0]);
     ref.uv_scale[1] = float(sc[1]);
-    ref.rotation = float(Number(tt, "rotation", 0));
-    if (Member(tt, "texCoord")) ref.texcoord = int(Number(tt, "texCoord", ref.texcoord));
+    ref.rotation = float(rot);
+    if (Member(tt, "texCoord")) ref.texcoord = ToIndex(Number(tt, "texCoord", ref.texcoord));
   }
   if (ref.texture >= 0 && (ref.texcoord < 0 || ref.texcoord > 1)) {
     Warn(what + " uses TEXCOORD_" + std::to_string(ref.texcoord) +
@@ -630,18 +820,20 @@ void Loader::ConvertMaterial(const tinygltf::Material& src, Material& m, int& cl
 
   double strength = 1;
   if (const auto* es = FindExt(src.extensions, "KHR_materials_emissive_strength"))
-    strength = Clamp(Number(es, "emissiveStrength", 1), 0, kInf, clamped);
+    strength = Clamp(Number(es, "emissiveStrength", 1), 0, kMaxRadiance, clamped);
   double ef[3] = {0, 0, 0};
   for (size_t i = 0; i < 3 && i < src.emissiveFactor.size(); ++i) ef[i] = src.emissiveFactor[i];
-  m.emission = {float(Clamp(ef[0], 0, kInf, clamped) * strength),
-                float(Clamp(ef[1], 0, kInf, clamped) * strength),
-                float(Clamp(ef[2], 0, kInf, clamped) * strength), 0};
+  float e[3];
+  for (int k = 0; k < 3; ++k)
+    e[k] = Clamp(double(Clamp(ef[k], 0, kMaxRadiance, clamped)) * strength, 0, kMaxRadiance,
+                 clamped);
+  m.emission = {e[0], e[1], e[2], 0};
 
   if (const auto* sp = FindExt(src.extensions, "KHR_materials_specular")) {
     double sc[3] = {1, 1, 1};
     NumberArray(sp, "specularColorFactor", sc, 3);
-    m.specular = {Clamp(sc[0], 0, kInf, clamped), Clamp(sc[1], 0, kInf, clamped),
-                  Clamp(sc[2], 0, kInf, clamped),
+    m.specular = {Clamp(sc[0], 0, kMaxRadiance, clamped), Clamp(sc[1], 0, kMaxRadiance, clamped),
+                  Clamp(sc[2], 0, kMaxRadiance, clamped),
                   Clamp(Number(sp, "specularFactor", 1), 0, 1, clamped)};
   }
   if (const auto* io = FindExt(src.extensions, "KHR_materials_ior")) {
@@ -669,20 +861,22 @@ void Loader::ConvertMaterial(const tinygltf::Material& src, Material& m, int& cl
     float sig[3];
     for (int k = 0; k < 3; ++k) {
       double c = Clamp(ac[k], 0, 1, clamped);
+      double sigma = 0;
       if (std::isinf(dist) || c >= 1)
-        sig[k] = 0;
+        sigma = 0;
       else if (c <= 0)
-        sig[k] = float(1e4 / dist);
+        sigma = 1e4 / dist;
       else
-        sig[k] = float(-std::log(c) / dist);
+        sigma = -std::log(c) / dist;
+      sig[k] = Clamp(sigma, 0, 1e30, clamped);  // a distance of 1e-300 is not a number to trace
     }
     m.sigma_a = {sig[0], sig[1], sig[2], 0};
   }
   if (src.alphaMode == "MASK") {
     m.flags |= SL_MAT_ALPHA_MASK;
-    m.alpha_cutoff = Clamp(src.alphaCutoff, 0, kInf, clamped);
+    m.alpha_cutoff = Clamp(src.alphaCutoff, 0, 1e30, clamped);
   } else {
-    m.alpha_cutoff = float(src.alphaCutoff >= 0 ? src.alphaCutoff : 0.5);
+    m.alpha_cutoff = float(src.alphaCutoff >= 0 && src.alphaCutoff <= 1 ? src.alphaCutoff : 0.5);
   }
   if (src.doubleSided) m.flags |= SL_MAT_DOUBLE_SIDED;
   const bool thin = m.transmission > 0 && !has_volume;
@@ -701,7 +895,8 @@ void Loader::ConvertMaterial(const tinygltf::Material& src, Material& m, int& cl
 }
 
 void Loader::ConvertMaterials() {
-  int clamped = 0, blend = 0;
+  int& clamped = clamped_;  // SetTexRef counts texture transforms into it too
+  int blend = 0;
   scene_.materials.resize(model_.materials.size());
   scene_.material_names.resize(model_.materials.size());
   for (size_t i = 0; i < model_.materials.size(); ++i) {
@@ -712,8 +907,8 @@ void Loader::ConvertMaterials() {
   }
   if (clamped)
     Warn("clamped " + std::to_string(clamped) +
-         " out-of-range material values (negative or NaN colours, factors outside [0,1], ior "
-         "outside [1,5], invalid attenuation)");
+         " out-of-range material values (negative, NaN or huge colours, factors outside "
+         "[0,1], ior outside [1,5], invalid attenuation or texture transforms)");
   if (blend)
     Warn(std::to_string(blend) + " material(s) use alphaMode BLEND: treated as opaque");
 }
@@ -728,8 +923,9 @@ const unsigned char* Loader::AccessorBytes(int acc_index, size_t* stride, size_t
   *acc_out = &acc;
   const std::string name = "accessor " + std::to_string(acc_index);
   if (acc.sparse.isSparse) Fail(name + " is sparse (sparse accessors are not supported)");
-  if (acc.count > kMaxAccessorCount)
-    Fail(name + " has count " + std::to_string(acc.count) + " (over the 2^28 limit)");
+  if (acc.count > limits_.max_accessor_count)
+    Fail(name + " has count " + std::to_string(acc.count) + " (over the " +
+         LimitText(limits_.max_accessor_count) + " limit)");
   const int csize = tinygltf::GetComponentSizeInBytes(uint32_t(acc.componentType));
   const int ncomp = tinygltf::GetNumComponentsInType(uint32_t(acc.type));
   if (csize <= 0 || ncomp <= 0) Fail(name + " has an invalid component type or type");
@@ -746,16 +942,20 @@ const unsigned char* Loader::AccessorBytes(int acc_index, size_t* stride, size_t
   if (bv.buffer < 0 || size_t(bv.buffer) >= model_.buffers.size())
     Fail(bvname + " refers to buffer " + std::to_string(bv.buffer) + " which does not exist");
   const tinygltf::Buffer& buf = model_.buffers[size_t(bv.buffer)];
-  if (uint64_t(bv.byteOffset) + uint64_t(bv.byteLength) > uint64_t(buf.data.size()))
-    Fail(bvname + " reads past the end of buffer " + std::to_string(bv.buffer));
+  // Compared without sums that could wrap around.
+  const size_t have = buf.data.size();
+  if (bv.byteOffset > have || bv.byteLength > have - bv.byteOffset)
+    Fail(bvname + " reads past the end of buffer " + std::to_string(bv.buffer) + " (" +
+         std::to_string(have) + " bytes)");
   *stride = bv.byteStride ? bv.byteStride : *elem_size;
   if (*stride < *elem_size)
     Fail(bvname + " has byteStride " + std::to_string(bv.byteStride) + " smaller than " + name +
          "'s element size " + std::to_string(*elem_size));
   if (acc.count > 0) {
-    uint64_t end = uint64_t(acc.byteOffset) + uint64_t(*stride) * (acc.count - 1) + *elem_size;
-    if (end > uint64_t(bv.byteLength))
-      Fail(name + " reads past the end of " + bvname);
+    const size_t len = bv.byteLength;
+    const bool fits = acc.byteOffset <= len && *elem_size <= len - acc.byteOffset &&
+                      (acc.count - 1) <= (len - acc.byteOffset - *elem_size) / *stride;
+    if (!fits) Fail(name + " reads past the end of " + bvname);
   }
   return buf.data.data() + bv.byteOffset + acc.byteOffset;
 }
@@ -859,6 +1059,22 @@ void Loader::AddPrimitive(const Instance& inst, int mesh, int prim_index) {
   if (pos_acc < 0)
     Fail("primitive " + std::to_string(prim_index) + " of " + MeshName(mesh) +
          " has no POSITION");
+  // Absurd sizes are refused before anything that large is read (instancing multiplies
+  // what one accessor holds).
+  auto acc_count = [&](int a) -> size_t {
+    if (a < 0 || size_t(a) >= model_.accessors.size()) return 0;
+    const size_t c = model_.accessors[size_t(a)].count;
+    return c > limits_.max_accessor_count ? 0 : c;  // AccessorBytes says why
+  };
+  {
+    const size_t nv_est = acc_count(pos_acc);
+    if (nv_est > limits_.max_vertices || scene_.vertices.size() > limits_.max_vertices - nv_est)
+      Fail("more than " + LimitText(limits_.max_vertices) + " vertices in total (absurd size)");
+    const size_t n_est = prim.indices >= 0 ? acc_count(prim.indices) : nv_est;
+    const size_t t_est = mode == TINYGLTF_MODE_TRIANGLES ? n_est / 3 : n_est > 2 ? n_est - 2 : 0;
+    if (t_est > limits_.max_triangles || raw_.size() > limits_.max_triangles - t_est)
+      Fail("more than " + LimitText(limits_.max_triangles) + " triangles in total (absurd size)");
+  }
   std::vector<double> pos, nrm, tan, uv0, uv1;
   ReadFloats(pos_acc, 3, pos, "POSITION", mesh);
   const size_t nv = pos.size() / 3;
@@ -936,7 +1152,10 @@ void Loader::AddPrimitive(const Instance& inst, int mesh, int prim_index) {
     Vertex& v = scene_.vertices[vbase + i];
     v = Vertex{};
     if (has_n) {
-      wn[i] = Normalize(Apply(nm, {nrm[3 * i], nrm[3 * i + 1], nrm[3 * i + 2]}));
+      const V3 local{nrm[3 * i], nrm[3 * i + 1], nrm[3 * i + 2]};
+      const double len = Length(local);
+      if (std::isfinite(len) && len >= 1e-6 && std::fabs(len - 1) > 1e-3) ++nonunit_normals_;
+      wn[i] = Normalize(Apply(nm, local));
       v.normal = {float(wn[i].x), float(wn[i].y), float(wn[i].z), 0};
     }
     if (has_t) {
@@ -945,9 +1164,14 @@ void Loader::AddPrimitive(const Instance& inst, int mesh, int prim_index) {
       if (mirrored) w = -w;
       v.tangent = {float(t.x), float(t.y), float(t.z), float(w)};
     }
-    double u0 = has_uv0 ? uv0[2 * i] : 0, v0 = has_uv0 ? uv0[2 * i + 1] : 0;
-    double u1 = has_uv1 ? uv1[2 * i] : 0, v1 = has_uv1 ? uv1[2 * i + 1] : 0;
-    v.uv = {float(u0), float(v0), float(u1), float(v1)};
+    double uv[4] = {has_uv0 ? uv0[2 * i] : 0, has_uv0 ? uv0[2 * i + 1] : 0,
+                    has_uv1 ? uv1[2 * i] : 0, has_uv1 ? uv1[2 * i + 1] : 0};
+    for (double& c : uv)
+      if (!std::isfinite(float(c))) {
+        ++bad_uvs_;
+        c = 0;
+      }
+    v.uv = {float(uv[0]), float(uv[1]), float(uv[2]), float(uv[3])};
   }
 
   // Tangents from UV derivatives where a normal map needs them.
@@ -1029,6 +1253,8 @@ void Loader::AddPrimitive(const Instance& inst, int mesh, int prim_index) {
   }
   if (raw_.size() > size_t(std::numeric_limits<sl_int>::max()))
     Fail("more than 2^31 triangles");
+  if (raw_.size() > limits_.max_triangles)
+    Fail("more than " + LimitText(limits_.max_triangles) + " triangles in total (absurd size)");
 }
 
 void Loader::BuildTriangles() {
@@ -1045,7 +1271,8 @@ void Loader::BuildTriangles() {
     bool ok = true;
     for (const V3& p : r.p) {
       V3 pf{float(p.x), float(p.y), float(p.z)};
-      ok = ok && Finite(pf);
+      ok = ok && Finite(pf) && std::fabs(p.x) <= kMaxCoordinate &&
+           std::fabs(p.y) <= kMaxCoordinate && std::fabs(p.z) <= kMaxCoordinate;
     }
     if (!ok) {
       ++nonfinite;
@@ -1057,7 +1284,8 @@ void Loader::BuildTriangles() {
   raw_.clear();
   raw_.shrink_to_fit();
   if (nonfinite)
-    Warn("dropped " + std::to_string(nonfinite) + " triangle(s) with NaN or infinite vertices");
+    Warn("dropped " + std::to_string(nonfinite) +
+         " triangle(s) with NaN or infinite vertices (or coordinates beyond 1e18)");
 
   // Pass 2: drop degenerate triangles, relative to the scene's size (an area below
   // (1e-7 r)^2 is below float resolution at the scene's scale).
@@ -1081,7 +1309,7 @@ void Loader::BuildTriangles() {
     tri.e2 = {float(e2.x), float(e2.y), float(e2.z), 0};
     V3 e1f{tri.e1.x, tri.e1.y, tri.e1.z}, e2f{tri.e2.x, tri.e2.y, tri.e2.z};
     const double area = 0.5 * Length(Cross(e1f, e2f));
-    if (!(area > min_area) || !std::isfinite(area)) {
+    if (!(area > min_area) || !std::isfinite(float(area))) {
       ++degenerate;
       const sl_float4& e = scene_.materials[size_t(r.material)].emission;
       if (Luminance(e.x, e.y, e.z) > 0) ++degenerate_emitters;
@@ -1099,9 +1327,9 @@ void Loader::BuildTriangles() {
     scene_.triangle_info.push_back(info);
   }
   if (degenerate)
-    Warn("dropped " + std::to_string(degenerate) + " degenerate (zero-area) triangle(s)");
-  if (degenerate_emitters)
-    Warn("dropped " + std::to_string(degenerate_emitters) + " zero-area emissive triangle(s)");
+    Warn("dropped " + std::to_string(degenerate) + " degenerate (zero-area) triangle(s)" +
+         (degenerate_emitters ? ", " + std::to_string(degenerate_emitters) + " of them emissive"
+                              : std::string()));
   if (scene_.triangles.empty()) Fail("no triangles");
   for (int k = 0; k < 3; ++k) {
     scene_.bounds_min[k] = float(lo[k]);
@@ -1142,6 +1370,11 @@ void Loader::BuildTriangles() {
   }
   if (bad_tangents_)
     Warn("replaced " + std::to_string(bad_tangents_) + " zero or NaN vertex tangent(s)");
+  if (nonunit_normals_)
+    Warn("normalised " + std::to_string(nonunit_normals_) +
+         " vertex normal(s) that were not of unit length");
+  if (bad_uvs_)
+    Warn("replaced " + std::to_string(bad_uvs_) + " NaN or infinite texture coordinate(s) by 0");
 }
 
 // ---- lights -----------------------------------------------------------------------------
@@ -1178,17 +1411,20 @@ void Loader::BuildLights() {
   for (const Instance& inst : light_instances_) {
     const tinygltf::Node& node = model_.nodes[size_t(inst.node)];
     const tinygltf::Value* ext = FindExt(node.extensions, "KHR_lights_punctual");
-    int li = int(Number(ext, "light", -1));
+    int li = ToIndex(Number(ext, "light", -1));
     if (li < 0 || size_t(li) >= model_.lights.size())
       Fail("node " + std::to_string(inst.node) + " refers to light " + std::to_string(li) +
            " which does not exist");
     const tinygltf::Light& src = model_.lights[size_t(li)];
     double c[3] = {1, 1, 1};
-    for (size_t k = 0; k < 3 && k < src.color.size(); ++k) c[k] = std::max(0.0, src.color[k]);
-    const double I = std::isfinite(src.intensity) ? std::max(0.0, src.intensity) : 0.0;
+    for (size_t k = 0; k < 3 && k < src.color.size(); ++k)
+      c[k] = Clamp(src.color[k], 0, kMaxRadiance, light_clamped_);
+    const double I = Clamp(src.intensity, 0, kMaxRadiance, light_clamped_);
     Light l{};
     l.triangle = -1;
-    l.radiance = {float(c[0] * I), float(c[1] * I), float(c[2] * I), 0};
+    l.radiance = {Clamp(c[0] * I, 0, kMaxRadiance, light_clamped_),
+                  Clamp(c[1] * I, 0, kMaxRadiance, light_clamped_),
+                  Clamp(c[2] * I, 0, kMaxRadiance, light_clamped_), 0};
     V3 p = TransformPoint(inst.world, {0, 0, 0});
     V3 d = Normalize(TransformVector(inst.world, {0, 0, -1}));
     l.position = {float(p.x), float(p.y), float(p.z), 1};
@@ -1197,9 +1433,9 @@ void Loader::BuildLights() {
       l.type = SL_LIGHT_POINT;
     } else if (src.type == "spot") {
       l.type = SL_LIGHT_SPOT;
-      double inner = src.spot.innerConeAngle, outer = src.spot.outerConeAngle;
-      if (!(outer > 0) || outer > kPi / 2) outer = std::clamp(outer, 1e-6, kPi / 2);
-      if (!(inner >= 0) || inner > outer) inner = std::clamp(inner, 0.0, outer);
+      // Clamp maps NaN to the lower end; 0 < outer <= pi/2, 0 <= inner <= outer.
+      const double outer = Clamp(src.spot.outerConeAngle, 1e-6, kPi / 2, light_clamped_);
+      const double inner = Clamp(src.spot.innerConeAngle, 0.0, outer, light_clamped_);
       l.cos_inner = float(std::cos(inner));
       l.cos_outer = float(std::cos(outer));
     } else if (src.type == "directional") {
@@ -1213,6 +1449,10 @@ void Loader::BuildLights() {
     if (Luminance(l.radiance.x, l.radiance.y, l.radiance.z) <= 0) continue;
     scene_.lights.push_back(l);
   }
+  if (light_clamped_)
+    Warn("clamped " + std::to_string(light_clamped_) +
+         " out-of-range light value(s) (negative, NaN or huge colours and intensities, spot "
+         "cone angles outside 0 <= inner <= outer <= pi/2)");
 
   if (options_.env_white) {
     Light l{};
@@ -1278,18 +1518,24 @@ void Loader::BuildCamera() {
     yfov = 40.0 * kPi / 180.0;
     aspect = 1;
   }
-  int w = options_.width, h = options_.height;
+  // In double, so that an absurd aspect ratio is refused rather than overflowing an int.
+  double w = options_.width, h = options_.height;
   if (w > 0 && h > 0) {
   } else if (w > 0) {
-    h = std::max(1, int(std::lround(w / aspect)));
+    h = std::max(1.0, std::round(w / aspect));
   } else if (h > 0) {
-    w = std::max(1, int(std::lround(h * aspect)));
+    w = std::max(1.0, std::round(h * aspect));
   } else {
     w = 512;
-    h = std::max(1, int(std::lround(512 / aspect)));
+    h = std::max(1.0, std::round(512 / aspect));
   }
-  cam.width = w;
-  cam.height = h;
+  constexpr double kMaxImageSize = 16384;
+  if (!(w <= kMaxImageSize && h <= kMaxImageSize))
+    Fail("the camera's aspect ratio " + NumText(aspect) + " gives a " + NumText(w) + "x" +
+         NumText(h) +
+         " image (over the 16384 limit); pass --width and --height");
+  cam.width = int(w);
+  cam.height = int(h);
   cam.tan_half_y = float(std::tan(0.5 * yfov));
   cam.tan_half_x = float(cam.tan_half_y * double(w) / double(h));
 }
@@ -1318,6 +1564,15 @@ void Loader::ComputeFeatures() {
 
 Scene Loader::Run() {
   Parse();
+  return Convert();
+}
+
+Scene Loader::RunFromMemory(const unsigned char* data, size_t size, const std::string& base_dir) {
+  ParseBytes(data, size, base_dir, !base_dir.empty());
+  return Convert();
+}
+
+Scene Loader::Convert() {
   CheckExtensions();
   WalkNodes();
   ConvertMaterials();
@@ -1343,17 +1598,36 @@ Scene Loader::Run() {
 
 }  // namespace
 
-Scene LoadScene(const std::string& path, const LoadOptions& options) {
-  Loader loader(path, options);
+namespace {
+template <class F>
+Scene Guarded(const std::string& name, F&& load) {
   try {
-    return loader.Run();
+    return load();
   } catch (const SceneError&) {
     throw;
   } catch (const std::bad_alloc&) {
-    throw SceneError(path + ": out of memory");
+    throw SceneError(name + ": out of memory");
   } catch (const std::exception& e) {
-    throw SceneError(OneLine(path + ": " + e.what()));
+    throw SceneError(OneLine(name + ": " + e.what()));
   }
+}
+}  // namespace
+
+Scene LoadScene(const std::string& path, const LoadOptions& options) {
+  return LoadSceneWithLimits(path, options, LoadLimits{});
+}
+
+Scene LoadSceneWithLimits(const std::string& path, const LoadOptions& options,
+                          const LoadLimits& limits) {
+  Loader loader(path, options, limits);
+  return Guarded(path, [&] { return loader.Run(); });
+}
+
+Scene LoadSceneFromMemory(const std::string& name, const unsigned char* data, size_t size,
+                          const LoadOptions& options, const std::string& base_dir,
+                          const LoadLimits& limits) {
+  Loader loader(name, options, limits);
+  return Guarded(name, [&] { return loader.RunFromMemory(data, size, base_dir); });
 }
 
 }  // namespace selmlt
