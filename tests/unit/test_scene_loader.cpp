@@ -3,6 +3,8 @@
 // repairable defects are repaired with a warning.
 #include <selmlt/scene.h>
 
+#include "mini_gltf.h"
+#include "scene/scene_memory.h"
 #include "test_support.h"
 
 #include <gtest/gtest.h>
@@ -11,6 +13,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
@@ -376,165 +379,14 @@ TEST(SceneLoader, FinalizeLightsByPower) {
   EXPECT_NEAR(s.lights[0].pdf_select, 0.5, 1e-6);
 }
 
-// ---- hand-written glTF files -----------------------------------------------------------
+// ---- hand-written glTF files (tests/support/mini_gltf.h) ------------------------------
 
-std::string Base64(const std::vector<uint8_t>& in) {
-  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  size_t i = 0;
-  for (; i + 2 < in.size(); i += 3) {
-    uint32_t v = (uint32_t(in[i]) << 16) | (uint32_t(in[i + 1]) << 8) | in[i + 2];
-    out += t[v >> 18], out += t[(v >> 12) & 63], out += t[(v >> 6) & 63], out += t[v & 63];
-  }
-  if (i + 1 == in.size()) {
-    uint32_t v = uint32_t(in[i]) << 16;
-    out += t[v >> 18], out += t[(v >> 12) & 63], out += "==";
-  } else if (i + 2 == in.size()) {
-    uint32_t v = (uint32_t(in[i]) << 16) | (uint32_t(in[i + 1]) << 8);
-    out += t[v >> 18], out += t[(v >> 12) & 63], out += t[(v >> 6) & 63], out += '=';
-  }
-  return out;
-}
-
-std::string Num(double v) {
-  std::ostringstream o;
-  o.precision(9);
-  o << v;
-  return o.str();
-}
-
-// One mesh (one primitive) with an emissive material, a single node, an optional camera.
-// Parts are plain JSON strings so that a test can break exactly one of them.
-struct MiniGltf {
-  std::vector<float> positions;  // xyz per vertex
-  std::vector<uint32_t> indices;  // empty: non-indexed
-  std::vector<float> normals;     // empty: none
-  std::vector<float> uvs;         // empty: none (TEXCOORD_0)
-  std::string material = R"({"name":"glow","emissiveFactor":[1,1,1]})";
-  std::string node = R"({"name":"tri","mesh":0})";
-  std::string extra_nodes;  // appended to "nodes" (",{...}")
-  std::string scene_nodes = "[0]";
-  std::string top;          // extra top-level members, each followed by ','
-  std::string prim_extra;   // extra primitive members, each preceded by ','
-  std::string buffer_uri;   // empty: data URI
-  long position_count = -1;  // accessor count override
-
-  std::string Json() const {
-    std::vector<uint8_t> bytes;
-    auto put = [&](const void* p, size_t n) {
-      const uint8_t* b = static_cast<const uint8_t*>(p);
-      bytes.insert(bytes.end(), b, b + n);
-    };
-    put(positions.data(), positions.size() * 4);
-    const size_t pos_len = bytes.size();
-    put(indices.data(), indices.size() * 4);
-    const size_t idx_len = bytes.size() - pos_len;
-    put(normals.data(), normals.size() * 4);
-    const size_t nrm_len = bytes.size() - pos_len - idx_len;
-    put(uvs.data(), uvs.size() * 4);
-    const size_t uv_len = bytes.size() - pos_len - idx_len - nrm_len;
-    const size_t nv = positions.size() / 3;
-    std::ostringstream j;
-    j << "{\"asset\":{\"version\":\"2.0\"}," << top << "\"scene\":0,\"scenes\":[{\"nodes\":"
-      << scene_nodes << "}],\"nodes\":[" << node << extra_nodes << "],";
-    j << "\"meshes\":[{\"name\":\"m\",\"primitives\":[{\"attributes\":{\"POSITION\":0";
-    if (!normals.empty()) j << ",\"NORMAL\":2";
-    if (!uvs.empty()) j << ",\"TEXCOORD_0\":3";
-    j << "}";
-    if (!indices.empty()) j << ",\"indices\":1";
-    j << ",\"material\":0" << prim_extra << "}]}],";
-    j << "\"materials\":[" << material << "],";
-    j << "\"buffers\":[{\"byteLength\":" << bytes.size() << ",\"uri\":\""
-      << (buffer_uri.empty() ? "data:application/octet-stream;base64," + Base64(bytes)
-                             : buffer_uri)
-      << "\"}],";
-    j << "\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":" << pos_len << "}";
-    j << ",{\"buffer\":0,\"byteOffset\":" << pos_len << ",\"byteLength\":" << idx_len << "}";
-    j << ",{\"buffer\":0,\"byteOffset\":" << pos_len + idx_len << ",\"byteLength\":" << nrm_len
-      << "}";
-    j << ",{\"buffer\":0,\"byteOffset\":" << pos_len + idx_len + nrm_len
-      << ",\"byteLength\":" << uv_len << "}],";
-    j << "\"accessors\":[{\"bufferView\":0,\"componentType\":5126,\"count\":"
-      << (position_count >= 0 ? size_t(position_count) : nv) << ",\"type\":\"VEC3\"}";
-    j << ",{\"bufferView\":1,\"componentType\":5125,\"count\":" << indices.size()
-      << ",\"type\":\"SCALAR\"}";
-    j << ",{\"bufferView\":2,\"componentType\":5126,\"count\":" << normals.size() / 3
-      << ",\"type\":\"VEC3\"}";
-    j << ",{\"bufferView\":3,\"componentType\":5126,\"count\":" << uvs.size() / 2
-      << ",\"type\":\"VEC2\"}]}";
-    return j.str();
-  }
-};
-
-// A minimal PNG (8-bit, no filtering, stored deflate blocks). color_type: 0 grey,
-// 2 RGB, 6 RGBA.
-std::vector<uint8_t> Png(uint32_t w, uint32_t h, int color_type, const std::vector<uint8_t>& px) {
-  const int channels = color_type == 0 ? 1 : color_type == 2 ? 3 : 4;
-  std::vector<uint8_t> raw;
-  for (uint32_t y = 0; y < h; ++y) {
-    raw.push_back(0);
-    raw.insert(raw.end(), px.begin() + long(y * w * channels),
-               px.begin() + long((y + 1) * w * channels));
-  }
-  std::vector<uint8_t> z = {0x78, 0x01};
-  for (size_t off = 0; off < raw.size() || off == 0;) {
-    size_t n = std::min<size_t>(65535, raw.size() - off);
-    bool last = off + n >= raw.size();
-    z.push_back(last ? 1 : 0);
-    z.push_back(uint8_t(n)), z.push_back(uint8_t(n >> 8));
-    z.push_back(uint8_t(~n)), z.push_back(uint8_t(~n >> 8));
-    z.insert(z.end(), raw.begin() + long(off), raw.begin() + long(off + n));
-    off += n;
-    if (last) break;
-  }
-  uint32_t a = 1, b = 0;
-  for (uint8_t c : raw) a = (a + c) % 65521, b = (b + a) % 65521;
-  uint32_t adler = (b << 16) | a;
-  for (int k = 3; k >= 0; --k) z.push_back(uint8_t(adler >> (8 * k)));
-
-  std::vector<uint8_t> out = {0x89, 'P', 'N', 'G', 0x0d, 0x0a, 0x1a, 0x0a};
-  auto be32 = [](std::vector<uint8_t>& v, uint32_t x) {
-    for (int k = 3; k >= 0; --k) v.push_back(uint8_t(x >> (8 * k)));
-  };
-  auto chunk = [&](const char* type, const std::vector<uint8_t>& data) {
-    be32(out, uint32_t(data.size()));
-    std::vector<uint8_t> body(type, type + 4);
-    body.insert(body.end(), data.begin(), data.end());
-    uint32_t crc = 0xffffffffu;
-    for (uint8_t c : body) {
-      crc ^= c;
-      for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
-    }
-    out.insert(out.end(), body.begin(), body.end());
-    be32(out, crc ^ 0xffffffffu);
-  };
-  std::vector<uint8_t> ihdr;
-  be32(ihdr, w);
-  be32(ihdr, h);
-  ihdr.insert(ihdr.end(), {8, uint8_t(color_type), 0, 0, 0});
-  chunk("IHDR", ihdr);
-  chunk("IDAT", z);
-  chunk("IEND", {});
-  return out;
-}
-
-std::string PngUri(const std::vector<uint8_t>& png) {
-  return "data:image/png;base64," + Base64(png);
-}
-
-// A unit quad in the z = 0 plane facing +Z, as two counter-clockwise triangles.
-MiniGltf Quad() {
-  MiniGltf g;
-  g.positions = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
-  g.indices = {0, 1, 2, 0, 2, 3};
-  return g;
-}
-
-std::string Write(const std::string& dir, const std::string& name, const std::string& text) {
-  std::string path = dir + "/" + name;
-  std::ofstream(path, std::ios::binary) << text;
-  return path;
-}
+using test::MiniGltf;
+using test::Png;
+using test::PngUri;
+using test::Quad;
+using test::Write;
+using test::Glb;
 
 // Loading `path` must fail with a one-line message that starts with the path and
 // contains `needle`.
@@ -982,6 +834,370 @@ TEST(SceneLoader, ErrorAbsurdAccessorCount) {
   MiniGltf g = Quad();
   g.position_count = (1l << 28) + 1;
   ExpectError(Write(dir, "huge.gltf", g.Json()), "2^28");
+}
+
+
+// ---- bad input, continued: every item of the list in issue 6 ----------------------------
+
+size_t CountWarnings(const Scene& s, const std::string& needle) {
+  size_t n = 0;
+  for (const auto& w : s.warnings) n += w.find(needle) != std::string::npos;
+  return n;
+}
+
+TEST(SceneLoader, ErrorShortBuffer) {
+  std::string dir = TempDir();
+  // A data URI holding fewer bytes than the buffer's byteLength.
+  MiniGltf g = Quad();
+  g.buffer_length = 4096;
+  ExpectError(Write(dir, "short-data.gltf", g.Json()), "");
+  // An external .bin shorter than its byteLength.
+  g = Quad();
+  g.buffer_uri = "short.bin";
+  std::vector<uint8_t> bin = g.Bin();
+  std::ofstream(dir + "/short.bin", std::ios::binary)
+      .write(reinterpret_cast<const char*>(bin.data()), long(bin.size() / 2));
+  ExpectError(Write(dir, "short-file.gltf", g.Json()), "");
+  // A .glb whose BIN chunk is shorter than the buffer it holds.
+  g = Quad();
+  g.no_uri = true;
+  g.buffer_length = long(bin.size()) + 64;
+  ExpectError(Write(dir, "short-bin.glb", Glb(g.Json(), bin)), "");
+  // A buffer view past the end of its (whole) buffer.
+  g = Quad();
+  std::string json = g.Json();
+  const std::string key = "\"byteOffset\":0,\"byteLength\":48";
+  ASSERT_NE(json.find(key), std::string::npos) << json;
+  json.replace(json.find(key), key.size(), "\"byteOffset\":40,\"byteLength\":48");
+  ExpectError(Write(dir, "view.gltf", json), "buffer view 0 reads past the end of buffer 0");
+}
+
+TEST(SceneLoader, GlbLoadsAndTruncationsAreRefused) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.no_uri = true;
+  const std::string glb = Glb(g.Json(), g.Bin());
+  Scene s = LoadScene(Write(dir, "quad.glb", glb), {});
+  EXPECT_EQ(s.triangles.size(), 2u);
+  // Every truncation of the file is refused with a one-line error, none crashes.
+  for (size_t n : {size_t(0), size_t(3), size_t(19), size_t(20), size_t(40), glb.size() / 2,
+                   glb.size() - 9, glb.size() - 1})
+    ExpectError(Write(dir, "cut" + std::to_string(n) + ".glb", glb.substr(0, n)), "");
+  // A BIN chunk whose length runs past the file (by as little as its 8-byte header).
+  std::string bad = glb;
+  const size_t bin_at = 20 + (bad[12] & 0xff) + ((bad[13] & 0xff) << 8);
+  uint32_t len = uint32_t(glb.size() - bin_at);  // 8 too many: the chunk's own header
+  std::memcpy(&bad[bin_at], &len, 4);
+  ExpectError(Write(dir, "overrun.glb", bad), "BIN chunk");
+  // The header's total length larger than the file.
+  bad = glb;
+  uint32_t total = uint32_t(glb.size() + 100);
+  std::memcpy(&bad[8], &total, 4);
+  ExpectError(Write(dir, "length.glb", bad), "truncated glTF binary");
+}
+
+TEST(SceneLoader, ErrorMissingTextureAndNonImage) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.material = R"({"emissiveFactor":[1,1,1],"pbrMetallicRoughness":{"baseColorTexture":{"index":5}}})";
+  ExpectError(Write(dir, "notex.gltf", g.Json()), "refers to texture 5 which does not exist");
+  g.material = R"({"emissiveFactor":[1,1,1],"pbrMetallicRoughness":{"baseColorTexture":{"index":0}}})";
+  g.top = R"("textures":[{"source":3}],)";
+  ExpectError(Write(dir, "noimg.gltf", g.Json()), "texture 0 refers to image 3 which does not exist");
+  // A BMP (which stb would decode) is not a glTF image.
+  std::string bmp = "BM";
+  bmp.resize(64, '\0');
+  Write(dir, "pic.bmp", bmp);
+  g.top = R"("images":[{"uri":"pic.bmp"}],"textures":[{"source":0}],)";
+  ExpectError(Write(dir, "bmp.gltf", g.Json()), "is not a PNG or JPEG");
+  // An image that is a directory, not a file.
+  std::filesystem::create_directory(dir + "/folder.png");
+  g.top = R"("images":[{"uri":"folder.png"}],"textures":[{"source":0}],)";
+  ExpectError(Write(dir, "dirimg.gltf", g.Json()), "folder.png");
+}
+
+TEST(SceneLoader, ErrorCameraNegativeOrHugeYfov) {
+  std::string dir = TempDir();
+  for (const char* yfov : {"-0.5", "0", "3.2", "1e300"}) {
+    MiniGltf g = Quad();
+    g.top = std::string(R"("cameras":[{"type":"perspective","perspective":{"yfov":)") + yfov +
+            R"(,"znear":0.1}}],)";
+    g.scene_nodes = "[0,1]";
+    g.extra_nodes = R"(,{"camera":0,"translation":[0,0,3]})";
+    ExpectError(Write(dir, "yfov.gltf", g.Json()), "camera 0 has invalid yfov");
+  }
+}
+
+TEST(SceneLoader, ErrorAbsurdAspectRatio) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.top = R"("cameras":[{"type":"perspective","perspective":{"yfov":0.8,"aspectRatio":1e-6,"znear":0.1}}],)";
+  g.scene_nodes = "[0,1]";
+  g.extra_nodes = R"(,{"camera":0,"translation":[0.5,0.5,3]})";
+  const std::string path = Write(dir, "aspect.gltf", g.Json());
+  ExpectError(path, "over the 16384 limit); pass --width and --height");
+  LoadOptions o;
+  o.width = 64;
+  o.height = 32;
+  Scene s = LoadScene(path, o);
+  EXPECT_EQ(s.camera.width, 64);
+  EXPECT_EQ(s.camera.height, 32);
+}
+
+TEST(SceneLoader, ErrorNoTrianglesAtAll) {
+  std::string dir = TempDir();
+  // No node reaches the mesh.
+  MiniGltf g = Quad();
+  g.scene_nodes = "[]";
+  ExpectError(Write(dir, "empty.gltf", g.Json()), "no triangles");
+  // Every triangle degenerate.
+  g = Quad();
+  g.indices = {0, 1, 1, 2, 2, 2};
+  ExpectError(Write(dir, "flat.gltf", g.Json()), "no triangles");
+  // Every triangle non-finite.
+  g = Quad();
+  const float inf = std::numeric_limits<float>::infinity();
+  g.positions = {0, 0, inf, 1, 0, inf, 1, 1, inf, 0, 1, inf};
+  ExpectError(Write(dir, "inf.gltf", g.Json()), "no triangles");
+}
+
+TEST(SceneLoader, ErrorSelfAndUnreachableNodeCycles) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.node = R"({"name":"a","mesh":0,"children":[0]})";
+  ExpectError(Write(dir, "self.gltf", g.Json()), "node cycle through node 0");
+  g = Quad();
+  g.extra_nodes = R"(,{"children":[2]},{"children":[1]})";  // not in the scene
+  ExpectError(Write(dir, "island.gltf", g.Json()), "node cycle through node 1");
+  g = Quad();
+  g.node = R"({"name":"a","mesh":0,"children":[7]})";
+  ExpectError(Write(dir, "child.gltf", g.Json()), "node 7 does not exist");
+}
+
+TEST(SceneLoader, DeepNodeChainLoadsAndInstanceExplosionIsRefused) {
+  std::string dir = TempDir();
+  // 100000 nested nodes: walked without recursion (no stack overflow).
+  MiniGltf g = Quad();
+  const int depth = 100000;
+  g.node = R"({"children":[1]})";
+  std::string chain;
+  for (int i = 1; i < depth; ++i)
+    chain += ",{\"children\":[" + std::to_string(i + 1) + "]}";
+  chain += R"(,{"name":"leaf","mesh":0})";
+  g.extra_nodes = chain;
+  Scene s = LoadScene(Write(dir, "deep.gltf", g.Json()), {});
+  EXPECT_EQ(s.triangles.size(), 2u);
+  EXPECT_EQ(s.objects[0].name, "leaf");
+  // 40 levels of two children each: 2^40 instances of the mesh from a 2 kB file.
+  g = Quad();
+  g.node = R"({"children":[1,1]})";
+  std::string levels;
+  for (int i = 1; i < 40; ++i)
+    levels += ",{\"children\":[" + std::to_string(i + 1) + "," + std::to_string(i + 1) + "]}";
+  levels += R"(,{"mesh":0})";
+  g.extra_nodes = levels;
+  ExpectError(Write(dir, "bomb.gltf", g.Json()), "node instances (absurd size)");
+}
+
+TEST(SceneLoader, AbsurdSizesAgainstTheLimits) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.node = R"({"children":[1,2,3]})";
+  g.extra_nodes = R"(,{"mesh":0},{"mesh":0},{"mesh":0})";
+  const std::string path = Write(dir, "three.gltf", g.Json());
+  EXPECT_EQ(LoadScene(path, {}).triangles.size(), 6u);
+  LoadLimits lim;
+  lim.max_triangles = 5;
+  try {
+    LoadSceneWithLimits(path, {}, lim);
+    ADD_FAILURE() << "loaded over the triangle limit";
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("more than 5 triangles in total"), std::string::npos)
+        << e.what();
+  }
+  lim = LoadLimits{};
+  lim.max_vertices = 8;
+  EXPECT_THROW(LoadSceneWithLimits(path, {}, lim), SceneError);
+  lim = LoadLimits{};
+  lim.max_node_instances = 3;
+  EXPECT_THROW(LoadSceneWithLimits(path, {}, lim), SceneError);
+  lim = LoadLimits{};
+  lim.max_file_bytes = 100;
+  EXPECT_THROW(LoadSceneWithLimits(path, {}, lim), SceneError);
+  // A texture over the size limit is refused before it is decoded.
+  g = Quad();
+  g.material = R"({"emissiveFactor":[1,1,1],"pbrMetallicRoughness":{"baseColorTexture":{"index":0}}})";
+  g.top = R"("images":[{"uri":")" + PngUri(Png(4, 2, 0, std::vector<uint8_t>(8, 9))) +
+          R"("}],"textures":[{"source":0}],)";
+  const std::string tex = Write(dir, "tex.gltf", g.Json());
+  EXPECT_EQ(LoadScene(tex, {}).textures.size(), 1u);
+  lim = LoadLimits{};
+  lim.max_texture_size = 3;
+  try {
+    LoadSceneWithLimits(tex, {}, lim);
+    ADD_FAILURE() << "loaded over the texture size limit";
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("is 4x2 (over the 3x3 limit)"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(SceneLoader, RepairHugeCoordinatesDropped) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.positions = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 1e30f, 0, 0};
+  g.indices = {0, 1, 2, 0, 2, 3, 0, 4, 2};
+  Scene s = LoadScene(Write(dir, "far.gltf", g.Json()), {});
+  EXPECT_EQ(s.triangles.size(), 2u);
+  EXPECT_EQ(CountWarnings(s, "dropped 1 triangle(s) with NaN or infinite vertices"), 1u)
+      << AllWarnings(s);
+  EXPECT_FLOAT_EQ(s.bounds_max[0], 1.f);
+}
+
+TEST(SceneLoader, RepairDegenerateEmittersOneWarning) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.indices = {0, 1, 2, 0, 2, 3, 0, 1, 1, 2, 2, 2, 3, 0, 3};
+  Scene s = LoadScene(Write(dir, "degen.gltf", g.Json()), {});
+  EXPECT_EQ(s.triangles.size(), 2u);
+  EXPECT_EQ(s.lights.size(), 2u);
+  EXPECT_EQ(CountWarnings(s, "degenerate"), 1u) << AllWarnings(s);
+  EXPECT_EQ(CountWarnings(s, "dropped 3 degenerate (zero-area) triangle(s), 3 of them emissive"), 1u)
+      << AllWarnings(s);
+  // Sliver triangles far below float resolution at the scene's scale count as degenerate.
+  g.positions = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 0.5f, 1e-15f, 0};
+  g.indices = {0, 1, 2, 0, 2, 3, 0, 1, 4};
+  s = LoadScene(Write(dir, "sliver.gltf", g.Json()), {});
+  EXPECT_EQ(s.triangles.size(), 2u);
+  EXPECT_EQ(CountWarnings(s, "dropped 1 degenerate"), 1u) << AllWarnings(s);
+}
+
+TEST(SceneLoader, RepairNonUnitNormalsOneWarning) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.normals = {0, 0, 2, 0, 0, 0.5f, 0, 0, 1, 0, 0, 1.0001f};  // 2 off by more than 1e-3
+  Scene s = LoadScene(Write(dir, "long.gltf", g.Json()), {});
+  EXPECT_EQ(CountWarnings(s, "normalised 2 vertex normal(s) that were not of unit length"), 1u)
+      << AllWarnings(s);
+  for (const Vertex& v : s.vertices) EXPECT_NEAR(v.normal.z, 1.0, 1e-6);
+  // NaN normals are replaced by the geometric normal, with their own one warning.
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  g.normals = {nan, 0, 1, 0, 0, 1, 0, nan, 0, 0, 0, 1};
+  s = LoadScene(Write(dir, "nan-normals.gltf", g.Json()), {});
+  EXPECT_EQ(CountWarnings(s, "replaced 2 zero or NaN vertex normal(s)"), 1u) << AllWarnings(s);
+  EXPECT_EQ(CountWarnings(s, "normalised"), 0u) << AllWarnings(s);
+  for (const Vertex& v : s.vertices) EXPECT_NEAR(v.normal.z, 1.0, 1e-6);
+}
+
+TEST(SceneLoader, RepairNonFiniteUvs) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  const float inf = std::numeric_limits<float>::infinity();
+  g.uvs = {0, 0, inf, 0, 1, std::numeric_limits<float>::quiet_NaN(), 0, 1};
+  Scene s = LoadScene(Write(dir, "uv.gltf", g.Json()), {});
+  EXPECT_EQ(CountWarnings(s, "replaced 2 NaN or infinite texture coordinate(s) by 0"), 1u)
+      << AllWarnings(s);
+  for (const Vertex& v : s.vertices) {
+    EXPECT_TRUE(std::isfinite(v.uv.x) && std::isfinite(v.uv.y)) << v.uv.x << " " << v.uv.y;
+  }
+}
+
+TEST(SceneLoader, RepairHugeEmissionAndLightValuesClampedFinite) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.material = R"({"emissiveFactor":[1e300,1,-3],"extensions":{)"
+               R"("KHR_materials_emissive_strength":{"emissiveStrength":1e30},)"
+               R"("KHR_materials_volume":{"thicknessFactor":1,"attenuationDistance":1e-300,)"
+               R"("attenuationColor":[0.5,0.5,0.5]}},)"
+               R"("normalTexture":{"index":0,"scale":1e300}})";
+  g.top =
+      R"("images":[{"uri":")" + PngUri(Png(1, 1, 2, {128, 128, 255})) +
+      R"("}],"textures":[{"source":0}],)"
+      R"("extensionsUsed":["KHR_lights_punctual"],"extensions":{"KHR_lights_punctual":{"lights":[)"
+      R"({"type":"spot","intensity":1e300,"color":[1,-1,0.5],)"
+      R"("spot":{"innerConeAngle":2,"outerConeAngle":-1}},{"type":"point","intensity":-4}]}},)";
+  g.scene_nodes = "[0,1,2]";
+  g.extra_nodes = R"(,{"translation":[0,0,5],"extensions":{"KHR_lights_punctual":{"light":0}}})"
+                  R"(,{"extensions":{"KHR_lights_punctual":{"light":1}}})";
+  Scene s = LoadScene(Write(dir, "huge.gltf", g.Json()), {});
+  const Material& m = s.materials[0];
+  for (float v : {m.emission.x, m.emission.y, m.emission.z, m.sigma_a.x, m.sigma_a.y,
+                  m.sigma_a.z, m.tex[SL_TEX_NORMAL].scale}) {
+    EXPECT_TRUE(std::isfinite(v)) << v;
+    EXPECT_GE(v, 0.f);
+  }
+  EXPECT_FLOAT_EQ(m.emission.z, 0.f);
+  EXPECT_FLOAT_EQ(m.tex[SL_TEX_NORMAL].scale, 1.f);
+  EXPECT_EQ(CountWarnings(s, "out-of-range material values"), 1u) << AllWarnings(s);
+  // The spot light: finite radiance, a valid cone; the negative point light is no light.
+  int spots = 0, points = 0;
+  for (const Light& l : s.lights) {
+    EXPECT_TRUE(std::isfinite(l.power) && l.power >= 0) << l.power;
+    EXPECT_TRUE(std::isfinite(l.radiance.x) && std::isfinite(l.radiance.y)) << l.radiance.x;
+    if (l.type == SL_LIGHT_SPOT) {
+      ++spots;
+      EXPECT_EQ(l.radiance.y, 0.f);  // colour -1 clamped to 0
+      EXPECT_GT(l.radiance.x, 0.f);
+      EXPECT_TRUE(std::isfinite(l.cos_inner) && std::isfinite(l.cos_outer));
+      EXPECT_GE(l.cos_inner, l.cos_outer);  // inner 2 clamped to outer (1e-6)
+    }
+    if (l.type == SL_LIGHT_POINT) ++points;
+  }
+  EXPECT_EQ(spots, 1);
+  EXPECT_EQ(points, 0);
+  EXPECT_EQ(CountWarnings(s, "out-of-range light value(s)"), 1u) << AllWarnings(s);
+}
+
+TEST(SceneLoader, FromMemoryMatchesFileAndReadsNoFiles) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  const std::string json = g.Json();
+  Scene a = LoadScene(Write(dir, "quad.gltf", json), {});
+  Scene b = LoadSceneFromMemory("mem", reinterpret_cast<const unsigned char*>(json.data()),
+                                json.size(), {});
+  ASSERT_EQ(a.triangles.size(), b.triangles.size());
+  for (size_t t = 0; t < a.triangles.size(); ++t)
+    EXPECT_EQ(std::memcmp(&a.triangles[t], &b.triangles[t], sizeof(Triangle)), 0);
+  EXPECT_EQ(b.path, "mem");
+  // An external buffer: read relative to base_dir, refused without one.
+  g.buffer_uri = "quad.bin";
+  std::vector<uint8_t> bin = g.Bin();
+  std::ofstream(dir + "/quad.bin", std::ios::binary)
+      .write(reinterpret_cast<const char*>(bin.data()), long(bin.size()));
+  const std::string ext = g.Json();
+  const auto* p = reinterpret_cast<const unsigned char*>(ext.data());
+  EXPECT_EQ(LoadSceneFromMemory("mem", p, ext.size(), {}, dir).triangles.size(), 2u);
+  try {
+    LoadSceneFromMemory("mem", p, ext.size(), {});
+    ADD_FAILURE() << "read an external file from memory";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("mem: ", 0), 0u) << e.what();
+  }
+  EXPECT_THROW(LoadSceneFromMemory("mem", nullptr, 0, {}), SceneError);
+}
+
+TEST(SceneLoader, FuzzRegressionInputsAreHandled) {
+  // Inputs the fuzz target found (tests/fuzz/regressions): each loads or is refused with
+  // a one-line error naming it; none crashes.
+  const std::string folder = test::SourceDir() + "/tests/fuzz/regressions";
+  size_t n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(folder)) {
+    if (!e.is_regular_file() || e.path().filename() == "README.md") continue;
+    std::ifstream in(e.path(), std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string name = e.path().filename().string();
+    try {
+      LoadOptions o;
+      o.env_white = true;
+      LoadSceneFromMemory(name, reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), o);
+    } catch (const SceneError& err) {
+      std::string m = err.what();
+      EXPECT_EQ(m.rfind(name + ": ", 0), 0u) << m;
+      EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+    }
+    ++n;
+  }
+  EXPECT_GT(n, 0u) << "no regression inputs in " << folder;
 }
 
 }  // namespace
