@@ -10,6 +10,10 @@ endif()
 option(SELMLT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SELMLT_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(SELMLT_SANITIZE "Build host code with AddressSanitizer and UBSan" OFF)
+# The libFuzzer target on the scene loader (tests/fuzz, built with clang under ASan and
+# UBSan) and its short run in the test suite: AUTO where clang's libFuzzer works.
+set(SELMLT_FUZZ AUTO CACHE STRING "Build the scene-loader fuzz target: AUTO, ON or OFF")
+set_property(CACHE SELMLT_FUZZ PROPERTY STRINGS AUTO ON OFF)
 
 if(SELMLT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)

@@ -28,3 +28,44 @@ if(Python3_FOUND)
                    -DOUT=${CMAKE_BINARY_DIR}/regenerated-scenes -P ${CMAKE_CURRENT_SOURCE_DIR}/support/compare_scenes.cmake)
   set_tests_properties(Scenes.CheckCommittedScenes Scenes.GeneratorReproducesCommittedFiles PROPERTIES LABELS unit)
 endif()
+
+# The scene loader's libFuzzer target (tests/fuzz, its own CMake project: it needs clang's
+# -fsanitize=fuzzer whatever compiler builds the renderer) and a short fuzz run as a unit
+# test; without a clang whose libFuzzer links, the test is reported as skipped.
+set(SELMLT_FUZZ_FOUND FALSE)
+if(NOT SELMLT_FUZZ STREQUAL "OFF")
+  find_program(SELMLT_FUZZ_CXX NAMES clang++ clang++-16 clang++-15 clang++-14)
+  if(SELMLT_FUZZ_CXX)
+    set(_probe ${CMAKE_BINARY_DIR}/fuzz-probe)
+    file(WRITE ${_probe}/probe.cpp "#include <cstddef>\n#include <cstdint>\n"
+         "extern \"C\" int LLVMFuzzerTestOneInput(const uint8_t*, size_t) { return 0; }\n")
+    execute_process(COMMAND ${SELMLT_FUZZ_CXX} -fsanitize=fuzzer,address,undefined probe.cpp -o probe
+                    WORKING_DIRECTORY ${_probe} RESULT_VARIABLE _probe_rc OUTPUT_QUIET ERROR_QUIET)
+    if(_probe_rc EQUAL 0)
+      set(SELMLT_FUZZ_FOUND TRUE)
+    endif()
+  endif()
+  if(NOT SELMLT_FUZZ_FOUND AND SELMLT_FUZZ STREQUAL "ON")
+    message(FATAL_ERROR "SELMLT_FUZZ=ON but no clang++ with libFuzzer (apt-get install clang)")
+  endif()
+endif()
+if(SELMLT_FUZZ_FOUND)
+  message(STATUS "Fuzz target: tests/fuzz with ${SELMLT_FUZZ_CXX}")
+  include(ExternalProject)
+  ExternalProject_Add(fuzz_scene_loader
+    SOURCE_DIR ${CMAKE_SOURCE_DIR}/tests/fuzz
+    BINARY_DIR ${CMAKE_BINARY_DIR}/fuzz
+    CMAKE_ARGS -DCMAKE_CXX_COMPILER=${SELMLT_FUZZ_CXX} -DCMAKE_BUILD_TYPE=RelWithDebInfo
+    INSTALL_COMMAND ""
+    BUILD_ALWAYS ON)
+  add_test(NAME Fuzz.SceneLoaderShortRun
+           COMMAND bash ${CMAKE_SOURCE_DIR}/tests/fuzz/short_run.sh
+                   ${CMAKE_BINARY_DIR}/fuzz/fuzz_scene_loader ${SELMLT_SHARED_DIR}
+                   ${CMAKE_BINARY_DIR}/fuzz/short-run)
+  set_tests_properties(Fuzz.SceneLoaderShortRun PROPERTIES LABELS unit TIMEOUT 300)
+else()
+  message(STATUS "Fuzz target: skipped (SELMLT_FUZZ=${SELMLT_FUZZ}, no clang++ with libFuzzer)")
+  add_test(NAME Fuzz.SceneLoaderShortRun
+           COMMAND ${CMAKE_COMMAND} -E echo "skipped: no clang++ with libFuzzer (SELMLT_FUZZ=${SELMLT_FUZZ})")
+  set_tests_properties(Fuzz.SceneLoaderShortRun PROPERTIES LABELS unit SKIP_REGULAR_EXPRESSION "skipped:")
+endif()
