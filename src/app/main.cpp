@@ -305,6 +305,10 @@ int main(int argc, char** argv) {
   render->add_option("--large-step", st.large_step, "MMLT: probability of a large step")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  render->add_option("--small-step", st.small_step_sigma,
+                     "MMLT: standard deviation of a small step in primary sample space")
+      ->check(CLI::Range(1e-5, 0.5))
+      ->capture_default_str();
   render->add_option("--mmlt-light", st.mmlt_light,
                      "MMLT: all (every path) or indirect (paths of three segments and more; direct light is "
                      "left to an OMC method)")
