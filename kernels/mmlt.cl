@@ -79,7 +79,7 @@ __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global P
 }
 
 /* `mutations` Metropolis steps of every chain: a large step (every coordinate redrawn)
- * with probability large_step, else a small step (Gaussian perturbation of width sigma). */
+ * with probability large_step, else a small step (sampling/source_pss.h, largest step sigma). */
 __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global PssCoord* coords,
                           __global const float* importance, __global const float* length_scale,
                           __global float4* splat_direct, __global float4* splat_indirect, int num_chains,

@@ -32,7 +32,7 @@ struct RenderSettings {
   double mutations_per_pixel = 0;
   int chains = 8192;              // chain population (spread over path lengths by their share of b)
   double large_step = 0.3;        // probability of a large step
-  double small_step_sigma = 0.01; // standard deviation of a small step in primary sample space
+  double small_step = 1.0 / 64;   // largest small step in primary sample space (smallest: 1/16 of it)
   std::string mmlt_light = "all"; // "all": every path length; "indirect": three segments and longer
   // Independent paths that estimate b and seed the chains; 0 = 100 per chain, at least
   // 100,000 (pbrt-v3's count).

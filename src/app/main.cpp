@@ -305,8 +305,8 @@ int main(int argc, char** argv) {
   render->add_option("--large-step", st.large_step, "MMLT: probability of a large step")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
-  render->add_option("--small-step", st.small_step_sigma,
-                     "MMLT: standard deviation of a small step in primary sample space")
+  render->add_option("--small-step", st.small_step,
+                     "MMLT: largest small step in primary sample space (steps are log-uniform down to 1/16 of it)")
       ->check(CLI::Range(1e-5, 0.5))
       ->capture_default_str();
   render->add_option("--mmlt-light", st.mmlt_light,

@@ -55,7 +55,7 @@ void RenderMmlt(RenderSession& s) {
 
   if (st.chains < 1) throw std::invalid_argument("--chains must be at least 1");
   if (!(st.large_step >= 0 && st.large_step <= 1)) throw std::invalid_argument("--large-step must be in [0, 1]");
-  if (!(st.small_step_sigma > 0 && st.small_step_sigma < 1))
+  if (!(st.small_step > 0 && st.small_step < 1))
     throw std::invalid_argument("the small-step size must be in (0, 1)");
   if (st.mmlt_light != "all" && st.mmlt_light != "indirect")
     throw std::invalid_argument("--mmlt-light must be 'all' or 'indirect', not '" + st.mmlt_light + "'");
@@ -256,7 +256,7 @@ void RenderMmlt(RenderSession& s) {
   k.setArg(a++, num_chains);
   const int mutations_arg = a++;
   k.setArg(a++, cl_float(st.large_step));
-  k.setArg(a++, cl_float(st.small_step_sigma));
+  k.setArg(a++, cl_float(st.small_step));
 
   // b_n, refined after every pass by the chains' large steps: each is an independent
   // uniform sample of primary sample space, as a bootstrap path is, and there are far

@@ -108,7 +108,7 @@ ChainRun RunChains(const std::string& path, int max_depth, int per_length, unsig
   mutate.setArg(a++, cl_int(num));
   mutate.setArg(a++, cl_uint(mutations));
   mutate.setArg(a++, cl_float(large_step));
-  mutate.setArg(a++, cl_float(0.01f));
+  mutate.setArg(a++, cl_float(1.0f / 64));
   dc.queue.enqueueNDRangeKernel(mutate, cl::NullRange, cl::NDRange(num));
   run.mutated.resize(num);
   dc.queue.enqueueReadBuffer(cb, CL_TRUE, 0, num * sizeof(MmltChain), run.mutated.data());
