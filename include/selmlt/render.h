@@ -30,7 +30,9 @@ struct RenderSettings {
 
   // MMLT (--method mmlt). Budget: time_seconds, or mutations_per_pixel (default 16).
   double mutations_per_pixel = 0;
-  int chains = 8192;              // chain population (spread over path lengths by their share of b)
+  // Chain population, spread over path lengths by their share of b; 0 = 1024 per compute
+  // unit of the device (at least 1024).
+  int chains = 0;
   double large_step = 0.3;        // probability of a large step
   double small_step = 1.0 / 64;   // largest small step in primary sample space (smallest: 1/16 of it)
   std::string mmlt_light = "all"; // "all": every path length; "indirect": three segments and longer

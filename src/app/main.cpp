@@ -299,9 +299,9 @@ int main(int argc, char** argv) {
                                      "MMLT: mutations per pixel (default 16 unless --time is given)")
                       ->check(CLI::PositiveNumber);
   mpp_opt->excludes(spp_opt);
-  render->add_option("--chains", st.chains, "MMLT: Markov chains run in parallel")
-      ->check(CLI::Range(1, 1 << 24))
-      ->capture_default_str();
+  render->add_option("--chains", st.chains,
+                     "MMLT: Markov chains run in parallel (default 1024 per compute unit of the device, at least 1024)")
+      ->check(CLI::Range(1, 1 << 24));
   render->add_option("--large-step", st.large_step, "MMLT: probability of a large step")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();

@@ -33,6 +33,7 @@ constexpr long kBootstrapLaunch = 1 << 16;
 constexpr double kBootstrapShare = 0.05;
 constexpr long kBootstrapCap = 1L << 24;
 constexpr long kDefaultBootstrap = 100000;
+constexpr long kChainsPerComputeUnit = 1024;
 
 struct LengthEstimate {
   double sum = 0, sum2 = 0;
@@ -53,7 +54,15 @@ void RenderMmlt(RenderSession& s) {
   RenderStats::Mmlt& ms = s.stats.mmlt;
   auto t_start = std::chrono::steady_clock::now();
 
-  if (st.chains < 1) throw std::invalid_argument("--chains must be at least 1");
+  if (st.chains < 0) throw std::invalid_argument("--chains must be at least 1");
+  // By default 1024 chains per compute unit: enough work items for a GPU, and on a CPU
+  // few enough that each chain runs long. Measured on 2 CPU cores, 256x256, 60 s,
+  // relMSE over seeds 0, 1, 2 (bench/RESULTS.md): CornellBox-Sphere 2048 chains 1.9e-2,
+  // 6.7e-3, 5.8e-3 against 8192 chains 7.1e-2, 1.8e-2, 7.1e-3 (chains that start on a
+  // rare bright path need many mutations to leave it); the Cornell box 2.3e-3 against
+  // 1.8e-3 (fewer chains balance the two cores less well: 1.5 against 1.9 M mutations/s).
+  const long num_chains_wanted =
+      st.chains > 0 ? st.chains : std::max<long>(kChainsPerComputeUnit, kChainsPerComputeUnit * s.dc.info.compute_units);
   if (!(st.large_step >= 0 && st.large_step <= 1)) throw std::invalid_argument("--large-step must be in [0, 1]");
   if (!(st.small_step > 0 && st.small_step < 1))
     throw std::invalid_argument("the small-step size must be in (0, 1)");
@@ -99,7 +108,7 @@ void RenderMmlt(RenderSession& s) {
   // CornellBox-Sphere's mirror ball got no chain in most renders (measured: 0.4 x their
   // brightness, the walls 1.15 x).
   const long per_round = (kBootstrapLaunch / num_lengths) * num_lengths;
-  const long want_boot = st.bootstrap > 0 ? st.bootstrap : std::max<long>(kDefaultBootstrap, 100L * st.chains);
+  const long want_boot = st.bootstrap > 0 ? st.bootstrap : std::max<long>(kDefaultBootstrap, 100L * num_chains_wanted);
   const long min_boot = (std::max<long>(want_boot, num_lengths) + num_lengths - 1) / num_lengths * num_lengths;
   const long max_boot = std::max(min_boot, (kBootstrapCap / per_round) * per_round);
   std::vector<float> boot;
@@ -166,7 +175,7 @@ void RenderMmlt(RenderSession& s) {
     for (int n = min_length; n <= max_length; ++n) {
       const LengthEstimate& e = est[n];
       if (!(e.sum > 0)) continue;
-      long count = std::max<long>(1, std::lround(double(st.chains) * e.Mean() / b));
+      long count = std::max<long>(1, std::lround(double(num_chains_wanted) * e.Mean() / b));
       ms.chains_per_length[n] = count;
       // Start states with probability proportional to their target: sorted uniforms
       // against one sweep of the running sum over this length's bootstrap paths.
