@@ -280,7 +280,7 @@ TEST(MmltIndirect, RendersIndirectLightOnly) {
 TEST(MmltStress, TinyBrightEmitter) {
   const std::string path = test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf";
   auto shrink = [](Scene& scene) { ShrinkEmitters(scene, 1e-3f); };
-  Runs mmlt = Render(path, "mmlt", Mmlt(128), 1101, shrink);
-  Runs ibpt = Render(path, "ibpt", Spp(32), 1201, shrink);
+  Runs mmlt = Render(path, "mmlt", Mmlt(512), 1101, shrink);
+  Runs ibpt = Render(path, "ibpt", Spp(128), 1201, shrink);
   ExpectAgree(mmlt, "mmlt", ibpt, "ibpt", Layer::kAll, "cornell-box with a tiny bright lamp");
 }
