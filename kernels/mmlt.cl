@@ -82,7 +82,7 @@ __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global P
  * with probability large_step, else a small step (sampling/source_pss.h, largest step sigma). */
 __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global PssCoord* coords,
                           __global const float* importance, __global const float* length_scale,
-                          __global float4* splat_direct, __global float4* splat_indirect, int num_chains,
+                          __global const float* length_duty, __global float4* splat_direct, __global float4* splat_indirect, int num_chains,
                           uint mutations, float large_step, float sigma) {
   int c = get_global_id(0);
   SL_SCENE_INIT(s);
@@ -95,7 +95,15 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
   const float scale = length_scale[ch.length];
   float3 cx = f4to3(ch.current);
   float fx = ch.current.w;
-  for (uint j = 0; j < mutations; ++j) {
+  /* A chain of a length with a share below one chain makes a fraction of the mutations
+   * (src/render/mmlt.cpp), rounded at random so the expectation is exact. */
+  const float duty = length_duty[ch.length];
+  uint todo = mutations;
+  if (duty < 1.0f) {
+    float u = sl_hash_uniform(pss_proposal_key(ch.key, ch.large_proposed + ch.small_proposed), SL_PSS_CONTROL, 2);
+    todo = (uint)floor((float)mutations * duty + u);
+  }
+  for (uint j = 0; j < todo; ++j) {
     uint it = ch.iteration + 1;
     uint proposal = ch.large_proposed + ch.small_proposed + 1;
     uint ckey = pss_proposal_key(ch.key, proposal);

@@ -166,7 +166,13 @@ void RenderMmlt(RenderSession& s) {
   ms.bootstrap_paths = nboot;
 
   // ---- 2. chains ------------------------------------------------------------------------
+  // n_n = round(N b_n / b) chains per length, at least one where b_n > 0. A length whose
+  // share is below one chain (N b_n / b < n_n) gets a duty cycle p_n = N b_n / (b n_n): its
+  // chains make that fraction of the mutations (and splat 1/p_n more each), so that the
+  // long lengths with one chain and almost no light do not take the time of the short
+  // ones (at 2048 chains and 64 lengths they took a quarter of it).
   ms.chains_per_length.assign(max_length + 1, 0);
+  std::vector<float> duty(max_length + 1, 0.0f);
   std::vector<MmltChain> chains;
   if (b > 0) {
     std::mt19937_64 rng(0x9e3779b97f4a7c15ull ^ st.seed);
@@ -175,8 +181,10 @@ void RenderMmlt(RenderSession& s) {
     for (int n = min_length; n <= max_length; ++n) {
       const LengthEstimate& e = est[n];
       if (!(e.sum > 0)) continue;
-      long count = std::max<long>(1, std::lround(double(num_chains_wanted) * e.Mean() / b));
+      const double share = double(num_chains_wanted) * e.Mean() / b;
+      long count = std::max<long>(1, std::lround(share));
       ms.chains_per_length[n] = count;
+      duty[n] = float(std::min(1.0, share / double(count)));
       // Start states with probability proportional to their target: sorted uniforms
       // against one sweep of the running sum over this length's bootstrap paths.
       std::vector<double> u(count);
@@ -252,6 +260,7 @@ void RenderMmlt(RenderSession& s) {
   // Bootstrap and start, without the program builds (reported apart).
   ms.bootstrap_seconds = Seconds(t_start) - (s.stats.program_seconds - program_before);
   s.mmlt_chains = long(chains.size());
+  s.mmlt_effective_chains = 0;
 
   // ---- 3. mutations -----------------------------------------------------------------------
   cl::Kernel k(program, "mmlt_mutate");
@@ -260,6 +269,7 @@ void RenderMmlt(RenderSession& s) {
   k.setArg(a++, coords);
   k.setArg(a++, importance);
   const int scale_arg = a++;
+  const int duty_arg = a++;
   k.setArg(a++, s.film->splat_direct);
   k.setArg(a++, s.film->splat_indirect);
   k.setArg(a++, num_chains);
@@ -275,13 +285,14 @@ void RenderMmlt(RenderSession& s) {
   // latest one, so the image carries the best b there is (the lengths within a layer
   // keep the weights their passes had).
   std::vector<float> length_scale(max_length + 1, 0.0f);
-  std::vector<double> used(max_length + 1, 0.0);  // sum over passes of scale x mutations per chain
+  // Sum over passes of b_n x mutations per (full-duty) chain: what length n has splatted.
+  std::vector<double> used(max_length + 1, 0.0);
   auto update_gain = [&](long mutations_per_chain) {
     double want[2] = {0, 0}, got[2] = {0, 0};
     for (int n = min_length; n <= max_length; ++n) {
       int layer = n <= 2 ? 0 : 1;
-      want[layer] += double(length_scale[n]) * double(mutations_per_chain) * double(ms.chains_per_length[n]);
-      got[layer] += used[n] * double(ms.chains_per_length[n]);
+      want[layer] += ms.b_per_length[n] * double(mutations_per_chain);
+      got[layer] += used[n];
     }
     for (int layer = 0; layer < 2; ++layer) s.splat_gain[layer] = got[layer] > 0 ? want[layer] / got[layer] : 1.0;
   };
@@ -300,7 +311,7 @@ void RenderMmlt(RenderSession& s) {
       bsum += all[n].Mean();
       if (all[n].count > 0) var += all[n].Variance() / double(all[n].count);
       long cn = ms.chains_per_length[n];
-      length_scale[n] = cn > 0 ? float(all[n].Mean() / double(cn)) : 0.0f;
+      length_scale[n] = cn > 0 ? float(all[n].Mean() / (double(cn) * double(duty[n]))) : 0.0f;
     }
     ms.b = bsum;
     ms.b_stderr = std::sqrt(var);
@@ -316,28 +327,38 @@ void RenderMmlt(RenderSession& s) {
     throw ClFailure("allocating the MMLT normalisation", e);
   }
   k.setArg(scale_arg, scale_buf);
+  cl::Buffer duty_buf;
+  try {
+    duty_buf = cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, duty.size() * sizeof(float), duty.data());
+  } catch (const cl::Error& e) {
+    throw ClFailure("allocating the MMLT duty cycles", e);
+  }
+  k.setArg(duty_arg, duty_buf);
+  double effective_chains = 0;  // chains weighted by their duty: mutations per pass / count
+  for (int n = min_length; n <= max_length; ++n) effective_chains += double(ms.chains_per_length[n]) * duty[n];
+  s.mmlt_effective_chains = effective_chains;
 
   PassPlan plan;
   plan.unit = "mutations/px";
   plan.rate_unit = "mutations";
-  plan.work_per_count = double(chains.size());
-  plan.shown_per_count = double(chains.size()) / double(pixels);
+  plan.work_per_count = effective_chains;
+  plan.shown_per_count = effective_chains / double(pixels);
   plan.max_per_pass = 1 << 16;
   if (st.time_seconds > 0) {
     plan.budget_seconds = std::max(0.01, st.time_seconds - ms.bootstrap_seconds);
   } else {
     double mpp = st.mutations_per_pixel > 0 ? st.mutations_per_pixel : 16.0;
-    plan.target = std::max<long>(1, std::lround(std::ceil(mpp * double(pixels) / double(chains.size()))));
+    plan.target = std::max<long>(1, std::lround(std::ceil(mpp * double(pixels) / effective_chains)));
   }
   if (st.mutations_per_pixel > 0 && st.time_seconds > 0)
-    plan.target = std::max<long>(1, std::lround(std::ceil(st.mutations_per_pixel * double(pixels) / double(chains.size()))));
+    plan.target = std::max<long>(1, std::lround(std::ceil(st.mutations_per_pixel * double(pixels) / effective_chains)));
   PassLoop loop(s, "mmlt", plan);
   loop.Run([&](long first, long count) {
     k.setArg(mutations_arg, cl_uint(count));
     try {
       q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global), cl::NDRange(local));
       q.finish();
-      for (int n = min_length; n <= max_length; ++n) used[n] += double(length_scale[n]) * double(count);
+      for (int n = min_length; n <= max_length; ++n) used[n] += ms.b_per_length[n] * double(count);
       update_normalisation(true);
       update_gain(first + count);
       q.enqueueWriteBuffer(scale_buf, CL_TRUE, 0, length_scale.size() * sizeof(float), length_scale.data());

@@ -63,7 +63,7 @@ RenderResult RenderSession::Result() {
   if (mmlt_chains > 0) {
     r.stats.spp = 0;
     r.stats.mmlt.mutations_per_chain = spp_done;
-    double mutations = double(spp_done) * double(mmlt_chains);
+    double mutations = double(spp_done) * mmlt_effective_chains;
     r.stats.mmlt.mutations_per_pixel = mutations / pixels;
     double mutating = stats.render_seconds - stats.mmlt.bootstrap_seconds;
     r.stats.mmlt.mutations_per_second = mutating > 0 ? mutations / mutating : 0;

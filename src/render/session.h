@@ -37,6 +37,7 @@ struct RenderSession {
   // MMLT: the chain population's size; the splat film is then normalised by
   // mutations per chain / pixels rather than by samples per pixel.
   long mmlt_chains = 0;
+  double mmlt_effective_chains = 0;  // weighted by their duty cycles (mutations per pass / count)
   // Factors on the direct and indirect splat layers at read-back (MMLT: passes splat
   // with the normalisation known before them; this brings each layer to the latest).
   double splat_gain[2] = {1.0, 1.0};

@@ -99,12 +99,13 @@ ChainRun RunChains(const std::string& path, int max_depth, int per_length, unsig
   dc.queue.enqueueReadBuffer(cb, CL_TRUE, 0, num * sizeof(MmltChain), run.started.data());
 
   // Mutations (splat scale 0: the film is not looked at here).
-  std::vector<float> scale(num_lengths + min_length, 0.0f);
+  std::vector<float> scale(num_lengths + min_length, 0.0f), duty(num_lengths + min_length, 1.0f);
   cl::Buffer sb(dc.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, scale.size() * 4, scale.data());
+  cl::Buffer db(dc.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, duty.size() * 4, duty.data());
   cl::Buffer sd = buf(pixels * 16), si = buf(pixels * 16);
   cl::Kernel mutate(pss, "mmlt_mutate");
   a = ds.SetArgs(mutate);
-  for (cl::Buffer* b : {&cb, &coords, &importance, &sb, &sd, &si}) mutate.setArg(a++, *b);
+  for (cl::Buffer* b : {&cb, &coords, &importance, &sb, &db, &sd, &si}) mutate.setArg(a++, *b);
   mutate.setArg(a++, cl_int(num));
   mutate.setArg(a++, cl_uint(mutations));
   mutate.setArg(a++, cl_float(large_step));
