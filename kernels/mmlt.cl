@@ -82,8 +82,9 @@ __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global P
  * with probability large_step, else a small step (sampling/source_pss.h, largest step sigma). */
 __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global PssCoord* coords,
                           __global const float* importance, __global const float* length_scale,
-                          __global const float* length_duty, __global float4* splat_direct, __global float4* splat_indirect, int num_chains,
-                          uint mutations, float large_step, float sigma) {
+                          __global const float* length_duty, __global float4* splat_direct,
+                          __global float4* splat_indirect, int num_chains, uint mutations, float large_step,
+                          float sigma) {
   int c = get_global_id(0);
   SL_SCENE_INIT(s);
   if (c >= num_chains) return;

@@ -284,3 +284,30 @@ TEST(MmltStress, TinyBrightEmitter) {
   Runs ibpt = Render(path, "ibpt", Spp(128), 1201, shrink);
   ExpectAgree(mmlt, "mmlt", ibpt, "ibpt", Layer::kAll, "cornell-box with a tiny bright lamp");
 }
+
+// Few chains over many path lengths: most lengths get less than one chain's share and run
+// a duty cycle (their chains make that fraction of the mutations and splat the inverse
+// more). The image must still carry b exactly, and its indirect layer must
+// still agree with IBPT; without the 1/duty in the splat scale the image comes out ~3 %
+// darker than b here.
+TEST(MmltDutyCycles, FewChainsKeepTheNormalisation) {
+  const std::string path = test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf";
+  Runs mmlt = Render(path, "mmlt", [](RenderSettings& st) {
+    st.mutations_per_pixel = 256;
+    st.chains = 64;
+  }, 1301, nullptr, 20);
+  Runs ibpt = Render(path, "ibpt", Spp(64), 1401, nullptr, 20);
+  for (const RenderResult& r : mmlt.r) {
+    const RenderStats::Mmlt& m = r.stats.mmlt;
+    long single = 0;
+    for (size_t n = 0; n < m.chains_per_length.size(); ++n)
+      single += m.chains_per_length[n] == 1 && m.b_per_length[n] > 0;
+    Blocks one = BlockStats(Runs{{r}}, Layer::kAll);
+    std::printf("duty cycles: %ld chains, %ld lengths with one chain, b %.5f, image mean %.5f, %.1f mutations/px\n",
+                m.chains, single, m.b, one.image_mean, m.mutations_per_pixel);
+    EXPECT_GT(single, 8);
+    EXPECT_NEAR(one.image_mean, m.b, 1e-3 * m.b);
+    EXPECT_NEAR(m.mutations_per_pixel, 256, 0.05 * 256);
+  }
+  ExpectAgree(mmlt, "mmlt", ibpt, "ibpt", Layer::kIndirect, "cornell-box with 64 chains, indirect");
+}
