@@ -91,8 +91,7 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
   MmltChain ch = chains[c];
   int stride = sl_pss_stride(ch.length);
   __global PssCoord* x = coords + ch.coord_offset;
-  /* Direct light is paths of one and two segments, as the other methods tag it. */
-  __global float4* film = ch.length <= 2 ? splat_direct : splat_indirect;
+  __global float4* film = ch.length <= SL_DIRECT_MAX_LENGTH ? splat_direct : splat_indirect;
   const float scale = length_scale[ch.length];
   float3 cx = f4to3(ch.current);
   float fx = ch.current.w;

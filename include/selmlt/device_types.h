@@ -263,6 +263,11 @@ typedef struct {
  * the camera stream, the longest, reads up to dimension 4 length + 1). */
 SL_INLINE sl_int sl_pss_stride(sl_int length) { return 4 * length + 6; }
 
+/* Paths of up to this many segments are direct light (an emitter seen, or camera ->
+ * surface -> emitter), as every method tags it: MMLT's chains of those lengths splat into
+ * the direct layer, and --mmlt-light indirect starts one length above. */
+#define SL_DIRECT_MAX_LENGTH 2
+
 /* One Markov chain of the population. The host seeds `length`, `coord_offset`,
  * `bootstrap_index` and `key`; the kernels own the rest. */
 typedef struct {

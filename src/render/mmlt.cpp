@@ -79,7 +79,7 @@ void RenderMmlt(RenderSession& s) {
   for (float a : alpha)
     if (!(a > 0.0f && a <= 1.0f)) throw std::invalid_argument("importance values must lie in (0, 1]");
 
-  const int min_length = st.mmlt_light == "indirect" ? 3 : 1;
+  const int min_length = st.mmlt_light == "indirect" ? SL_DIRECT_MAX_LENGTH + 1 : 1;
   const int max_length = st.max_depth + 1;
   s.mmlt_chains = 0;
   if (min_length > max_length) {
@@ -290,7 +290,7 @@ void RenderMmlt(RenderSession& s) {
   auto update_gain = [&](long mutations_per_chain) {
     double want[2] = {0, 0}, got[2] = {0, 0};
     for (int n = min_length; n <= max_length; ++n) {
-      int layer = n <= 2 ? 0 : 1;
+      int layer = n <= SL_DIRECT_MAX_LENGTH ? 0 : 1;
       want[layer] += ms.b_per_length[n] * double(mutations_per_chain);
       got[layer] += used[n];
     }
