@@ -57,6 +57,7 @@ add_subdirectory(src/accel)
 add_subdirectory(src/cl)
 add_subdirectory(src/render)
 add_subdirectory(src/image)
+add_subdirectory(src/mask)
 add_subdirectory(src/app)
 
 if(SELMLT_BUILD_TESTS)
