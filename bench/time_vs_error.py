@@ -179,13 +179,28 @@ class RenderRun:
         return lines[-1] if lines else f"exit code {self.rc}"
 
 
+# Method names of --methods that stand for a method with options (the CSV's integrator
+# column keeps the name given).
+METHOD_VARIANTS = {
+    "selective-lt": ("selective", ["--omc", "lt"]),
+    "selective-binary": ("selective", ["--composite", "binary"]),
+    "selective-lt-binary": ("selective", ["--omc", "lt", "--composite", "binary"]),
+}
+
+
 def render(a, scene, out, method, seconds=None, spp=None, width=None, height=None, seed=None):
-    cmd = [a.selmlt, "render", scene.path, "-o", str(out), "--method", method,
-           "--width", str(width or scene.width), "--height", str(height or scene.height), "--no-progress"]
+    base, extra = METHOD_VARIANTS.get(method, (method, []))
+    cmd = [a.selmlt, "render", scene.path, "-o", str(out), "--method", base,
+           "--width", str(width or scene.width), "--height", str(height or scene.height), "--no-progress"] + extra
     if seconds is not None:
         cmd += ["--time", fmt_num(seconds)]
+    elif base in ("mmlt", "mis"):
+        cmd += ["--mutations-per-pixel", str(spp)]
+    elif base == "selective":
+        # At least the mask's 16 samples per pixel.
+        cmd += ["--spp", str(max(16, spp)), "--mutations-per-pixel", str(spp)]
     else:
-        cmd += ["--mutations-per-pixel" if method == "mmlt" else "--spp", str(spp)]
+        cmd += ["--spp", str(spp)]
     if seed is not None:
         cmd += ["--seed", str(seed)]
     # Whole-process wall time, like peers.csv's wall_s: loading, BVH, program and EXR

@@ -15,7 +15,17 @@
  * b_n / (chains of length n): then the film, multiplied by pixels / (mutations per
  * chain), estimates alpha * I (eq. 3 of METHOD.md, not divided by alpha again). The
  * current state's weight accumulates while it stays current and is splatted once, when
- * it changes or at the end of a launch (lazy splatting). */
+ * it changes or at the end of a launch (lazy splatting).
+ *
+ * Kelemen et al.'s combination (--method mis): the large steps are independent uniform
+ * samples of primary sample space, an ordinary Monte Carlo estimator of their own, and
+ * are combined with the chain's samples (density f / b_n) by the balance heuristic.
+ * With p_L the large-step probability, every sample's weight b_n gets the factor
+ * f / (f + p_L b_n), and a large step's proposal is splatted once more as an independent
+ * sample (weight 1 instead of a). Per mutation the expectation is then
+ * integral of c (f / b_n + p_L) / (f / b_n + p_L): unbiased, and where f is small against
+ * p_L b_n (dim paths the chains visit rarely) the independent samples carry the image.
+ * length_mis[n] = p_L b_n, or 0 for plain MMLT (the factor is then 1). */
 #include "common/prelude.h"
 #include "integrators/mmlt_path.h"
 
@@ -35,7 +45,7 @@ __kernel void mmlt_bootstrap(SL_SCENE_PARAMS, __global const float* importance, 
   SampleSource ss;
   sample_source_init(&ss, seed, index, SL_MMLT_BOOTSTRAP_SAMPLE);
   PathContribution pc = mmlt_path_contribution(&s, &ss, length);
-  out[i] = mmlt_target(pc, importance);
+  out[i] = mmlt_target(&s, pc, length, importance);
 }
 #endif
 
@@ -68,7 +78,7 @@ __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global P
   SampleSource ss;
   pss_source_init(&ss, x, stride, ch.key, 0, 0, 0, 0, 0, 0.0f);
   PathContribution pc = mmlt_path_contribution(&s, &ss, ch.length);
-  ch.current = (float4)(pc.c, mmlt_target(pc, importance));
+  ch.current = (float4)(pc.c, mmlt_target(&s, pc, ch.length, importance));
   ch.pixel = pc.pixel;
   ch.iteration = ch.last_large = ch.last_large_proposal = 0;
   ch.pending = 0.0f;
@@ -82,7 +92,7 @@ __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global P
  * with probability large_step, else a small step (sampling/source_pss.h, largest step sigma). */
 __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global PssCoord* coords,
                           __global const float* importance, __global const float* length_scale,
-                          __global const float* length_duty, __global float4* splat_direct,
+                          __global const float* length_duty, __global const float* length_mis, __global float4* splat_direct,
                           __global float4* splat_indirect, int num_chains, uint mutations, float large_step,
                           float sigma) {
   int c = get_global_id(0);
@@ -93,8 +103,11 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
   __global PssCoord* x = coords + ch.coord_offset;
   __global float4* film = ch.length <= SL_DIRECT_MAX_LENGTH ? splat_direct : splat_indirect;
   const float scale = length_scale[ch.length];
+  const float mis = length_mis[ch.length];
   float3 cx = f4to3(ch.current);
   float fx = ch.current.w;
+  /* The current state's splat weight per unit of pending (1 - a). */
+  float scale_x = mis > 0.0f && fx > 0.0f ? scale * fx / (fx + mis) : scale;
   /* A chain of a length with a share below one chain makes a fraction of the mutations
    * (src/render/mmlt.cpp), rounded at random so the expectation is exact. */
   const float duty = length_duty[ch.length];
@@ -111,9 +124,12 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
     SampleSource ss;
     pss_source_init(&ss, x, stride, ch.key, it, proposal, ch.last_large, ch.last_large_proposal, large, sigma);
     PathContribution y = mmlt_path_contribution(&s, &ss, ch.length);
-    float fy = mmlt_target(y, importance);
+    float fy = mmlt_target(&s, y, ch.length, importance);
     float a = fx > 0.0f ? fmin(1.0f, fy / fx) : 1.0f;
-    if (fy > 0.0f) mmlt_splat(film, y.pixel, y.c, a * scale);
+    if (fy > 0.0f) {
+      float w = mis > 0.0f ? scale * fy / (fy + mis) : scale;
+      mmlt_splat(film, y.pixel, y.c, (large && mis > 0.0f ? a + 1.0f : a) * w);
+    }
     ch.pending += 1.0f - a;
     if (large) {
       ++ch.large_proposed;
@@ -123,10 +139,11 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
       ++ch.small_proposed;
     }
     if (sl_hash_uniform(ckey, SL_PSS_CONTROL, 1) < a) {
-      mmlt_splat(film, ch.pixel, cx, ch.pending * scale);
+      mmlt_splat(film, ch.pixel, cx, ch.pending * scale_x);
       ch.pending = 0.0f;
       cx = y.c;
       fx = fy;
+      scale_x = mis > 0.0f && fx > 0.0f ? scale * fx / (fx + mis) : scale;
       ch.pixel = y.pixel;
       if (large) {
         ch.last_large = it;
@@ -142,7 +159,7 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
       ch.max_rejection_run = max(ch.max_rejection_run, ++ch.rejection_run);
     }
   }
-  mmlt_splat(film, ch.pixel, cx, ch.pending * scale);
+  mmlt_splat(film, ch.pixel, cx, ch.pending * scale_x);
   ch.pending = 0.0f;
   ch.current = (float4)(cx, fx);
   chains[c] = ch;

@@ -39,8 +39,15 @@ struct ImageLayer {
 size_t WriteExr(const std::string& path, const std::vector<ImageLayer>& layers,
                 const std::map<std::string, std::string>& attributes = {});
 
-// Writes an 8-bit sRGB PNG of `image` scaled by 2^exposure, clamped, atomically.
+// Writes an 8-bit sRGB PNG of `image` scaled by 2^exposure, clamped, atomically
+// (WritePngSrgb of ToneMapSrgb).
 void WritePng(const std::string& path, const Image& image, float exposure_ev = 0.f);
+
+// The low-dynamic-range image a PNG holds: RGB scaled by 2^exposure, clamped to [0, 1],
+// sRGB-encoded (NaN -> 0). Post-processing of the displayed image works on this.
+Image ToneMapSrgb(const Image& image, float exposure_ev = 0.f);
+// Writes sRGB-encoded RGB values in [0, 1] as an 8-bit PNG, atomically.
+void WritePngSrgb(const std::string& path, const Image& srgb);
 
 // Reads the main RGB of an image file (EXR or anything OpenImageIO reads). Throws
 // ImageError naming the path. `layer` selects "<layer>.R/G/B" of a multilayer EXR.

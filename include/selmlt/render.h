@@ -3,6 +3,7 @@
 
 #include <selmlt/device_types.h>
 #include <selmlt/image.h>
+#include <selmlt/mask.h>
 #include <selmlt/scene.h>
 
 #include <atomic>
@@ -14,7 +15,7 @@
 namespace selmlt {
 
 struct RenderSettings {
-  std::string method = "pt";  // one of MethodNames(): pt, lt, ibpt, mmlt
+  std::string method = "pt";  // one of MethodNames(): pt, lt, ibpt, mmlt, mis, selective
   long spp = 0;               // samples per pixel; 0 with time = 0 means 16
   double time_seconds = 0;    // wall-clock budget for the sampling passes; 0 = none
   int max_depth = 64;         // pbrt-v4 maxdepth: scattering events (1 = direct light only)
@@ -42,6 +43,19 @@ struct RenderSettings {
   // Per-pixel importance alpha in (0, 1], row-major, width x height; empty = 1
   // everywhere. The MMLT target is luminance x alpha, so the image estimates alpha x I.
   std::vector<float> importance;
+
+  // The selective method (--method selective, METHOD.md): an OMC method renders direct
+  // light and the indirect light of the pixels its mask calls easy, MMLT the rest.
+  // Budget: time_seconds (mask pass included), or spp OMC samples per pixel (default 64,
+  // the mask's included) and mutations_per_pixel of MMLT (default: as many as spp).
+  std::string omc = "ibpt";          // the OMC method: ibpt or lt
+  long mask_spp = 16;                // OMC samples per pixel of the render the mask is built from
+  MaskSettings mask;
+  std::vector<MaskOverride> overrides;
+  bool lambertian_omc = false;       // every Lambertian region to eps (the paper's heuristic for LT)
+  std::string composite = "blend";   // "blend": eq. 3; "binary": the selection of eq. 5-6
+  double mcmc_share = 0.5;           // share of the sampling time MMLT's passes get
+  double mmlt_everywhere_share = 0.35;  // hard pixels above this share: alpha = 1 everywhere
 };
 
 struct RenderStats {
@@ -82,6 +96,15 @@ struct RenderStats {
     size_t nonfinite_chain_values = 0;  // chains whose state is not finite and >= 0 (a bug if not 0)
     size_t device_bytes = 0;       // chains and their coordinates
   } mmlt;
+
+  // Selective only.
+  struct Selective {
+    std::string decision;      // "selective", "omc" (no hard pixel), "mmlt everywhere"
+    double hard_share = 0;     // share of pixels the mask gives alpha = 1
+    long omc_spp = 0;          // OMC samples per pixel (the mask's included)
+    double mask_seconds = 0;   // building the mask on the host (after its OMC passes)
+    double omc_seconds = 0, mcmc_seconds = 0;  // sampling time of each
+  } selective;
 };
 
 struct RenderResult {
@@ -89,6 +112,10 @@ struct RenderResult {
   Image indirect;  // every longer path
   std::vector<GBufferTexel> gbuffer;  // first hit through each pixel centre
   RenderStats stats;
+  // Selective only: the two terms whose sum is `indirect` (blend: I_omc (1 - alpha) and
+  // I_mmlt; binary: each where it is selected), and the mask with its stages.
+  Image indirect_omc, indirect_mcmc;
+  Mask mask;
   Image Combined() const;  // direct + indirect
 };
 

@@ -53,10 +53,16 @@ inline PathContribution mmlt_path_contribution(const SceneData* s, SampleSource*
   return pc;
 }
 
-/* The chain's target function: luminance times the importance of the path's pixel. */
-inline float mmlt_target(PathContribution pc, __global const float* importance) {
+/* The chain's target function: luminance times the importance of the path's pixel. The
+ * importance buffer holds two planes of width x height: the first for paths of more than
+ * SL_DIRECT_MAX_LENGTH segments (indirect light), the second for direct light, so that a
+ * caller can send direct light to MMLT only where its OMC method cannot render it (the
+ * selective method with light tracing: pixels that see a mirror first). A zero there is
+ * allowed: it removes those paths from the chains' space altogether. */
+inline float mmlt_target(const SceneData* s, PathContribution pc, int length, __global const float* importance) {
   if (pc.pixel < 0) return 0.0f;
-  float f = luminance(pc.c) * importance[pc.pixel];
+  int plane = length <= SL_DIRECT_MAX_LENGTH ? s->cam->width * s->cam->height : 0;
+  float f = luminance(pc.c) * importance[plane + pc.pixel];
   return isfinite(f) && f > 0.0f ? f : 0.0f;
 }
 

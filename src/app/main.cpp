@@ -66,14 +66,60 @@ Image GBufferImage(const std::vector<GBufferTexel>& g, int w, int h) {
   return img;
 }
 
-void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSettings& st, const std::string& exr,
-                  const std::string& png, float exposure) {
+// What `render` writes besides the settings.
+struct OutputOptions {
+  std::string exr, png, mask_png;
+  float exposure = 0;
+};
+
+// One-channel image of per-pixel values.
+template <class T>
+Image PlaneImage(const std::vector<T>& v, int w, int h) {
+  Image img(w, h, 1);
+  for (size_t i = 0; i < v.size() && i < img.data.size(); ++i) img.data[i] = float(v[i]);
+  return img;
+}
+
+// The tone-mapped image with the mask over it, for a person to look at: hard pixels
+// (alpha = 1) tinted red, region borders drawn dark.
+Image MaskOverlay(const Image& srgb, const Mask& mask) {
+  Image o = srgb;
+  const int w = o.width, h = o.height;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      size_t p = size_t(y) * w + x;
+      float* c = &o.data[p * 3];
+      const int r = mask.regions[p];
+      const bool border = (x + 1 < w && mask.regions[p + 1] != r) || (y + 1 < h && mask.regions[p + w] != r);
+      if (border) {
+        c[0] = c[1] = c[2] = 0.0f;
+      } else if (mask.alpha[p] >= 1.0f) {
+        c[0] = 0.5f * c[0] + 0.5f;
+        c[1] *= 0.5f;
+        c[2] *= 0.5f;
+      }
+    }
+  return o;
+}
+
+void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSettings& st, const OutputOptions& o) {
+  const int w = r.direct.width, h = r.direct.height;
   std::vector<ImageLayer> layers;
   layers.push_back({"", r.Combined(), {}});
   layers.push_back({"direct", r.direct, {}});
   layers.push_back({"indirect", r.indirect, {}});
-  layers.push_back({"gbuffer", GBufferImage(r.gbuffer, r.direct.width, r.direct.height),
-                    {"object", "material", "depth", "nx", "ny", "nz", "flags"}});
+  const bool mask = !r.mask.alpha.empty();
+  if (st.method == "selective") {
+    layers.push_back({"indirect_omc", r.indirect_omc, {}});
+    layers.push_back({"indirect_mcmc", r.indirect_mcmc, {}});
+  }
+  if (mask) {
+    layers.push_back({"noise", PlaneImage(r.mask.noise, w, h), {"Y"}});
+    layers.push_back({"region_noise", PlaneImage(r.mask.aggregated, w, h), {"Y"}});
+    layers.push_back({"regions", PlaneImage(r.mask.regions, w, h), {"Y"}});
+    layers.push_back({"alpha", PlaneImage(r.mask.alpha, w, h), {"Y"}});
+  }
+  layers.push_back({"gbuffer", GBufferImage(r.gbuffer, w, h), {"object", "material", "depth", "nx", "ny", "nz", "flags"}});
   std::map<std::string, std::string> attrs = {
       {"selmlt:scene", scene.path},
       {"selmlt:method", st.method},
@@ -84,14 +130,38 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
       {"selmlt:interrupted", r.stats.interrupted ? "yes" : "no"},
       {"selmlt:device", r.stats.device},
   };
-  if (st.method == "mmlt") {
+  if (st.method == "mmlt" || st.method == "mis" || st.method == "selective") {
     attrs["selmlt:mutations_per_pixel"] = std::to_string(r.stats.mmlt.mutations_per_pixel);
     attrs["selmlt:mmlt_b"] = std::to_string(r.stats.mmlt.b);
-    attrs["selmlt:mmlt_light"] = st.mmlt_light;
   }
-  size_t bad = WriteExr(exr, layers, attrs);
-  if (bad) std::fprintf(stderr, "warning: %zu non-finite values written as 0 in %s\n", bad, exr.c_str());
-  if (!png.empty()) WritePng(png, layers[0].image, exposure);
+  if (st.method == "mmlt") attrs["selmlt:mmlt_light"] = st.mmlt_light;
+  if (st.method == "selective") {
+    attrs["selmlt:omc"] = st.omc;
+    attrs["selmlt:composite"] = st.composite;
+    attrs["selmlt:decision"] = r.stats.selective.decision;
+    attrs["selmlt:hard_share"] = std::to_string(r.stats.selective.hard_share);
+  }
+  size_t bad = WriteExr(o.exr, layers, attrs);
+  if (bad) std::fprintf(stderr, "warning: %zu non-finite values written as 0 in %s\n", bad, o.exr.c_str());
+  if (!o.png.empty() || !o.mask_png.empty()) {
+    Image ldr = ToneMapSrgb(layers[0].image, o.exposure);
+    // The binary composite switches method at region borders: smooth the displayed image
+    // there, guided by the G-buffer's edges (METHOD.md section 3, the paper's anti-aliasing).
+    if (mask && st.composite == "binary") AntiAliasMaskEdges(&ldr, r.mask.alpha, r.gbuffer);
+    if (!o.png.empty()) WritePngSrgb(o.png, ldr);
+    if (!o.mask_png.empty() && mask) WritePngSrgb(o.mask_png, MaskOverlay(ldr, r.mask));
+  }
+}
+
+// --override NAME=mcmc|omc
+MaskOverride ParseOverride(const std::string& arg) {
+  size_t eq = arg.rfind('=');
+  if (eq == std::string::npos || eq == 0)
+    throw std::invalid_argument("--override " + arg + ": expected OBJECT_OR_MATERIAL=mcmc|omc");
+  std::string what = arg.substr(eq + 1);
+  if (what != "mcmc" && what != "omc")
+    throw std::invalid_argument("--override " + arg + ": the value must be 'mcmc' or 'omc', not '" + what + "'");
+  return MaskOverride{arg.substr(0, eq), what == "mcmc"};
 }
 
 // The per-pixel importance from an image's first channel: the render's size, every value
@@ -112,20 +182,34 @@ std::vector<float> ReadImportance(const std::string& path, int width, int height
   return a;
 }
 
-int CmdRender(const std::string& scene_path, const std::string& out, const std::string& png, RenderSettings st,
-              int width, int height, int camera, float exposure, bool env_white, double checkpoint,
-              const std::string& importance) {
-  if (st.method != "mmlt" && (st.mutations_per_pixel > 0 || !importance.empty()))
-    throw std::invalid_argument("--mutations-per-pixel and --importance apply to --method mmlt only");
-  if (st.method == "mmlt" && st.spp > 0)
-    throw std::invalid_argument("--spp does not apply to --method mmlt: use --mutations-per-pixel or --time");
-  CheckWritable(out);
+// Scene options of `render`.
+struct SceneOptions {
+  int width = 0, height = 0, camera = 0;
+  bool env_white = false;
+};
+
+int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSettings st, const SceneOptions& so,
+              double checkpoint, const std::string& importance, const std::vector<std::string>& overrides,
+              const std::vector<std::string>& selective_only) {
+  const bool chains = st.method == "mmlt" || st.method == "mis" || st.method == "selective";
+  if (!chains && st.mutations_per_pixel > 0)
+    throw std::invalid_argument("--mutations-per-pixel applies to --method mmlt, mis and selective only");
+  if (st.method != "mmlt" && !importance.empty()) throw std::invalid_argument("--importance applies to --method mmlt only");
+  if ((st.method == "mmlt" || st.method == "mis") && st.spp > 0)
+    throw std::invalid_argument("--spp does not apply to --method " + st.method + ": use --mutations-per-pixel or --time");
+  if (st.method != "selective" && !selective_only.empty())
+    throw std::invalid_argument(selective_only.front() + " applies to --method selective only");
+  for (const std::string& o : overrides) st.overrides.push_back(ParseOverride(o));
+  const std::string& png = out.png;
+  const std::string& mask_png = out.mask_png;
+  if (!mask_png.empty()) CheckWritable(mask_png);
+  CheckWritable(out.exr);
   if (!png.empty()) CheckWritable(png);
   LoadOptions lo;
-  lo.env_white = env_white;
-  lo.camera = camera;
-  lo.width = width;
-  lo.height = height;
+  lo.env_white = so.env_white;
+  lo.camera = so.camera;
+  lo.width = so.width;
+  lo.height = so.height;
   Scene scene = LoadScene(scene_path, lo);
   PrintWarnings(scene);
   if (!importance.empty()) st.importance = ReadImportance(importance, scene.camera.width, scene.camera.height);
@@ -134,7 +218,7 @@ int CmdRender(const std::string& scene_path, const std::string& out, const std::
   st.stop = &g_stop;
   if (checkpoint > 0) {
     st.checkpoint_seconds = checkpoint;
-    st.checkpoint = [&](const RenderResult& r) { WriteOutputs(r, scene, st, out, png, exposure); };
+    st.checkpoint = [&](const RenderResult& r) { WriteOutputs(r, scene, st, out); };
   }
   std::fprintf(stderr, "%s: %d triangles, %zu lights, %dx%d, features: %s\n", scene_path.c_str(),
                int(scene.triangles.size()), scene.lights.size(), scene.camera.width, scene.camera.height,
@@ -142,14 +226,22 @@ int CmdRender(const std::string& scene_path, const std::string& out, const std::
   RenderResult r = Render(scene, st);
   std::fprintf(stderr, "device: %s\nprogram: %s (%.2f s); setup %.2f s; ", r.stats.device.c_str(),
                r.stats.program_from_cache ? "from cache" : "compiled", r.stats.program_seconds, r.stats.setup_seconds);
-  if (st.method == "mmlt")
+  if (st.method == "mmlt" || st.method == "mis")
     std::fprintf(stderr, "render %.2f s, %.2f mutations/px, %.3f M mutations/s%s\n", r.stats.render_seconds,
                  r.stats.mmlt.mutations_per_pixel, r.stats.mmlt.mutations_per_second / 1e6,
+                 r.stats.interrupted ? " (interrupted)" : "");
+  else if (st.method == "selective")
+    std::fprintf(stderr,
+                 "render %.2f s: %s %ld spp in %.2f s, mmlt %.2f mutations/px in %.2f s (%.3f M mutations/s); mask "
+                 "%.3f s on the host%s\n",
+                 r.stats.render_seconds, st.omc.c_str(), r.stats.selective.omc_spp, r.stats.selective.omc_seconds,
+                 r.stats.mmlt.mutations_per_pixel, r.stats.selective.mcmc_seconds,
+                 r.stats.mmlt.mutations_per_second / 1e6, r.stats.selective.mask_seconds,
                  r.stats.interrupted ? " (interrupted)" : "");
   else
     std::fprintf(stderr, "render %.2f s, %ld spp, %.3f M paths/s%s\n", r.stats.render_seconds, r.stats.spp,
                  r.stats.paths_per_second / 1e6, r.stats.interrupted ? " (interrupted)" : "");
-  if (st.method == "mmlt") {
+  if ((st.method == "mmlt" || st.method == "mis" || st.method == "selective") && r.stats.mmlt.chains > 0) {
     const RenderStats::Mmlt& m = r.stats.mmlt;
     std::fprintf(stderr,
                  "mmlt: b = %.6g +- %.2g (bootstrap of %ld paths in %.2f s: %.6g +- %.2g; with the large steps: %ld "
@@ -169,13 +261,17 @@ int CmdRender(const std::string& scene_path, const std::string& out, const std::
   if (r.stats.unreachable_pixels > 0) {
     long total = long(scene.camera.width) * scene.camera.height;
     std::fprintf(stderr,
-                 "note: %ld of %ld pixels (%.1f%%) see a delta surface (mirror or smooth glass) or the environment "
-                 "first; light tracing cannot reach them and leaves them black (flagged in the gbuffer layer; "
-                 "--method ibpt renders them)\n",
+                 st.method == "selective"
+                     ? "note: %ld of %ld pixels (%.1f%%) see a delta surface (mirror or smooth glass) or the "
+                       "environment first; light tracing cannot reach them, so MMLT renders all their light\n"
+                     : "note: %ld of %ld pixels (%.1f%%) see a delta surface (mirror or smooth glass) or the "
+                       "environment first; light tracing cannot reach them and leaves them black (flagged in the "
+                       "gbuffer layer; --method ibpt renders them)\n",
                  r.stats.unreachable_pixels, total, 100.0 * double(r.stats.unreachable_pixels) / double(total));
   }
-  WriteOutputs(r, scene, st, out, png, exposure);
-  std::fprintf(stderr, "wrote %s%s%s\n", out.c_str(), png.empty() ? "" : " and ", png.c_str());
+  WriteOutputs(r, scene, st, out);
+  std::fprintf(stderr, "wrote %s%s%s%s%s\n", out.exr.c_str(), png.empty() ? "" : " and ", png.c_str(),
+               mask_png.empty() ? "" : " and ", mask_png.c_str());
   return r.stats.interrupted ? 130 : 0;
 }
 
@@ -255,50 +351,56 @@ int CmdCompare(const std::string& a, const std::string& b, int block) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"selmlt: an OpenCL renderer for hard light (path tracing, light tracing, IBPT and MMLT now; "
-               "the selective method as it lands)"};
+  CLI::App app{"selmlt: an OpenCL renderer for hard light: path tracing, light tracing, IBPT, MMLT, and the "
+               "selective method that gives MMLT only the pixels where the others leave impulse noise"};
   app.require_subcommand(1);
 
   // render
   auto* render = app.add_subcommand("render", "Render a glTF scene to an EXR (and optionally a PNG)");
-  std::string scene_path, out, png;
+  std::string scene_path;
+  OutputOptions out;
+  SceneOptions so;
   RenderSettings st;
-  int width = 0, height = 0, camera = 0;
-  float exposure = 0;
-  bool env_white = false;
   double checkpoint = 0;
   render->add_option("scene", scene_path, "Scene file (.gltf or .glb)")->required();
-  render->add_option("-o,--output", out, "Output EXR (layers: RGB image, direct, indirect, gbuffer)")->required();
-  render->add_option("--png", png, "Also write a tone-mapped sRGB PNG");
+  render->add_option("-o,--output", out.exr,
+                     "Output EXR (layers: RGB image, direct, indirect, gbuffer; selective also indirect_omc, "
+                     "indirect_mcmc, noise, region_noise, regions, alpha)")
+      ->required();
+  render->add_option("--png", out.png, "Also write a tone-mapped sRGB PNG");
   render->add_option("--method", st.method,
                      "Rendering method: pt (path tracing), lt (light tracing; pixels that see a mirror, smooth glass "
                      "or the environment first stay black), ibpt (instant bidirectional path tracing), mmlt "
-                     "(multiplexed Metropolis light transport)")
+                     "(multiplexed Metropolis light transport), mis (MMLT's chains combined with their large steps "
+                     "by MIS, Kelemen et al. 2002), selective (OMC where it is good, MMLT where its noise mask says "
+                     "it is not)")
       ->check(CLI::IsMember(MethodNames()))
       ->capture_default_str();
-  auto* spp_opt = render->add_option("--spp", st.spp, "Samples per pixel (default 16 unless --time is given)")
+  auto* spp_opt = render->add_option("--spp", st.spp,
+                                     "Samples per pixel (default 16 unless --time is given; selective: OMC samples, "
+                                     "default 64, the mask's included)")
                       ->check(CLI::PositiveNumber);
   render->add_option("--time", st.time_seconds, "Time budget in seconds for sampling")
       ->check(CLI::PositiveNumber)
       ->excludes(spp_opt);
-  render->add_option("--width", width, "Image width (default 512, or from --height and the camera's aspect)")
+  render->add_option("--width", so.width, "Image width (default 512, or from --height and the camera's aspect)")
       ->check(CLI::Range(1, 16384));
-  render->add_option("--height", height, "Image height")->check(CLI::Range(1, 16384));
+  render->add_option("--height", so.height, "Image height")->check(CLI::Range(1, 16384));
   render->add_option("--max-depth", st.max_depth, "Maximum scattering events, as pbrt-v4's maxdepth (1 = direct light only)")
       ->check(CLI::Range(1, 1024))
       ->capture_default_str();
   render->add_option("--seed", st.seed, "Random seed")->capture_default_str();
   render->add_option("--device", st.device, "OpenCL device: index or name (see 'selmlt devices'); default SELMLT_DEVICE or the first GPU");
-  render->add_option("--camera", camera, "Index of the glTF camera")->check(CLI::NonNegativeNumber)->capture_default_str();
-  render->add_option("--exposure", exposure, "Exposure in EV for the PNG")->capture_default_str();
-  render->add_flag("--env-white", env_white, "Light the scene with a uniform white environment (radiance 1)");
+  render->add_option("--camera", so.camera, "Index of the glTF camera")->check(CLI::NonNegativeNumber)->capture_default_str();
+  render->add_option("--exposure", out.exposure, "Exposure in EV for the PNG")->capture_default_str();
+  render->add_flag("--env-white", so.env_white, "Light the scene with a uniform white environment (radiance 1)");
   render->add_option("--checkpoint", checkpoint, "Write the outputs every SECONDS while rendering")->check(CLI::PositiveNumber);
   render->add_flag("!--no-progress", st.progress, "No progress line");
   std::string importance;
-  auto* mpp_opt = render->add_option("--mutations-per-pixel", st.mutations_per_pixel,
-                                     "MMLT: mutations per pixel (default 16 unless --time is given)")
+  render->add_option("--mutations-per-pixel", st.mutations_per_pixel,
+                                     "MMLT: mutations per pixel (default 16 unless --time is given; selective: as "
+                                     "many as --spp)")
                       ->check(CLI::PositiveNumber);
-  mpp_opt->excludes(spp_opt);
   render->add_option("--chains", st.chains,
                      "MMLT: Markov chains run in parallel (default 1024 per compute unit of the device, at least 1024)")
       ->check(CLI::Range(1, 1 << 24));
@@ -322,6 +424,45 @@ int main(int argc, char** argv) {
                      "MMLT: per-pixel importance image (first channel, values in (0, 1], the render's size); the "
                      "image then estimates importance x radiance");
 
+  // The selective method's options (other methods refuse them when given).
+  std::vector<std::string> overrides;
+  std::vector<CLI::Option*> selective_opts;
+  auto sel = [&](CLI::Option* o) { selective_opts.push_back(o); };
+  const char* group = "Selective method";
+  sel(render->add_option("--omc", st.omc, "Selective: the OMC method, ibpt or lt")
+          ->check(CLI::IsMember({"ibpt", "lt"}))->capture_default_str()->group(group));
+  sel(render->add_option("--mask-spp", st.mask_spp, "Selective: OMC samples per pixel of the render the mask is built from")
+          ->check(CLI::Range(1L, 1L << 20))->capture_default_str()->group(group));
+  sel(render->add_option("--median", st.mask.median, "Selective: median filter of the noise estimate, 3 (3x3) or 5 (5x5)")
+          ->check(CLI::IsMember({3, 5}))->capture_default_str()->group(group));
+  sel(render->add_option("--eps", st.mask.eps, "Selective: importance of the pixels OMC renders, in (0, 1)")
+          ->check(CLI::Range(1e-6, 0.999999))->capture_default_str()->group(group));
+  sel(render->add_option("--threshold", st.mask.threshold,
+                         "Selective: T, normalised region noise at or above it makes a region hard (alpha = 1)")
+          ->check(CLI::Range(1e-6, 1.0))->capture_default_str()->group(group));
+  sel(render->add_option("--tau", st.mask.tau, "Selective: noise values at or below tau take no part in a region's aggregate")
+          ->check(CLI::Range(0.0, 1.0))->capture_default_str()->group(group));
+  sel(render->add_option("--connectivity", st.mask.connectivity, "Selective: G-buffer regions are 4- or 8-connected")
+          ->check(CLI::IsMember({4, 8}))->capture_default_str()->group(group));
+  sel(render->add_option("--composite", st.composite,
+                         "Selective: blend (D + I_omc (1 - alpha) + I_mmlt) or binary (each pixel's indirect light "
+                         "from one method; the PNG is anti-aliased along the mask's edges)")
+          ->check(CLI::IsMember({"blend", "binary"}))->capture_default_str()->group(group));
+  sel(render->add_option("--override", overrides,
+                         "Selective: NAME=mcmc|omc forces an object (glTF node or mesh name) or material to "
+                         "alpha = 1 (mcmc) or eps (omc); repeatable, later ones win")
+          ->group(group));
+  sel(render->add_flag("--lambertian-omc", st.lambertian_omc,
+                       "Selective: every Lambertian (rough, non-metal, opaque) region to eps: the paper's heuristic "
+                       "with --omc lt")
+          ->group(group));
+  sel(render->add_option("--mcmc-share", st.mcmc_share, "Selective: share of the sampling time MMLT's passes get")
+          ->check(CLI::Range(0.01, 0.99))->capture_default_str()->group(group));
+  sel(render->add_option("--mask-png", out.mask_png,
+                         "Selective: write the tone-mapped image with the mask over it (hard regions red, region "
+                         "borders dark)")
+          ->group(group));
+
   auto* devices = app.add_subcommand("devices", "List OpenCL platforms and devices (the default marked *)");
 
   auto* info = app.add_subcommand("info", "Describe a scene: counts, bounds, materials, lights, camera, features");
@@ -344,7 +485,12 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*render) return CmdRender(scene_path, out, png, st, width, height, camera, exposure, env_white, checkpoint, importance);
+    if (*render) {
+      std::vector<std::string> selective_only;
+      for (CLI::Option* o : selective_opts)
+        if (o->count() > 0) selective_only.push_back(o->get_name());
+      return CmdRender(scene_path, out, st, so, checkpoint, importance, overrides, selective_only);
+    }
     if (*devices) return CmdDevices();
     if (*info) return CmdInfo(info_path, info_env);
     if (*compare) return CmdCompare(ca, cb, block);

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -172,20 +173,34 @@ size_t WriteExr(const std::string& path, const std::vector<ImageLayer>& layers,
   return bad;
 }
 
+Image ToneMapSrgb(const Image& image, float exposure_ev) {
+  const double scale = std::exp2(double(exposure_ev));
+  Image out(image.width, image.height, 3);
+  for (size_t p = 0; p < image.pixels(); ++p)
+    for (int c = 0; c < 3; ++c) {
+      int src = image.channels >= 3 ? c : 0;
+      out.data[p * 3 + c] = float(detail::SrgbD(double(image.data[p * image.channels + src]) * scale));
+    }
+  return out;
+}
+
+void WritePngSrgb(const std::string& path, const Image& srgb) {
+  if (srgb.width <= 0 || srgb.height <= 0) Fail(path, "empty image");
+  if (srgb.channels != 3 || srgb.data.size() != srgb.pixels() * 3) Fail(path, "image has inconsistent data");
+  std::vector<unsigned char> pixels(srgb.pixels() * 3);
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    float v = srgb.data[i];
+    pixels[i] = (unsigned char)std::lround(255.0 * (v > 0.0f ? std::min(v, 1.0f) : 0.0f));
+  }
+  OIIO::ImageSpec spec(srgb.width, srgb.height, 3, OIIO::TypeDesc::UINT8);
+  AtomicWrite(path, "png", ".png", spec, pixels.data());
+}
+
 void WritePng(const std::string& path, const Image& image, float exposure_ev) {
   if (image.width <= 0 || image.height <= 0) Fail(path, "empty image");
   if (image.channels <= 0 || image.data.size() != image.pixels() * size_t(image.channels))
     Fail(path, "image has inconsistent data");
-  const double scale = std::exp2(double(exposure_ev));
-  std::vector<unsigned char> pixels(image.pixels() * 3);
-  for (size_t p = 0; p < image.pixels(); ++p)
-    for (int c = 0; c < 3; ++c) {
-      int src = image.channels >= 3 ? c : 0;
-      double v = double(image.data[p * image.channels + src]) * scale;
-      pixels[p * 3 + c] = (unsigned char)detail::ToSrgb8(v);
-    }
-  OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
-  AtomicWrite(path, "png", ".png", spec, pixels.data());
+  WritePngSrgb(path, ToneMapSrgb(image, exposure_ev));
 }
 
 Image ReadImage(const std::string& path, const std::string& layer) {

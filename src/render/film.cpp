@@ -19,7 +19,7 @@ DeviceFilm::DeviceFilm(DeviceContext& dc, int w, int h, FilmLayers l) : width(w)
       splat_direct = make(n * sizeof(sl_float4));
       splat_indirect = make(n * sizeof(sl_float4));
     }
-    gbuffer = make(n * sizeof(GBufferTexel));
+    if (layers.gbuffer) gbuffer = make(n * sizeof(GBufferTexel));
   } catch (const cl::Error& e) {
     throw ClFailure("allocating the film (" + std::to_string(w) + "x" + std::to_string(h) + ")", e);
   }
@@ -64,6 +64,7 @@ size_t DeviceFilm::ReadRadiance(Image* d, Image* i, double splat_divisor) const 
 
 std::vector<GBufferTexel> DeviceFilm::ReadGBuffer() const {
   std::vector<GBufferTexel> g(size_t(width) * height);
+  if (!layers.gbuffer) return g;
   dc_.queue.enqueueReadBuffer(gbuffer, CL_TRUE, 0, g.size() * sizeof(GBufferTexel), g.data());
   return g;
 }

@@ -17,6 +17,7 @@ namespace selmlt {
 struct FilmLayers {
   bool camera = true;
   bool splat = false;
+  bool gbuffer = true;
 };
 
 class DeviceFilm {

@@ -5,9 +5,9 @@
 
 namespace selmlt {
 
-void RenderIbpt(RenderSession& s) {
-  RunSamplePasses(s, "ibpt.cl", "ibpt_render",
-                  {&s.film->direct, &s.film->indirect, &s.film->splat_direct, &s.film->splat_indirect}, "ibpt");
+RenderResult RenderIbpt(RenderSession& s) {
+  RunSamplePasses(s, "ibpt");
+  return s.Result();
 }
 
 }  // namespace selmlt

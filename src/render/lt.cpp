@@ -5,8 +5,9 @@
 
 namespace selmlt {
 
-void RenderLightTracing(RenderSession& s) {
-  RunSamplePasses(s, "lt.cl", "lt_render", {&s.film->splat_direct, &s.film->splat_indirect}, "lt");
+RenderResult RenderLightTracing(RenderSession& s) {
+  RunSamplePasses(s, "lt");
+  return s.Result();
 }
 
 }  // namespace selmlt

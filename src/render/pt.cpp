@@ -3,8 +3,9 @@
 
 namespace selmlt {
 
-void RenderPathTracing(RenderSession& s) {
-  RunSamplePasses(s, "pt.cl", "pt_render", {&s.film->direct, &s.film->indirect}, "pt");
+RenderResult RenderPathTracing(RenderSession& s) {
+  RunSamplePasses(s, "pt");
+  return s.Result();
 }
 
 }  // namespace selmlt

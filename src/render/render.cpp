@@ -11,7 +11,7 @@ namespace {
 struct Method {
   const char* name;
   FilmLayers layers;  // only what the method writes is allocated
-  void (*render)(RenderSession&);
+  RenderResult (*render)(RenderSession&);
   bool light_paths_only;  // cannot reach pixels that see a delta surface first
 };
 
@@ -20,6 +20,8 @@ const Method kMethods[] = {
     {"lt", {false, true}, RenderLightTracing, true},
     {"ibpt", {true, true}, RenderIbpt, false},
     {"mmlt", {false, true}, RenderMmlt, false},
+    {"mis", {false, true}, RenderMmlt, false},
+    {"selective", {true, true}, RenderSelective, false},  // the OMC film of --omc ibpt (lt: below)
 };
 
 }  // namespace
@@ -47,17 +49,18 @@ RenderResult Render(Scene& scene, const RenderSettings& settings) {
   }
   if (settings.max_depth < 1) throw std::invalid_argument("--max-depth must be at least 1");
   if (settings.spp < 0 || settings.time_seconds < 0) throw std::invalid_argument("--spp and --time must be positive");
-  RenderSession session(scene, settings, method->layers);
+  FilmLayers layers = method->layers;
+  if (settings.method == "selective" && settings.omc == "lt") layers.camera = false;
+  RenderSession session(scene, settings, layers);
   session.RenderGBuffer();
-  if (method->light_paths_only) {
+  if (method->light_paths_only || (settings.method == "selective" && settings.omc == "lt")) {
     // Light paths cannot end on the camera through a delta surface, nor reach it from a
     // light at infinity seen directly: count those pixels.
     const bool env = scene.globals.env_light >= 0;
     for (const GBufferTexel& g : session.film->ReadGBuffer())
       if ((g.flags & SL_GB_DELTA_CAMERA_VERTEX) || (env && (g.flags & SL_GB_MISS))) ++session.stats.unreachable_pixels;
   }
-  method->render(session);
-  return session.Result();
+  return method->render(session);
 }
 
 }  // namespace selmlt

@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <stdexcept>
 
 #include <unistd.h>
 
@@ -75,30 +76,45 @@ RenderResult RenderSession::Result() {
   return r;
 }
 
-void RunSamplePasses(RenderSession& s, const std::string& file, const char* name,
-                     std::initializer_list<const cl::Buffer*> film, const char* label) {
-  cl::Program program = s.Program(file, "-DSL_SOURCE_HASH");
-  cl::Kernel kernel(program, name);
-  int a = s.dscene.SetArgs(kernel);
-  for (const cl::Buffer* b : film) kernel.setArg(a++, *b);
-  kernel.setArg(a++, cl_uint(s.settings.seed));
-  const int first_arg = a;
+SamplePasses::SamplePasses(RenderSession& s, const std::string& file, const char* name,
+                           std::initializer_list<const cl::Buffer*> film)
+    : s_(s), name_(name) {
+  program_ = s.Program(file, "-DSL_SOURCE_HASH");
+  kernel_ = cl::Kernel(program_, name);
+  int a = s.dscene.SetArgs(kernel_);
+  for (const cl::Buffer* b : film) kernel_.setArg(a++, *b);
+  kernel_.setArg(a++, cl_uint(s.settings.seed));
+  first_arg_ = a;
   size_t pixels = size_t(s.film->width) * s.film->height;
   // Work-groups of 64: measured on PoCL (2 cores, Cornell box 256x256), letting the
   // runtime choose ran 0.41 M paths/s on one core; 64 ran 1.05 M paths/s on both.
-  const size_t local = s.work_group_size;
-  const size_t global = (pixels + local - 1) / local * local;
-  PassLoop loop(s, label);
-  loop.Run([&](long first, long count) {
-    kernel.setArg(first_arg, cl_uint(first));
-    kernel.setArg(first_arg + 1, cl_uint(count));
-    try {
-      s.dc.queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(global), cl::NDRange(local));
-      s.dc.queue.finish();
-    } catch (const cl::Error& e) {
-      throw ClFailure(std::string("running ") + name, e);
-    }
-  });
+  global_ = (pixels + s.work_group_size - 1) / s.work_group_size * s.work_group_size;
+}
+
+void SamplePasses::Run(long first, long count) {
+  kernel_.setArg(first_arg_, cl_uint(first));
+  kernel_.setArg(first_arg_ + 1, cl_uint(count));
+  try {
+    s_.dc.queue.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(global_), cl::NDRange(s_.work_group_size));
+    s_.dc.queue.finish();
+  } catch (const cl::Error& e) {
+    throw ClFailure("running " + name_, e);
+  }
+}
+
+SamplePasses OmcSamplePasses(RenderSession& s, const std::string& method) {
+  DeviceFilm& f = *s.film;
+  if (method == "pt") return SamplePasses(s, "pt.cl", "pt_render", {&f.direct, &f.indirect});
+  if (method == "lt") return SamplePasses(s, "lt.cl", "lt_render", {&f.splat_direct, &f.splat_indirect});
+  if (method == "ibpt")
+    return SamplePasses(s, "ibpt.cl", "ibpt_render", {&f.direct, &f.indirect, &f.splat_direct, &f.splat_indirect});
+  throw std::invalid_argument("not an OMC method: '" + method + "' (pt, lt or ibpt)");
+}
+
+void RunSamplePasses(RenderSession& s, const std::string& method) {
+  SamplePasses passes = OmcSamplePasses(s, method);
+  PassLoop loop(s, method.c_str());
+  loop.Run([&](long first, long count) { passes.Run(first, count); });
 }
 
 namespace {

@@ -112,15 +112,35 @@ void PassLoop::Run(F&& pass) {
   if (s_.settings.progress) Progress(true);
 }
 
-// Runs `kernel` of program `file` in passes against the budget: one work item per pixel,
-// with the scene, then `film` buffers, then (seed, first sample, samples) as arguments.
-void RunSamplePasses(RenderSession& session, const std::string& file, const char* kernel,
-                     std::initializer_list<const cl::Buffer*> film, const char* label);
+// One sample kernel of an OMC method (pt, lt, ibpt), set up once: one work item per
+// pixel, with the scene, then `film` buffers, then (seed, first sample, samples) as
+// arguments. Run(first, count) renders samples first .. first + count - 1 of every pixel.
+class SamplePasses {
+ public:
+  SamplePasses(RenderSession& session, const std::string& file, const char* kernel,
+               std::initializer_list<const cl::Buffer*> film);
+  void Run(long first, long count);
+
+ private:
+  RenderSession& s_;
+  std::string name_;
+  cl::Program program_;
+  cl::Kernel kernel_;
+  int first_arg_ = 0;
+  size_t global_ = 0;
+};
+
+// The sample kernel and film buffers of the OMC method `method` (pt, lt or ibpt).
+SamplePasses OmcSamplePasses(RenderSession& session, const std::string& method);
+
+// Runs the OMC method `method` in passes against the budget (see SamplePasses).
+void RunSamplePasses(RenderSession& session, const std::string& method);
 
 // Method drivers (one file each in src/render/).
-void RenderPathTracing(RenderSession& session);
-void RenderLightTracing(RenderSession& session);
-void RenderIbpt(RenderSession& session);
-void RenderMmlt(RenderSession& session);
+RenderResult RenderPathTracing(RenderSession& session);
+RenderResult RenderLightTracing(RenderSession& session);
+RenderResult RenderIbpt(RenderSession& session);
+RenderResult RenderMmlt(RenderSession& session);  // also --method mis
+RenderResult RenderSelective(RenderSession& session);
 
 }  // namespace selmlt

@@ -25,45 +25,25 @@
 #include <cstdio>
 #include <functional>
 
+#include "agreement.h"
 #include "checked_render.h"
 #include "test_support.h"
 
 using selmlt::test::SceneEdit;
+using namespace selmlt::test;
 
 using namespace selmlt;
 
 namespace {
 
 constexpr int kMmltRuns = 6, kIbptRuns = 4;
-constexpr int kBlock = 4;
 constexpr int kSize = 64;
 constexpr int kMaxDepth = 8;  // except against Tungsten, which renders up to 64 segments
 
-enum class Layer { kDirect, kIndirect, kAll };
-const char* LayerName(Layer l) { return l == Layer::kDirect ? "direct" : l == Layer::kIndirect ? "indirect" : "all"; }
-
-using SettingsEdit = std::function<void(RenderSettings&)>;
-
-struct Runs {
-  std::vector<RenderResult> r;
-  Image Layered(size_t i, Layer l) const {
-    return l == Layer::kDirect ? r[i].direct : l == Layer::kIndirect ? r[i].indirect : r[i].Combined();
-  }
-};
-
 Runs Render(const std::string& path, const std::string& method, const SettingsEdit& settings, uint32_t seed,
             const SceneEdit& edit = nullptr, int max_depth = kMaxDepth) {
-  Runs runs;
-  for (int i = 0; i < (method == "mmlt" ? kMmltRuns : kIbptRuns); ++i) {
-    RenderSettings st;
-    st.method = method;
-    st.max_depth = max_depth;
-    st.seed = seed + 7919u * uint32_t(i);
-    st.progress = false;
-    settings(st);
-    runs.r.push_back(test::CheckedRender(path, kSize, st, edit));
-  }
-  return runs;
+  return test::RenderRuns(path, kSize, method, settings, seed, method == "ibpt" ? kIbptRuns : kMmltRuns, edit,
+                          max_depth);
 }
 
 SettingsEdit Mmlt(double mpp, const SettingsEdit& more = nullptr) {
@@ -75,77 +55,6 @@ SettingsEdit Mmlt(double mpp, const SettingsEdit& more = nullptr) {
 }
 SettingsEdit Spp(long spp) {
   return [=](RenderSettings& st) { st.spp = spp; };
-}
-
-// Block means over the runs and the variance of that mean, per block and channel.
-struct Blocks {
-  std::vector<double> mean, var;
-  double image_mean = 0, image_var = 0;  // of the whole image's mean luminance
-};
-
-// With `mean_to` > 0 every run is first scaled so that its mean luminance is `mean_to`.
-Blocks BlockStats(const Runs& runs, Layer layer, std::function<double(int, int)> scale = nullptr, double mean_to = 0) {
-  const int nb = kSize / kBlock;
-  Blocks b;
-  b.mean.assign(nb * nb * 3, 0.0);
-  b.var.assign(nb * nb * 3, 0.0);
-  std::vector<std::vector<double>> values(runs.r.size());
-  std::vector<double> lum(runs.r.size(), 0.0);
-  for (size_t i = 0; i < runs.r.size(); ++i) {
-    Image img = runs.Layered(i, layer);
-    values[i].assign(nb * nb * 3, 0.0);
-    for (int y = 0; y < kSize; ++y)
-      for (int x = 0; x < kSize; ++x) {
-        double s = scale ? scale(x, y) : 1.0;
-        for (int c = 0; c < 3; ++c) values[i][((y / kBlock) * nb + x / kBlock) * 3 + c] += s * img.at(x, y, c);
-        lum[i] += s * (0.2126 * img.at(x, y, 0) + 0.7152 * img.at(x, y, 1) + 0.0722 * img.at(x, y, 2));
-      }
-    for (double& v : values[i]) v /= kBlock * kBlock;
-    lum[i] /= kSize * kSize;
-    if (mean_to > 0 && lum[i] > 0) {
-      for (double& v : values[i]) v *= mean_to / lum[i];
-      lum[i] = mean_to;
-    }
-  }
-  const double k = double(runs.r.size());
-  for (size_t j = 0; j < b.mean.size(); ++j) {
-    double m = 0, m2 = 0;
-    for (auto& v : values) m += v[j];
-    m /= k;
-    for (auto& v : values) m2 += (v[j] - m) * (v[j] - m);
-    b.mean[j] = m;
-    b.var[j] = m2 / (k - 1) / k;
-  }
-  for (double l : lum) b.image_mean += l / k;
-  for (double l : lum) b.image_var += (l - b.image_mean) * (l - b.image_mean) / (k - 1) / k;
-  return b;
-}
-
-// `a` (MMLT) and `b` (the reference) estimate the same image: its shape block by block,
-// and its mean.
-void ExpectAgree(const Runs& ra, const char* na, const Runs& rb, const char* nb, Layer layer, const std::string& what,
-                 std::function<double(int, int)> b_scale = nullptr) {
-  const Blocks b = BlockStats(rb, layer, b_scale);
-  const Blocks raw = BlockStats(ra, layer);
-  const Blocks a = BlockStats(ra, layer, nullptr, b.image_mean);
-  std::vector<double> z2;
-  for (size_t j = 0; j < a.mean.size(); ++j) {
-    if (a.mean[j] == 0 && b.mean[j] == 0) continue;
-    z2.push_back((a.mean[j] - b.mean[j]) * (a.mean[j] - b.mean[j]) / (a.var[j] + b.var[j] + 1e-20));
-  }
-  ASSERT_GT(z2.size(), 300u) << what;
-  std::sort(z2.begin(), z2.end());
-  double median = z2[z2.size() / 2];
-  double tail = double(z2.end() - std::upper_bound(z2.begin(), z2.end(), 16.0)) / double(z2.size());
-  double gz = (raw.image_mean - b.image_mean) / std::sqrt(raw.image_var + b.image_var + 1e-30);
-  std::printf("%s: %s vs %s: %zu block values, median z^2 %.3f, |z| > 4: %.4f, image mean %.5f vs %.5f (z %.2f)\n",
-              what.c_str(), na, nb, z2.size(), median, tail, raw.image_mean, b.image_mean, gz);
-  // For t with 5 degrees of freedom the median of z^2 is 0.53, and over 600-800 values
-  // it stays within 0.45-0.62; 0.8 is outside that. Stuck chains make the tail heavier
-  // than t's 1 % (3 % measured on CornellBox-Sphere), hence 6 %.
-  EXPECT_LT(median, 0.8) << what << ": " << na << " vs " << nb;
-  EXPECT_LT(tail, 0.06) << what << ": " << na << " vs " << nb;
-  EXPECT_LT(std::fabs(gz), 4.5) << what << ": " << na << " vs " << nb;
 }
 
 Runs MmltAgreesWithIbpt(const std::string& path, const std::string& name, double mpp, long ibpt_spp,
@@ -310,4 +219,17 @@ TEST(MmltDutyCycles, FewChainsKeepTheNormalisation) {
     EXPECT_NEAR(m.mutations_per_pixel, 256, 0.05 * 256);
   }
   ExpectAgree(mmlt, "mmlt", ibpt, "ibpt", Layer::kIndirect, "cornell-box with 64 chains, indirect");
+}
+
+// Kelemen et al.'s combination (--method mis): the chains' samples and their large steps
+// (independent uniform samples) weighted by the balance heuristic. Its image converges to
+// IBPT's like MMLT's does; with the large steps counted twice or the weights not summing
+// to one it would be off by their share (about 30 % at --large-step 0.3).
+TEST(MisAgrees, CornellBoxSphereAgainstIbpt) {
+  const std::string path = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
+  Runs mis = Render(path, "mis", Mmlt(256), 1501);
+  Runs ibpt = Render(path, "ibpt", Spp(128), 1601);
+  for (Layer l : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
+    ExpectAgree(mis, "mis", ibpt, "ibpt", l, std::string("CornellBox-Sphere mis ") + LayerName(l));
+  for (const RenderResult& r : mis.r) EXPECT_GT(r.stats.mmlt.chains, 0);
 }

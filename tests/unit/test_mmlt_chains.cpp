@@ -43,8 +43,9 @@ ChainRun RunChains(const std::string& path, int max_depth, int per_length, unsig
   const std::string feat = FeatureDefines(scene.features);
   const size_t pixels = 48 * 48;
   auto buf = [&](size_t bytes) { return cl::Buffer(dc.context, CL_MEM_READ_WRITE, bytes); };
-  std::vector<float> ones(pixels, 1.0f);
-  cl::Buffer importance(dc.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, pixels * 4, ones.data());
+  std::vector<float> ones(2 * pixels, 1.0f);
+  // Two planes (indirect, direct lengths) of importance 1.
+  cl::Buffer importance(dc.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, pixels * 8, ones.data());
   const int min_length = 1, num_lengths = max_depth + 1;
   const unsigned seed = 17;
   ChainRun run;
@@ -102,10 +103,11 @@ ChainRun RunChains(const std::string& path, int max_depth, int per_length, unsig
   std::vector<float> scale(num_lengths + min_length, 0.0f), duty(num_lengths + min_length, 1.0f);
   cl::Buffer sb(dc.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, scale.size() * 4, scale.data());
   cl::Buffer db(dc.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, duty.size() * 4, duty.data());
+  cl::Buffer mb(dc.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, scale.size() * 4, scale.data());  // no MIS
   cl::Buffer sd = buf(pixels * 16), si = buf(pixels * 16);
   cl::Kernel mutate(pss, "mmlt_mutate");
   a = ds.SetArgs(mutate);
-  for (cl::Buffer* b : {&cb, &coords, &importance, &sb, &db, &sd, &si}) mutate.setArg(a++, *b);
+  for (cl::Buffer* b : {&cb, &coords, &importance, &sb, &db, &mb, &sd, &si}) mutate.setArg(a++, *b);
   mutate.setArg(a++, cl_int(num));
   mutate.setArg(a++, cl_uint(mutations));
   mutate.setArg(a++, cl_float(large_step));

@@ -1,0 +1,334 @@
+// The selective method (METHOD.md, Algorithm 1): an OMC method (IBPT or LT) renders
+// direct light everywhere and indirect light where it is good; MMLT, with the importance
+// alpha in its target, renders indirect light where the OMC method leaves impulse noise.
+//
+//  1. Mask: `mask_spp` OMC samples per pixel, direct and indirect apart; the importance
+//     alpha from the indirect image's noise and the G-buffer's regions (src/mask/).
+//     Those samples stay in the OMC film: they are ordinary samples of the same
+//     estimator, and the weight (1 - alpha) below applies to them as to the rest.
+//  2. Decide: no hard pixel -> the OMC method renders everything (no MMLT program is
+//     built); more hard pixels than `mmlt_everywhere_share` -> alpha = 1 everywhere
+//     (METHOD.md section 7: beyond 30-40 % MMLT on the whole image is better).
+//  3. Loop: OMC passes and MMLT passes (`--mmlt-light indirect`, importance alpha), the
+//     time split by `mcmc_share`, until the budget is spent.
+//  4. Composite: direct = D_omc (+ MMLT's direct light where the OMC method cannot make
+//     it), indirect = I_omc (1 - alpha) + I_mmlt (eq. 3), or the binary selection.
+//
+// The OMC weight (1 - alpha) is applied when the film is read back, not per sample: the
+// OMC film keeps I_omc apart, and a weight that is constant per pixel gives the same
+// number either way (the light strategy's splats are weighted by the pixel they land in,
+// which is the pixel the weight belongs to). It costs nothing in the kernels and keeps
+// I_omc itself, which the binary composite needs (I_omc / (1 - eps) = I_omc there).
+//
+// With LT as the OMC method, pixels whose camera vertex is a delta surface (or that see
+// the environment) get no light at all from it, direct or indirect: the mask gives them
+// alpha = 1, and MMLT renders their direct light too, through a second importance plane
+// that is 1 on those pixels and 0 elsewhere (so the chains of one and two segments go
+// only there).
+#include "render/mmlt_chains.h"
+
+#include <selmlt/mask.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include <unistd.h>
+
+namespace selmlt {
+
+namespace {
+
+// MMLT's bootstrap runs for this share of MMLT's time (as --method mmlt under --time).
+constexpr double kBootstrapShare = 0.05;
+// Without a time budget: OMC samples per pixel (mask pass included).
+constexpr long kDefaultSpp = 64;
+
+// "Lambertian" for --lambertian-omc: no metal, no transmission, no clear coat, and a
+// specular lobe so wide (roughness >= 0.9; the project's scenes write 1 for diffuse
+// surfaces) that light tracing renders the surface as well as a diffuse one.
+bool IsLambertian(const Material& m) {
+  return m.metallic == 0.0f && m.transmission == 0.0f && m.clearcoat == 0.0f && m.roughness >= 0.9f &&
+         !(m.flags & SL_MAT_VOLUME);
+}
+
+void Validate(const RenderSettings& st) {
+  if (st.omc != "ibpt" && st.omc != "lt")
+    throw std::invalid_argument("--omc must be 'ibpt' or 'lt', not '" + st.omc + "'");
+  if (st.composite != "blend" && st.composite != "binary")
+    throw std::invalid_argument("--composite must be 'blend' or 'binary', not '" + st.composite + "'");
+  if (!(st.mcmc_share > 0 && st.mcmc_share < 1)) throw std::invalid_argument("--mcmc-share must be in (0, 1)");
+  if (st.mask_spp < 1) throw std::invalid_argument("--mask-spp must be at least 1");
+  if (!(st.mmlt_everywhere_share > 0 && st.mmlt_everywhere_share <= 1))
+    throw std::invalid_argument("the share of hard pixels for MMLT everywhere must be in (0, 1]");
+  if (st.time_seconds <= 0 && st.spp > 0 && st.spp < st.mask_spp)
+    throw std::invalid_argument("--spp (" + std::to_string(st.spp) + ") must be at least --mask-spp (" +
+                                std::to_string(st.mask_spp) + ")");
+  ValidateMmltSettings(st);
+}
+
+// The selective render's state between passes, and the composite it reads back.
+class Selective {
+ public:
+  explicit Selective(RenderSession& s) : s_(s), st_(s.settings), pixels_(size_t(s.film->width) * s.film->height) {}
+
+  RenderResult Run() {
+    Validate(st_);
+    auto t0 = std::chrono::steady_clock::now();
+    RenderStats::Selective& ss = s_.stats.selective;
+    omc_ = std::make_unique<SamplePasses>(OmcSamplePasses(s_, st_.omc));
+    const bool timed = st_.time_seconds > 0;
+
+    // ---- 1. the mask --------------------------------------------------------------------
+    {
+      PassPlan plan;
+      plan.target = st_.mask_spp;
+      plan.work_per_count = double(pixels_);
+      std::string label = "mask (" + st_.omc + ")";
+      PassLoop loop(s_, label.c_str(), plan);
+      loop.Run([&](long first, long count) { omc_->Run(first, count); });
+      omc_seconds_ += s_.stats.render_seconds;
+    }
+    if (s_.stats.interrupted) return Compose();
+    auto t_mask = std::chrono::steady_clock::now();
+    BuildTheMask();
+    ss.mask_seconds = Seconds(t_mask);
+
+    // ---- 2. decide ------------------------------------------------------------------------
+    ss.hard_share = mask_.hard_share;
+    const double pct = 100.0 * mask_.hard_share;
+    if (mask_.hard_share <= 0) {
+      ss.decision = "omc";
+      omc_weight_.assign(pixels_, 1.0f);
+      std::fprintf(stderr, "selective: no hard pixel in the mask (%ld spp of %s): %s renders the whole image, MMLT is not run\n",
+                   s_.spp_done, st_.omc.c_str(), st_.omc.c_str());
+    } else {
+      if (mask_.hard_share > st_.mmlt_everywhere_share) {
+        ss.decision = "mmlt everywhere";
+        std::fill(mask_.alpha.begin(), mask_.alpha.end(), 1.0f);
+        std::fprintf(stderr,
+                     "selective: %.1f%% of pixels are hard (above %.0f%%): MMLT renders the indirect light of the "
+                     "whole image, %s the direct light\n",
+                     pct, 100.0 * st_.mmlt_everywhere_share, st_.omc.c_str());
+      } else {
+        ss.decision = "selective";
+        std::fprintf(stderr, "selective: %.1f%% of pixels are hard (at most %.0f%%): MMLT renders their indirect light, %s the rest\n",
+                     pct, 100.0 * st_.mmlt_everywhere_share, st_.omc.c_str());
+      }
+      omc_weight_.resize(pixels_);
+      for (size_t p = 0; p < pixels_; ++p) omc_weight_[p] = 1.0f - mask_.alpha[p];
+      StartMmlt(timed ? std::max(0.0, st_.time_seconds - Seconds(t0)) : 0);
+    }
+
+    // ---- 3. the loop ----------------------------------------------------------------------
+    Loop(t0);
+    s_.stats.render_seconds = Seconds(t0);
+    ss.omc_seconds = omc_seconds_;
+    ss.mcmc_seconds = mcmc_seconds_;
+    if (chains_) chains_->FinishStats();
+    return Compose();
+  }
+
+ private:
+  void BuildTheMask() {
+    Image d, i;
+    s_.film->ReadRadiance(&d, &i, double(s_.spp_done));
+    const Scene& sc = s_.scene;
+    std::vector<std::string> objects, meshes;
+    for (const ObjectInfo& o : sc.objects) {
+      objects.push_back(o.name);
+      meshes.push_back(o.mesh);
+    }
+    std::vector<int> lambertian;
+    if (st_.lambertian_omc)
+      for (size_t m = 0; m < sc.materials.size(); ++m)
+        if (IsLambertian(sc.materials[m])) lambertian.push_back(int(m));
+    gbuffer_ = s_.film->ReadGBuffer();
+    mask_ = BuildMask(i, gbuffer_, st_.mask, st_.overrides, objects, meshes, sc.material_names, UnreachableFlags(),
+                      lambertian);
+  }
+
+  // G-buffer flags of the pixels the OMC method cannot render at all.
+  int UnreachableFlags() const {
+    if (st_.omc != "lt") return 0;
+    return SL_GB_DELTA_CAMERA_VERTEX | (s_.scene.globals.env_light >= 0 ? SL_GB_MISS : 0);
+  }
+
+  void StartMmlt(double time_left) {
+    std::vector<float> direct(pixels_, 0.0f);
+    bool any_direct = false;
+    if (const int flags = UnreachableFlags())
+      for (size_t p = 0; p < pixels_; ++p)
+        if (gbuffer_[p].flags & flags) direct[p] = 1.0f, any_direct = true;
+    MmltConfig cfg;
+    cfg.min_length = any_direct ? 1 : SL_DIRECT_MAX_LENGTH + 1;
+    cfg.max_length = st_.max_depth + 1;
+    if (cfg.min_length > cfg.max_length) {
+      std::fprintf(stderr, "selective: no path of three segments or more within --max-depth %d: MMLT is not run\n",
+                   st_.max_depth);
+      return;
+    }
+    auto t = std::chrono::steady_clock::now();
+    mcmc_film_ = std::make_unique<DeviceFilm>(s_.dc, s_.film->width, s_.film->height, FilmLayers{false, true, false});
+    s_.stats.device_bytes += mcmc_film_->bytes;
+    cfg.importance = UploadImportance(s_, mask_.alpha, direct);
+    cfg.splat_direct = mcmc_film_->splat_direct;
+    cfg.splat_indirect = mcmc_film_->splat_indirect;
+    cfg.chains = st_.chains;
+    cfg.bootstrap = st_.bootstrap;
+    cfg.bootstrap_seconds = time_left > 0 ? kBootstrapShare * st_.mcmc_share * time_left : 0;
+    chains_ = std::make_unique<MmltChains>(s_, cfg);
+    mcmc_seconds_ += Seconds(t);
+    if (chains_->Empty()) {
+      std::fprintf(stderr, "selective: no bootstrap path carries light to the hard pixels: MMLT is not run\n");
+      chains_.reset();
+      return;
+    }
+    if (st_.time_seconds <= 0) {
+      double mpp = st_.mutations_per_pixel > 0 ? st_.mutations_per_pixel : double(SppTarget());
+      mcmc_target_ = std::max<long>(1, std::lround(std::ceil(mpp * double(pixels_) / chains_->EffectiveChains())));
+    }
+  }
+
+  long SppTarget() const { return st_.spp > 0 ? st_.spp : std::max(kDefaultSpp, st_.mask_spp); }
+
+  // OMC and MMLT passes, each sized to about settings.pass_seconds, the next one being
+  // whichever is behind its share of the time (or, under sample budgets, of its target).
+  void Loop(std::chrono::steady_clock::time_point t0) {
+    const bool timed = st_.time_seconds > 0;
+    const long spp_target = timed ? 0 : SppTarget();
+    double omc_per_spp = omc_seconds_ / double(std::max<long>(1, s_.spp_done));
+    double mcmc_per_mutation = 0;  // per mutation per chain, measured by the first pass
+    const bool tty = ::isatty(2);
+    auto last_print = std::chrono::steady_clock::now(), last_checkpoint = last_print;
+    for (;;) {
+      const double elapsed = Seconds(t0);
+      const bool omc_done = timed ? elapsed >= st_.time_seconds : s_.spp_done >= spp_target;
+      const bool mcmc_done = !chains_ || (timed ? elapsed >= st_.time_seconds : chains_->MutationsPerChain() >= mcmc_target_);
+      if (omc_done && mcmc_done) break;
+      bool run_mcmc;
+      if (omc_done || mcmc_done) {
+        run_mcmc = !mcmc_done;
+      } else if (timed) {
+        run_mcmc = mcmc_seconds_ < st_.mcmc_share * (omc_seconds_ + mcmc_seconds_);
+      } else {
+        run_mcmc = double(chains_->MutationsPerChain()) / double(mcmc_target_) < double(s_.spp_done) / double(spp_target);
+      }
+      double want = st_.pass_seconds;
+      if (timed) want = std::min(want, std::max(1e-3, st_.time_seconds - elapsed));
+      auto t = std::chrono::steady_clock::now();
+      if (run_mcmc) {
+        long count = mcmc_per_mutation > 0 ? std::clamp<long>(long(want / mcmc_per_mutation), 1, 1 << 16) : 1;
+        if (!timed) count = std::min(count, mcmc_target_ - chains_->MutationsPerChain());
+        chains_->Mutate(count);
+        double dt = Seconds(t);
+        mcmc_seconds_ += dt;
+        mcmc_per_mutation = dt / double(count);
+      } else {
+        long count = std::clamp<long>(long(want / std::max(omc_per_spp, 1e-9)), 1, 256);
+        if (!timed) count = std::min(count, spp_target - s_.spp_done);
+        omc_->Run(s_.spp_done, count);
+        s_.spp_done += count;
+        double dt = Seconds(t);
+        omc_seconds_ += dt;
+        omc_per_spp = dt / double(count);
+      }
+      s_.stats.render_seconds = Seconds(t0);
+      if (st_.progress && Seconds(last_print) > (tty ? 0.5 : 5.0)) {
+        Progress(tty, false, spp_target);
+        last_print = std::chrono::steady_clock::now();
+      }
+      if (st_.checkpoint && st_.checkpoint_seconds > 0 && Seconds(last_checkpoint) >= st_.checkpoint_seconds) {
+        st_.checkpoint(Compose());
+        last_checkpoint = std::chrono::steady_clock::now();
+      }
+      if (st_.stop && st_.stop->load()) {
+        s_.stats.interrupted = true;
+        break;
+      }
+    }
+    if (st_.progress) Progress(tty, true, spp_target);
+  }
+
+  double MutationsPerPixel() const {
+    return chains_ ? double(chains_->MutationsPerChain()) * chains_->EffectiveChains() / double(pixels_) : 0.0;
+  }
+
+  void Progress(bool tty, bool final, long spp_target) {
+    const double el = s_.stats.render_seconds;
+    double remaining = 0;
+    if (st_.time_seconds > 0) {
+      remaining = std::max(0.0, st_.time_seconds - el);
+    } else if (spp_target > 0) {
+      double f = double(s_.spp_done) / double(spp_target);
+      if (chains_) f = std::min(f, double(chains_->MutationsPerChain()) / double(mcmc_target_));
+      remaining = f > 0 ? el * (1 - f) / f : 0;
+    }
+    std::fprintf(stderr, "%sselective  %s %ld spp  mmlt %.4g mutations/px  elapsed %.1f s  remaining %.1f s   ",
+                 tty ? "\r" : "", st_.omc.c_str(), s_.spp_done, MutationsPerPixel(), el, remaining);
+    if (final || !tty) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+  }
+
+  // The image so far: the OMC film, the MMLT film, and their composite.
+  RenderResult Compose() {
+    RenderResult r = s_.Result();  // the OMC film, normalised by its samples per pixel
+    r.stats.selective.omc_spp = s_.spp_done;
+    r.mask = mask_;
+    const int w = s_.film->width, h = s_.film->height;
+    r.indirect_omc = r.indirect;
+    r.indirect_mcmc = Image(w, h, 3);
+    Image mcmc_direct(w, h, 3);
+    if (chains_) {
+      // The splat film over mutations per chain / pixels is the image (mmlt_chains.h).
+      r.stats.nonfinite_film_values += mcmc_film_->ReadRadiance(
+          &mcmc_direct, &r.indirect_mcmc, double(chains_->MutationsPerChain()) / double(pixels_));
+      for (float& v : mcmc_direct.data) v = float(double(v) * chains_->Gain(0));
+      for (float& v : r.indirect_mcmc.data) v = float(double(v) * chains_->Gain(1));
+      RenderStats::Mmlt& m = r.stats.mmlt;
+      m.mutations_per_chain = chains_->MutationsPerChain();
+      m.mutations_per_pixel = MutationsPerPixel();
+      m.mutations_per_second = mcmc_seconds_ > m.bootstrap_seconds
+                                   ? m.mutations_per_pixel * double(pixels_) / (mcmc_seconds_ - m.bootstrap_seconds)
+                                   : 0;
+    }
+    if (mask_.alpha.empty()) return r;  // interrupted before the mask: the OMC image as it is
+    const bool binary = st_.composite == "binary";
+    const bool with_mcmc = s_.stats.selective.decision != "omc";
+    for (size_t p = 0; p < pixels_; ++p) {
+      const float a = mask_.alpha[p];
+      // Binary (eq. 5-6): I_omc (1 - a) / (1 - eps) = I_omc where a = eps, else 0;
+      // I_mmlt / a where a = 1, else 0. Blend (eq. 3): I_omc (1 - a) + I_mmlt.
+      const bool hard = with_mcmc && a >= 1.0f;
+      const float w_omc = !with_mcmc ? 1.0f : binary ? (hard ? 0.0f : 1.0f) : omc_weight_[p];
+      const float w_mcmc = !with_mcmc ? 0.0f : binary ? (hard ? 1.0f : 0.0f) : 1.0f;
+      for (int c = 0; c < 3; ++c) {
+        size_t i = p * 3 + c;
+        r.indirect_omc.data[i] *= w_omc;
+        r.indirect_mcmc.data[i] *= w_mcmc;
+        r.indirect.data[i] = r.indirect_omc.data[i] + r.indirect_mcmc.data[i];
+        r.direct.data[i] += mcmc_direct.data[i];
+      }
+    }
+    return r;
+  }
+
+  RenderSession& s_;
+  const RenderSettings& st_;
+  const size_t pixels_;
+  std::unique_ptr<SamplePasses> omc_;
+  std::unique_ptr<DeviceFilm> mcmc_film_;
+  std::unique_ptr<MmltChains> chains_;
+  std::vector<GBufferTexel> gbuffer_;
+  Mask mask_;
+  std::vector<float> omc_weight_;  // 1 - alpha (1 where MMLT does not run)
+  long mcmc_target_ = 0;           // mutations per chain, under sample budgets
+  double omc_seconds_ = 0, mcmc_seconds_ = 0;
+};
+
+}  // namespace
+
+RenderResult RenderSelective(RenderSession& s) { return Selective(s).Run(); }
+
+}  // namespace selmlt

@@ -1,0 +1,219 @@
+// The selective method (METHOD.md, Algorithm 1) against IBPT, an independent estimator of
+// the same image: with any mask the composite D + I_omc (1 - alpha) + I_mmlt, and the
+// binary selection, must converge to the image. Renders several times with different
+// seeds and compares 4x4 block means by their spread over the runs (tests/support/
+// agreement.h; the selective image carries MMLT's correlated, heavy-tailed noise where
+// alpha = 1).
+#include <gtest/gtest.h>
+
+#include <selmlt/image.h>
+#include <selmlt/render.h>
+#include <selmlt/scene.h>
+
+#include <cmath>
+#include <cstdio>
+#include <set>
+
+#include "agreement.h"
+#include "checked_render.h"
+#include "test_support.h"
+
+using namespace selmlt;
+using namespace selmlt::test;
+
+namespace {
+
+constexpr int kSelectiveRuns = 6, kIbptRuns = 4;
+constexpr int kSize = 64;
+constexpr int kMaxDepth = 8;
+
+std::string CornellBox() { return SourceDir() + "/scenes/cornell-box/cornell-box.gltf"; }
+std::string CornellBoxSphere() { return SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf"; }
+
+SettingsEdit Selective(long spp, double mpp, const SettingsEdit& more = nullptr) {
+  return [=](RenderSettings& st) {
+    st.spp = spp;
+    st.mask_spp = 8;
+    st.mutations_per_pixel = mpp;
+    st.chains = 4096;
+    if (more) more(st);
+  };
+}
+
+Runs RenderSelective(const std::string& path, const SettingsEdit& settings, uint32_t seed, int max_depth = kMaxDepth) {
+  return RenderRuns(path, kSize, "selective", settings, seed, kSelectiveRuns, nullptr, max_depth);
+}
+Runs RenderIbpt(const std::string& path, long spp, uint32_t seed, int max_depth = kMaxDepth) {
+  return RenderRuns(path, kSize, "ibpt", [=](RenderSettings& st) { st.spp = spp; }, seed, kIbptRuns, nullptr,
+                    max_depth);
+}
+
+// The share of pixels with alpha = 1 in a run's mask.
+double HardShare(const RenderResult& r) {
+  size_t hard = 0;
+  for (float a : r.mask.alpha) hard += a >= 1.0f;
+  return double(hard) / double(r.mask.alpha.size());
+}
+
+// Every object of the Cornell box whose node name contains "block" (the scene's blocks are
+// "short-block" and "tall-block") goes to MMLT, everything else to IBPT: a mask with a known
+// shape, so that both parts of the composite and their border are exercised.
+SettingsEdit BlocksToMcmc(const std::string& composite) {
+  return [=](RenderSettings& st) {
+    Scene s = LoadScene(CornellBox());
+    for (const ObjectInfo& o : s.objects) st.overrides.push_back({o.name, o.name.find("block") != std::string::npos});
+    st.composite = composite;
+    st.mmlt_everywhere_share = 1.0;
+  };
+}
+
+}  // namespace
+
+// A known mask (the two blocks to MMLT, the rest to IBPT): the blend and the binary
+// composite both converge to IBPT's image, and pixels pairs across the mask's border
+// carry the image's light there (no seam).
+TEST(SelectiveAgrees, CornellBoxBlendAndBinaryWithAKnownMask) {
+  Runs ibpt = RenderIbpt(CornellBox(), 64, 11);
+  for (const char* composite : {"blend", "binary"}) {
+    Runs sel = RenderSelective(CornellBox(), Selective(32, 256, BlocksToMcmc(composite)), 21);
+    for (const RenderResult& r : sel.r) {
+      EXPECT_EQ(r.stats.selective.decision, "selective");
+      const double share = HardShare(r);
+      EXPECT_GT(share, 0.05) << composite;
+      EXPECT_LT(share, 0.5) << composite;
+      // Exactly the blocks' pixels are hard.
+      Scene s = LoadScene(CornellBox());
+      for (size_t p = 0; p < r.mask.alpha.size(); ++p) {
+        const int obj = r.gbuffer[p].object;
+        const bool box = obj >= 0 && s.objects[obj].name.find("block") != std::string::npos;
+        ASSERT_EQ(r.mask.alpha[p] >= 1.0f, box) << composite << " pixel " << p;
+      }
+      EXPECT_GT(r.stats.mmlt.chains, 0);
+    }
+    for (Layer l : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
+      ExpectAgree(sel, composite, ibpt, "ibpt", l, std::string("cornell-box blocks to mmlt ") + LayerName(l));
+
+    // No seam: the mean over 4-neighbour pairs that straddle the mask's border, against
+    // IBPT's mean over the same pairs, by the runs' spread.
+    const std::vector<float>& alpha = sel.r[0].mask.alpha;
+    auto border_mean = [&](const RenderResult& r) {
+      Image img = r.Combined();
+      double sum = 0;
+      long n = 0;
+      for (int y = 0; y < kSize; ++y)
+        for (int x = 0; x + 1 < kSize; ++x) {
+          size_t p = size_t(y) * kSize + x;
+          if ((alpha[p] >= 1.0f) == (alpha[p + 1] >= 1.0f)) continue;
+          for (int c = 0; c < 3; ++c) sum += 0.5 * (img.at(x, y, c) + img.at(x + 1, y, c));
+          ++n;
+        }
+      return n > 0 ? sum / double(n) : 0.0;
+    };
+    auto stats = [&](const Runs& runs) {
+      double m = 0, v = 0, k = double(runs.r.size());
+      for (const RenderResult& r : runs.r) m += border_mean(r) / k;
+      for (const RenderResult& r : runs.r) v += (border_mean(r) - m) * (border_mean(r) - m) / (k - 1) / k;
+      return std::make_pair(m, v);
+    };
+    auto [ms, vs] = stats(sel);
+    auto [mi, vi] = stats(ibpt);
+    const double z = (ms - mi) / std::sqrt(vs + vi + 1e-30);
+    std::printf("%s: border pairs mean %.5f vs ibpt %.5f (z %.2f)\n", composite, ms, mi, z);
+    EXPECT_GT(ms, 0.0);
+    EXPECT_LT(std::fabs(z), 4.0) << composite;
+  }
+}
+
+// The mask from the noise itself on caustics (glass and mirror spheres, small lamp): the
+// composite converges to IBPT's image at 64 segments, and the mask finds hard pixels.
+TEST(SelectiveAgrees, CornellBoxSphereOwnMask) {
+  Runs sel = RenderSelective(CornellBoxSphere(), Selective(64, 512), 31, 63);
+  for (const RenderResult& r : sel.r) {
+    std::printf("CornellBox-Sphere mask: %.1f%% hard, decision %s\n", 100 * HardShare(r),
+                r.stats.selective.decision.c_str());
+    EXPECT_GT(HardShare(r), 0.0);
+  }
+  Runs ibpt = RenderIbpt(CornellBoxSphere(), 128, 41, 63);
+  for (Layer l : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
+    ExpectAgree(sel, "selective", ibpt, "ibpt", l, std::string("CornellBox-Sphere selective ") + LayerName(l));
+}
+
+// Light tracing as the OMC method cannot render pixels that see a mirror or smooth glass
+// first: the mask gives them alpha = 1 and MMLT renders all their light, direct too. The
+// spheres (and the whole image) converge to IBPT's.
+TEST(SelectiveAgrees, LightTracingLeavesDeltaPixelsToMmlt) {
+  Runs sel = RenderSelective(CornellBoxSphere(), Selective(64, 512, [](RenderSettings& st) { st.omc = "lt"; }), 51, 63);
+  for (const RenderResult& r : sel.r) {
+    size_t delta = 0;
+    for (size_t p = 0; p < r.gbuffer.size(); ++p)
+      if (r.gbuffer[p].flags & SL_GB_DELTA_CAMERA_VERTEX) {
+        ++delta;
+        ASSERT_EQ(r.mask.alpha[p], 1.0f) << "pixel " << p;
+      }
+    EXPECT_GT(delta, 100u);
+    // MMLT renders direct light there (and only there).
+    EXPECT_GT(r.stats.mmlt.chains_per_length[2], 0);
+  }
+  Runs ibpt = RenderIbpt(CornellBoxSphere(), 128, 61, 63);
+  ExpectAgree(sel, "selective lt", ibpt, "ibpt", Layer::kAll, "CornellBox-Sphere selective with lt");
+  // The spheres alone: their pixels' mean against IBPT's.
+  auto sphere_mean = [](const RenderResult& r) {
+    Image img = r.Combined();
+    double sum = 0;
+    long n = 0;
+    for (size_t p = 0; p < r.gbuffer.size(); ++p)
+      if (r.gbuffer[p].flags & SL_GB_DELTA_CAMERA_VERTEX) {
+        for (int c = 0; c < 3; ++c) sum += img.data[p * 3 + c];
+        ++n;
+      }
+    return sum / double(std::max(1L, n));
+  };
+  auto stats = [&](const Runs& runs) {
+    double m = 0, v = 0, k = double(runs.r.size());
+    for (const RenderResult& r : runs.r) m += sphere_mean(r) / k;
+    for (const RenderResult& r : runs.r) v += (sphere_mean(r) - m) * (sphere_mean(r) - m) / (k - 1) / k;
+    return std::make_pair(m, v);
+  };
+  auto [ms, vs] = stats(sel);
+  // IBPT's own G-buffer is the same camera, so the same pixels.
+  auto [mi, vi] = stats(ibpt);
+  const double z = (ms - mi) / std::sqrt(vs + vi + 1e-30);
+  std::printf("spheres (delta pixels): selective lt %.5f vs ibpt %.5f (z %.2f)\n", ms, mi, z);
+  EXPECT_GT(ms, 0.5 * mi);
+  EXPECT_LT(std::fabs(z), 4.0);
+}
+
+// alpha = eps everywhere (every material to OMC): no MMLT is built or run and the image
+// is IBPT's; above the share of hard pixels for MMLT everywhere, alpha = 1 everywhere and
+// the composite is IBPT's direct light plus MMLT's indirect light, which converge too.
+TEST(SelectiveDecides, NoHardPixelMeansNoMmltAndManyMeanMmltEverywhere) {
+  Runs ibpt = RenderIbpt(CornellBox(), 64, 71);
+  Runs omc_only = RenderSelective(CornellBox(), Selective(32, 64, [](RenderSettings& st) {
+                                    Scene s = LoadScene(CornellBox());
+                                    for (const std::string& m : s.material_names) st.overrides.push_back({m, false});
+                                  }), 81);
+  for (const RenderResult& r : omc_only.r) {
+    EXPECT_EQ(r.stats.selective.decision, "omc");
+    EXPECT_EQ(r.stats.mmlt.chains, 0);
+    EXPECT_EQ(HardShare(r), 0.0);
+    double mcmc = 0;
+    for (float v : r.indirect_mcmc.data) mcmc += v;
+    EXPECT_EQ(mcmc, 0.0);
+  }
+  ExpectAgree(omc_only, "selective (eps everywhere)", ibpt, "ibpt", Layer::kAll, "cornell-box eps everywhere");
+
+  Runs everywhere = RenderSelective(CornellBox(), Selective(32, 256, [](RenderSettings& st) {
+                                      Scene s = LoadScene(CornellBox());
+                                      st.overrides.push_back({s.objects[0].name, true});  // at least one hard pixel
+                                      st.mmlt_everywhere_share = 1e-6;
+                                    }), 91);
+  for (const RenderResult& r : everywhere.r) {
+    EXPECT_EQ(r.stats.selective.decision, "mmlt everywhere");
+    EXPECT_EQ(HardShare(r), 1.0);
+    double omc = 0;
+    for (float v : r.indirect_omc.data) omc += v;
+    EXPECT_EQ(omc, 0.0);
+  }
+  for (Layer l : {Layer::kDirect, Layer::kIndirect})
+    ExpectAgree(everywhere, "selective (alpha 1)", ibpt, "ibpt", l, std::string("cornell-box alpha 1 ") + LayerName(l));
+}
