@@ -68,6 +68,16 @@ void Validate(const RenderSettings& st) {
   ValidateMmltSettings(st);
 }
 
+// An override that names nothing is refused before any sampling (BuildMask would find it
+// too, after the mask's render).
+void ValidateOverrides(const RenderSettings& st, const Scene& scene) {
+  for (const MaskOverride& o : st.overrides) {
+    bool found = std::find(scene.material_names.begin(), scene.material_names.end(), o.name) != scene.material_names.end();
+    for (const ObjectInfo& obj : scene.objects) found = found || obj.name == o.name || obj.mesh == o.name;
+    if (!found) throw std::invalid_argument("--override " + o.name + ": no object, mesh or material of that name");
+  }
+}
+
 // The selective render's state between passes, and the composite it reads back.
 class Selective {
  public:
@@ -75,7 +85,9 @@ class Selective {
 
   RenderResult Run() {
     Validate(st_);
+    ValidateOverrides(st_, s_.scene);
     auto t0 = std::chrono::steady_clock::now();
+    program_seconds_at_start_ = s_.stats.program_seconds;
     RenderStats::Selective& ss = s_.stats.selective;
     omc_ = std::make_unique<SamplePasses>(OmcSamplePasses(s_, st_.omc));
     const bool timed = st_.time_seconds > 0;
@@ -104,6 +116,7 @@ class Selective {
       std::fprintf(stderr, "selective: no hard pixel in the mask (%ld spp of %s): %s renders the whole image, MMLT is not run\n",
                    s_.spp_done, st_.omc.c_str(), st_.omc.c_str());
     } else {
+      const double program_before_mmlt = s_.stats.program_seconds;
       if (mask_.hard_share > st_.mmlt_everywhere_share) {
         ss.decision = "mmlt everywhere";
         std::fill(mask_.alpha.begin(), mask_.alpha.end(), 1.0f);
@@ -118,12 +131,14 @@ class Selective {
       }
       omc_weight_.resize(pixels_);
       for (size_t p = 0; p < pixels_; ++p) omc_weight_[p] = 1.0f - mask_.alpha[p];
-      StartMmlt(timed ? std::max(0.0, st_.time_seconds - Seconds(t0)) : 0);
+      const double sampled = Seconds(t0) - (s_.stats.program_seconds - program_seconds_at_start_);
+      StartMmlt(timed ? std::max(0.0, st_.time_seconds - sampled) : 0);
+      mcmc_seconds_ -= s_.stats.program_seconds - program_before_mmlt;
     }
 
     // ---- 3. the loop ----------------------------------------------------------------------
     Loop(t0);
-    s_.stats.render_seconds = Seconds(t0);
+    s_.stats.render_seconds = Seconds(t0) - (s_.stats.program_seconds - program_seconds_at_start_);
     ss.omc_seconds = omc_seconds_;
     ss.mcmc_seconds = mcmc_seconds_;
     if (chains_) chains_->FinishStats();
@@ -197,15 +212,20 @@ class Selective {
   // whichever is behind its share of the time (or, under sample budgets, of its target).
   void Loop(std::chrono::steady_clock::time_point t0) {
     const bool timed = st_.time_seconds > 0;
+    // The budget is sampling time: program builds (reported apart) do not count.
+    auto elapsed_sampling = [&] { return Seconds(t0) - (s_.stats.program_seconds - program_seconds_at_start_); };
     const long spp_target = timed ? 0 : SppTarget();
     double omc_per_spp = omc_seconds_ / double(std::max<long>(1, s_.spp_done));
     double mcmc_per_mutation = 0;  // per mutation per chain, measured by the first pass
     const bool tty = ::isatty(2);
     auto last_print = std::chrono::steady_clock::now(), last_checkpoint = last_print;
     for (;;) {
-      const double elapsed = Seconds(t0);
+      const double elapsed = elapsed_sampling();
+      // Under a time budget each runs at least once.
       const bool omc_done = timed ? elapsed >= st_.time_seconds : s_.spp_done >= spp_target;
-      const bool mcmc_done = !chains_ || (timed ? elapsed >= st_.time_seconds : chains_->MutationsPerChain() >= mcmc_target_);
+      const bool mcmc_done =
+          !chains_ || (timed ? elapsed >= st_.time_seconds && chains_->MutationsPerChain() > 0
+                             : chains_->MutationsPerChain() >= mcmc_target_);
       if (omc_done && mcmc_done) break;
       bool run_mcmc;
       if (omc_done || mcmc_done) {
@@ -234,7 +254,7 @@ class Selective {
         omc_seconds_ += dt;
         omc_per_spp = dt / double(count);
       }
-      s_.stats.render_seconds = Seconds(t0);
+      s_.stats.render_seconds = elapsed_sampling();
       if (st_.progress && Seconds(last_print) > (tty ? 0.5 : 5.0)) {
         Progress(tty, false, spp_target);
         last_print = std::chrono::steady_clock::now();
@@ -325,6 +345,7 @@ class Selective {
   std::vector<float> omc_weight_;  // 1 - alpha (1 where MMLT does not run)
   long mcmc_target_ = 0;           // mutations per chain, under sample budgets
   double omc_seconds_ = 0, mcmc_seconds_ = 0;
+  double program_seconds_at_start_ = 0;
 };
 
 }  // namespace

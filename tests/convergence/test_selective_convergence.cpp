@@ -60,7 +60,7 @@ double HardShare(const RenderResult& r) {
 // shape, so that both parts of the composite and their border are exercised.
 SettingsEdit BlocksToMcmc(const std::string& composite) {
   return [=](RenderSettings& st) {
-    Scene s = LoadScene(CornellBox());
+    Scene s = LoadScene(CornellBox(), LoadOptions{});
     for (const ObjectInfo& o : s.objects) st.overrides.push_back({o.name, o.name.find("block") != std::string::npos});
     st.composite = composite;
     st.mmlt_everywhere_share = 1.0;
@@ -82,7 +82,7 @@ TEST(SelectiveAgrees, CornellBoxBlendAndBinaryWithAKnownMask) {
       EXPECT_GT(share, 0.05) << composite;
       EXPECT_LT(share, 0.5) << composite;
       // Exactly the blocks' pixels are hard.
-      Scene s = LoadScene(CornellBox());
+      Scene s = LoadScene(CornellBox(), LoadOptions{});
       for (size_t p = 0; p < r.mask.alpha.size(); ++p) {
         const int obj = r.gbuffer[p].object;
         const bool box = obj >= 0 && s.objects[obj].name.find("block") != std::string::npos;
@@ -189,7 +189,7 @@ TEST(SelectiveAgrees, LightTracingLeavesDeltaPixelsToMmlt) {
 TEST(SelectiveDecides, NoHardPixelMeansNoMmltAndManyMeanMmltEverywhere) {
   Runs ibpt = RenderIbpt(CornellBox(), 64, 71);
   Runs omc_only = RenderSelective(CornellBox(), Selective(32, 64, [](RenderSettings& st) {
-                                    Scene s = LoadScene(CornellBox());
+                                    Scene s = LoadScene(CornellBox(), LoadOptions{});
                                     for (const std::string& m : s.material_names) st.overrides.push_back({m, false});
                                   }), 81);
   for (const RenderResult& r : omc_only.r) {
@@ -203,7 +203,7 @@ TEST(SelectiveDecides, NoHardPixelMeansNoMmltAndManyMeanMmltEverywhere) {
   ExpectAgree(omc_only, "selective (eps everywhere)", ibpt, "ibpt", Layer::kAll, "cornell-box eps everywhere");
 
   Runs everywhere = RenderSelective(CornellBox(), Selective(32, 256, [](RenderSettings& st) {
-                                      Scene s = LoadScene(CornellBox());
+                                      Scene s = LoadScene(CornellBox(), LoadOptions{});
                                       st.overrides.push_back({s.objects[0].name, true});  // at least one hard pixel
                                       st.mmlt_everywhere_share = 1e-6;
                                     }), 91);

@@ -3,6 +3,7 @@
 
 #include <selmlt/image.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -58,9 +59,12 @@ TEST(Cli, RendersTheDefaultSceneToExrLayersAndPng) {
 TEST(Cli, EveryMethodWritesLayersThatSumToTheImage) {
   std::string dir = test::TempDir();
   const std::string spheres = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
-  for (std::string method : {"pt", "lt", "ibpt", "mmlt"}) {
-    CliRun r = Selmlt("render " + spheres + " -o " + dir + "/" + method + ".exr --method " + method +
-                      (method == "mmlt" ? " --mutations-per-pixel 4" : " --spp 2") + " --width 32 --height 32");
+  for (std::string method : {"pt", "lt", "ibpt", "mmlt", "mis", "selective"}) {
+    const char* budget = method == "mmlt" || method == "mis" ? " --mutations-per-pixel 4"
+                         : method == "selective"             ? " --spp 4 --mask-spp 2 --mutations-per-pixel 4"
+                                                             : " --spp 2";
+    CliRun r = Selmlt("render " + spheres + " -o " + dir + "/" + method + ".exr --method " + method + budget +
+                      " --width 32 --height 32");
     ASSERT_EQ(r.code, 0) << method << ": " << r.err;
     std::string f = dir + "/" + method + ".exr";
     Image img = ReadImage(f), d = ReadImage(f, "direct"), i = ReadImage(f, "indirect");
@@ -113,12 +117,69 @@ TEST(Cli, MmltOptionsStatisticsAndImportance) {
   EXPECT_FALSE(fs::exists(dir + "/c.exr"));
   r = Selmlt("render " + box + " -o " + dir + "/d.exr --method pt --mutations-per-pixel 4");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("apply to --method mmlt only"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--mutations-per-pixel applies to --method mmlt, mis and selective only"), std::string::npos)
+      << r.err;
+  r = Selmlt("render " + box + " -o " + dir + "/d.exr --method selective --importance " + dir + "/alpha.exr");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--importance applies to --method mmlt only"), std::string::npos) << r.err;
   r = Selmlt("render " + box + " -o " + dir + "/e.exr --method mmlt --spp 4");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--spp does not apply to --method mmlt"), std::string::npos) << r.err;
   r = Selmlt("render " + box + " -o " + dir + "/f.exr --method mmlt --mmlt-light some");
   EXPECT_EQ(r.code, 2);
+}
+
+// The selective method's outputs (every stage of the mask as a layer, the composite's two
+// indirect terms, the mask picture), its decision line, and its refusals.
+TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
+  std::string dir = test::TempDir();
+  const std::string spheres = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
+  const std::string base = "render " + spheres + " --width 32 --height 32 --method selective --spp 8 --mask-spp 4 "
+                           "--mutations-per-pixel 8 ";
+  CliRun r = Selmlt(base + "-o " + dir + "/s.exr --png " + dir + "/s.png --mask-png " + dir + "/m.png --median 5 "
+                    "--eps 0.2 --threshold 0.4 --tau 0.01 --connectivity 8 --composite binary --mcmc-share 0.3 "
+                    "--override rightSphere=mcmc --override leftWall=omc");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("selective: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("% of pixels are hard"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(dir + "/s.png"));
+  EXPECT_TRUE(fs::exists(dir + "/m.png"));
+  const std::string f = dir + "/s.exr";
+  Image img = ReadImage(f), d = ReadImage(f, "direct"), i = ReadImage(f, "indirect");
+  Image io = ReadImage(f, "indirect_omc"), im = ReadImage(f, "indirect_mcmc");
+  for (size_t k = 0; k < img.data.size(); ++k) {
+    EXPECT_NEAR(img.data[k], d.data[k] + i.data[k], 1e-5f * (1 + img.data[k]));
+    EXPECT_NEAR(i.data[k], io.data[k] + im.data[k], 1e-5f * (1 + i.data[k]));
+  }
+  // The alpha layer: eps (0.2) or 1, and 1 on the right sphere (overridden).
+  Image alpha = ReadImage(f, "alpha");
+  ASSERT_EQ(alpha.width, 32);
+  size_t hard = 0;
+  for (float a : alpha.data) {
+    EXPECT_TRUE(a == 1.0f || std::fabs(a - 0.2f) < 1e-6f) << a;
+    hard += a == 1.0f;
+  }
+  EXPECT_GT(hard, 0u);
+  for (const char* layer : {"noise", "region_noise", "regions"}) EXPECT_EQ(ReadImage(f, layer).width, 32) << layer;
+
+  // Refusals: selective options for another method, an override naming nothing, a bad
+  // value; nothing written.
+  r = Selmlt("render " + spheres + " -o " + dir + "/x.exr --method ibpt --spp 1 --omc lt");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--omc applies to --method selective only"), std::string::npos) << r.err;
+  r = Selmlt(base + "-o " + dir + "/y.exr --override teapot=mcmc");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--override teapot: no object, mesh or material of that name"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/y.exr"));
+  r = Selmlt(base + "-o " + dir + "/z.exr --override rightSphere=maybe");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("must be 'mcmc' or 'omc'"), std::string::npos) << r.err;
+  r = Selmlt(base + "-o " + dir + "/z.exr --median 4");
+  EXPECT_EQ(r.code, 2);
+  r = Selmlt("render " + spheres + " -o " + dir + "/z.exr --method selective --spp 4 --mask-spp 16");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("must be at least --mask-spp"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/z.exr"));
 }
 
 TEST(Cli, UnwritableOutputFailsBeforeAnyWork) {
