@@ -75,6 +75,8 @@ def parse_args():
                    help="shared folder with scenes/ and refs/ (default $SELMLT_SHARED_DIR or ../shared)")
     p.add_argument("--out", default=str(ROOT / "bench/out/time_vs_error"), help="output folder")
     p.add_argument("--keep-renders", action="store_true", help="keep every render's EXR under OUT/renders")
+    p.add_argument("--pictures", action="store_true",
+                   help="write every timed render's PNG (and the selective method's mask picture) under OUT/pictures")
     p.add_argument("--quick", action="store_true",
                    help="smoke test: budgets 2,4 s, 128x128, the project Cornell box and CornellBox-Sphere, "
                         "15 s references (each of these unless given explicitly)")
@@ -188,8 +190,13 @@ METHOD_VARIANTS = {
 }
 
 
-def render(a, scene, out, method, seconds=None, spp=None, width=None, height=None, seed=None):
+def render(a, scene, out, method, seconds=None, spp=None, width=None, height=None, seed=None, pictures=None):
     base, extra = METHOD_VARIANTS.get(method, (method, []))
+    if pictures is not None:
+        stem = Path(out).with_suffix("").name
+        extra = extra + ["--png", str(pictures / f"{stem}.png")]
+        if base == "selective":
+            extra += ["--mask-png", str(pictures / f"{stem}-mask.png")]
     cmd = [a.selmlt, "render", scene.path, "-o", str(out), "--method", base,
            "--width", str(width or scene.width), "--height", str(height or scene.height), "--no-progress"] + extra
     if seconds is not None:
@@ -390,6 +397,9 @@ def main():
     renders_dir = out / "renders"
     if a.keep_renders:
         renders_dir.mkdir(exist_ok=True)
+    pictures_dir = out / "pictures"
+    if a.pictures:
+        pictures_dir.mkdir(exist_ok=True)
     warm = Warmups(a, tmp)
     rows, failures, n = [], 0, 0
     try:
@@ -414,7 +424,8 @@ def main():
                         n += 1
                         name = f"{scene.name}-{scene.width}x{scene.height}-{method}-{fmt_num(budget)}s.exr"
                         exr = (renders_dir if a.keep_renders else Path(tmp)) / name
-                        r = render(a, scene, exr, method, seconds=budget, seed=a.seed)
+                        r = render(a, scene, exr, method, seconds=budget, seed=a.seed,
+                                   pictures=pictures_dir if a.pictures else None)
                         if r.rc != 0:
                             print(f"[{n}/{total}] {scene.name} {method} {fmt_num(budget)} s: failed: "
                                   f"{r.last_error()}", flush=True)

@@ -257,12 +257,13 @@ void MmltChains::UpdateNormalisation(bool read_chains) {
   if (read_chains)
     s_.dc.queue.enqueueReadBuffer(chain_buf_, CL_TRUE, 0, chains_.size() * sizeof(MmltChain), chains_.data());
   std::vector<LengthEstimate> all = est_;
-  for (const MmltChain& ch : chains_) {
-    LengthEstimate& e = all[ch.length];
-    e.sum += ch.large_sum;
-    e.sum2 += ch.large_sum2;
-    e.count += ch.large_proposed;
-  }
+  if (cfg_.refine_b)
+    for (const MmltChain& ch : chains_) {
+      LengthEstimate& e = all[ch.length];
+      e.sum += ch.large_sum;
+      e.sum2 += ch.large_sum2;
+      e.count += ch.large_proposed;
+    }
   double bsum = 0, var = 0;
   ms.b_samples = 0;
   for (int n = cfg_.min_length; n <= cfg_.max_length; ++n) {

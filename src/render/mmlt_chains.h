@@ -32,6 +32,16 @@ struct MmltConfig {
   long bootstrap = 0;                       // at least this many paths; 0 = 100 per chain (>= 100,000)
   double bootstrap_seconds = 0;             // then go on for this long (bounded by a cap)
   bool kelemen_mis = false;                 // Kelemen et al.'s combination with the large steps
+  // Refine b_n by the chains' large steps (else the bootstrap's b_n stays). The chains
+  // were placed in proportion to the bootstrap's estimates, and they move between parts
+  // of the image only by accepted large steps; while they have not, a part's image is
+  // (its bootstrap share) x (the refined b), so where the bootstrap's b is heavy-tailed
+  // the refined one biases the split between parts by the ratio of the two. Measured with
+  // the selective method's mask on CornellBox-Sphere (64x64, 512 mutations/px, 6 runs):
+  // refined, the easy pixels' MMLT part came out 1.5x too bright and the hard ones 0.74x;
+  // with the bootstrap's b, 0.99x and 0.87x (the latter the heavy tail: unbiased over
+  // runs, low in most).
+  bool refine_b = true;
 };
 
 // The importance buffer of MmltConfig from its two planes (each width x height).

@@ -193,6 +193,8 @@ class Selective {
     cfg.chains = st_.chains;
     cfg.bootstrap = st_.bootstrap;
     cfg.bootstrap_seconds = time_left > 0 ? kBootstrapShare * st_.mcmc_share * time_left : 0;
+    // The chains' share of each region must stay the bootstrap's (mmlt_chains.h).
+    cfg.refine_b = false;
     chains_ = std::make_unique<MmltChains>(s_, cfg);
     mcmc_seconds_ += Seconds(t);
     if (chains_->Empty()) {

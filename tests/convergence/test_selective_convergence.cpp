@@ -91,13 +91,15 @@ TEST(SelectiveAgrees, CornellBoxBlendAndBinaryWithAKnownMask) {
       EXPECT_GT(r.stats.mmlt.chains, 0);
     }
     for (Layer l : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
-      ExpectAgree(sel, composite, ibpt, "ibpt", l, std::string("cornell-box blocks to mmlt ") + LayerName(l));
+      ExpectAgree(sel, composite, ibpt, "ibpt", l, std::string("cornell-box blocks to mmlt ") + LayerName(l), nullptr,
+                  false);
 
-    // No seam: the mean over 4-neighbour pairs that straddle the mask's border, against
-    // IBPT's mean over the same pairs, by the runs' spread.
+    // No seam: the mean indirect light over 4-neighbour pairs that straddle the mask's
+    // border (where the two methods meet), against IBPT's over the same pairs, by the
+    // runs' spread.
     const std::vector<float>& alpha = sel.r[0].mask.alpha;
     auto border_mean = [&](const RenderResult& r) {
-      Image img = r.Combined();
+      const Image& img = r.indirect;
       double sum = 0;
       long n = 0;
       for (int y = 0; y < kSize; ++y)
@@ -124,10 +126,18 @@ TEST(SelectiveAgrees, CornellBoxBlendAndBinaryWithAKnownMask) {
   }
 }
 
-// The mask from the noise itself on caustics (glass and mirror spheres, small lamp): the
+// The mask from the noise itself on caustics. Each run's image is compared as it is (not
+// scaled to the reference's mean as MMLT's are: b scales only the hard pixels' part).
+// Where the chains' light is heavy-tailed (the glass sphere's inside) the share of chains
+// in each region comes from the bootstrap and moves between regions only by accepted
+// large steps; with b refined by the large steps the easy regions' MMLT part came out
+// 1.5x too bright here, which fails this test (median z^2 2.9), hence MmltConfig::refine_b.
+// The image's scale in the hard region is then the bootstrap's, whose heavy tail (rare
+// bright paths through the glass) makes it low in most runs unless the bootstrap is
+// large: with 100,000 paths the indirect mean came out 7.7 % low (z -5.9); so 10^6. (glass and mirror spheres, small lamp): the
 // composite converges to IBPT's image at 64 segments, and the mask finds hard pixels.
 TEST(SelectiveAgrees, CornellBoxSphereOwnMask) {
-  Runs sel = RenderSelective(CornellBoxSphere(), Selective(64, 512), 31, 63);
+  Runs sel = RenderSelective(CornellBoxSphere(), Selective(64, 512, [](RenderSettings& st) { st.bootstrap = 1000000; }), 31, 63);
   for (const RenderResult& r : sel.r) {
     std::printf("CornellBox-Sphere mask: %.1f%% hard, decision %s\n", 100 * HardShare(r),
                 r.stats.selective.decision.c_str());
@@ -135,7 +145,8 @@ TEST(SelectiveAgrees, CornellBoxSphereOwnMask) {
   }
   Runs ibpt = RenderIbpt(CornellBoxSphere(), 128, 41, 63);
   for (Layer l : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
-    ExpectAgree(sel, "selective", ibpt, "ibpt", l, std::string("CornellBox-Sphere selective ") + LayerName(l));
+    ExpectAgree(sel, "selective", ibpt, "ibpt", l, std::string("CornellBox-Sphere selective ") + LayerName(l), nullptr,
+                false);
 }
 
 // Light tracing as the OMC method cannot render pixels that see a mirror or smooth glass
@@ -155,7 +166,7 @@ TEST(SelectiveAgrees, LightTracingLeavesDeltaPixelsToMmlt) {
     EXPECT_GT(r.stats.mmlt.chains_per_length[2], 0);
   }
   Runs ibpt = RenderIbpt(CornellBoxSphere(), 128, 61, 63);
-  ExpectAgree(sel, "selective lt", ibpt, "ibpt", Layer::kAll, "CornellBox-Sphere selective with lt");
+  ExpectAgree(sel, "selective lt", ibpt, "ibpt", Layer::kAll, "CornellBox-Sphere selective with lt", nullptr, false);
   // The spheres alone: their pixels' mean against IBPT's.
   auto sphere_mean = [](const RenderResult& r) {
     Image img = r.Combined();
@@ -200,7 +211,8 @@ TEST(SelectiveDecides, NoHardPixelMeansNoMmltAndManyMeanMmltEverywhere) {
     for (float v : r.indirect_mcmc.data) mcmc += v;
     EXPECT_EQ(mcmc, 0.0);
   }
-  ExpectAgree(omc_only, "selective (eps everywhere)", ibpt, "ibpt", Layer::kAll, "cornell-box eps everywhere");
+  ExpectAgree(omc_only, "selective (eps everywhere)", ibpt, "ibpt", Layer::kAll, "cornell-box eps everywhere", nullptr,
+              false);
 
   Runs everywhere = RenderSelective(CornellBox(), Selective(32, 256, [](RenderSettings& st) {
                                       Scene s = LoadScene(CornellBox(), LoadOptions{});

@@ -98,11 +98,14 @@ inline Blocks BlockStats(const Runs& runs, Layer layer, std::function<double(int
 
 // `a` (MMLT) and `b` (the reference) estimate the same image: its shape block by block,
 // and its mean.
+// Each run of `a` is scaled to `b`'s mean first (MMLT: the normalisation's error moves
+// every block of a run together) unless `scale_runs` is false (the selective method,
+// where it scales only MMLT's part of the image).
 inline void ExpectAgree(const Runs& ra, const char* na, const Runs& rb, const char* nb, Layer layer, const std::string& what,
-                 std::function<double(int, int)> b_scale = nullptr) {
+                 std::function<double(int, int)> b_scale = nullptr, bool scale_runs = true) {
   const Blocks b = BlockStats(rb, layer, b_scale);
   const Blocks raw = BlockStats(ra, layer);
-  const Blocks a = BlockStats(ra, layer, nullptr, b.image_mean);
+  const Blocks a = scale_runs ? BlockStats(ra, layer, nullptr, b.image_mean) : raw;
   std::vector<double> z2;
   for (size_t j = 0; j < a.mean.size(); ++j) {
     if (a.mean[j] == 0 && b.mean[j] == 0) continue;
