@@ -12,7 +12,8 @@
 
 #include <cmath>
 #include <cstdio>
-#include <set>
+#include <functional>
+#include <utility>
 
 #include "agreement.h"
 #include "checked_render.h"
@@ -67,6 +68,14 @@ SettingsEdit BlocksToMcmc(const std::string& composite) {
   };
 }
 
+// The mean over the runs of a per-run statistic, and the variance of that mean.
+std::pair<double, double> MeanOverRuns(const Runs& runs, const std::function<double(const RenderResult&)>& f) {
+  double m = 0, v = 0, k = double(runs.r.size());
+  for (const RenderResult& r : runs.r) m += f(r) / k;
+  for (const RenderResult& r : runs.r) v += (f(r) - m) * (f(r) - m) / (k - 1) / k;
+  return {m, v};
+}
+
 }  // namespace
 
 // A known mask (the two blocks to MMLT, the rest to IBPT): the blend and the binary
@@ -111,14 +120,8 @@ TEST(SelectiveAgrees, CornellBoxBlendAndBinaryWithAKnownMask) {
         }
       return n > 0 ? sum / double(n) : 0.0;
     };
-    auto stats = [&](const Runs& runs) {
-      double m = 0, v = 0, k = double(runs.r.size());
-      for (const RenderResult& r : runs.r) m += border_mean(r) / k;
-      for (const RenderResult& r : runs.r) v += (border_mean(r) - m) * (border_mean(r) - m) / (k - 1) / k;
-      return std::make_pair(m, v);
-    };
-    auto [ms, vs] = stats(sel);
-    auto [mi, vi] = stats(ibpt);
+    auto [ms, vs] = MeanOverRuns(sel, border_mean);
+    auto [mi, vi] = MeanOverRuns(ibpt, border_mean);
     const double z = (ms - mi) / std::sqrt(vs + vi + 1e-30);
     std::printf("%s: border pairs mean %.5f vs ibpt %.5f (z %.2f)\n", composite, ms, mi, z);
     EXPECT_GT(ms, 0.0);
@@ -179,15 +182,9 @@ TEST(SelectiveAgrees, LightTracingLeavesDeltaPixelsToMmlt) {
       }
     return sum / double(std::max(1L, n));
   };
-  auto stats = [&](const Runs& runs) {
-    double m = 0, v = 0, k = double(runs.r.size());
-    for (const RenderResult& r : runs.r) m += sphere_mean(r) / k;
-    for (const RenderResult& r : runs.r) v += (sphere_mean(r) - m) * (sphere_mean(r) - m) / (k - 1) / k;
-    return std::make_pair(m, v);
-  };
-  auto [ms, vs] = stats(sel);
+  auto [ms, vs] = MeanOverRuns(sel, sphere_mean);
   // IBPT's own G-buffer is the same camera, so the same pixels.
-  auto [mi, vi] = stats(ibpt);
+  auto [mi, vi] = MeanOverRuns(ibpt, sphere_mean);
   const double z = (ms - mi) / std::sqrt(vs + vi + 1e-30);
   std::printf("spheres (delta pixels): selective lt %.5f vs ibpt %.5f (z %.2f)\n", ms, mi, z);
   EXPECT_GT(ms, 0.5 * mi);
