@@ -93,7 +93,8 @@ __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global P
 __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global PssCoord* coords,
                           __global const float* importance, __global const float* length_scale,
                           __global const float* length_duty, __global const float* length_mis, __global float4* splat_direct,
-                          __global float4* splat_indirect, int num_chains, uint mutations, float large_step,
+                          __global float4* splat_indirect, __global float4* odd_splat_direct,
+                          __global float4* odd_splat_indirect, int num_chains, uint mutations, float large_step,
                           float sigma) {
   int c = get_global_id(0);
   SL_SCENE_INIT(s);
@@ -101,7 +102,12 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
   MmltChain ch = chains[c];
   int stride = sl_pss_stride(ch.length);
   __global PssCoord* x = coords + ch.coord_offset;
-  __global float4* film = ch.length <= SL_DIRECT_MAX_LENGTH ? splat_direct : splat_indirect;
+  /* Chains of odd index splat into the odd_ buffers: the same as the others unless the
+   * driver wants two independent half-images (their difference measures the image's
+   * variance: the selective method's automatic time split). */
+  const bool odd = (c & 1) != 0;
+  __global float4* film = ch.length <= SL_DIRECT_MAX_LENGTH ? (odd ? odd_splat_direct : splat_direct)
+                                                            : (odd ? odd_splat_indirect : splat_indirect);
   const float scale = length_scale[ch.length];
   const float mis = length_mis[ch.length];
   float3 cx = f4to3(ch.current);

@@ -55,6 +55,9 @@ struct RenderSettings {
   bool lambertian_omc = false;       // every Lambertian region to eps (the paper's heuristic for LT)
   std::string composite = "blend";   // "blend": eq. 3; "binary": the selection of eq. 5-6
   double mcmc_share = 0.5;           // share of the sampling time MMLT's passes get
+  // Under time_seconds: balance the share by the measured variance of each part (starting
+  // from mcmc_share); under sample budgets the two targets decide.
+  bool mcmc_share_auto = false;
   double mmlt_everywhere_share = 0.35;  // hard pixels above this share: alpha = 1 everywhere
 };
 
@@ -104,6 +107,7 @@ struct RenderStats {
     long omc_spp = 0;          // OMC samples per pixel (the mask's included)
     double mask_seconds = 0;   // building the mask on the host (after its OMC passes)
     double omc_seconds = 0, mcmc_seconds = 0;  // sampling time of each
+    double mcmc_share = 0;     // MMLT's share of the time at the end (--mcmc-share auto moves it)
   } selective;
 };
 

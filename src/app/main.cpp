@@ -232,11 +232,13 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
                  r.stats.interrupted ? " (interrupted)" : "");
   else if (st.method == "selective")
     std::fprintf(stderr,
-                 "render %.2f s: %s %ld spp in %.2f s, mmlt %.2f mutations/px in %.2f s (%.3f M mutations/s); mask "
-                 "%.3f s on the host%s\n",
+                 "render %.2f s: %s %ld spp in %.2f s, mmlt %.2f mutations/px in %.2f s (%.3f M mutations/s; share "
+                 "%.2f%s); mask %.3f s on the host%s\n",
                  r.stats.render_seconds, st.omc.c_str(), r.stats.selective.omc_spp, r.stats.selective.omc_seconds,
                  r.stats.mmlt.mutations_per_pixel, r.stats.selective.mcmc_seconds,
-                 r.stats.mmlt.mutations_per_second / 1e6, r.stats.selective.mask_seconds,
+                 r.stats.mmlt.mutations_per_second / 1e6, r.stats.selective.mcmc_share,
+                 st.mcmc_share_auto ? " auto" : "",
+                 r.stats.selective.mask_seconds,
                  r.stats.interrupted ? " (interrupted)" : "");
   else
     std::fprintf(stderr, "render %.2f s, %ld spp, %.3f M paths/s%s\n", r.stats.render_seconds, r.stats.spp,
@@ -456,8 +458,22 @@ int main(int argc, char** argv) {
                        "Selective: every Lambertian (rough, non-metal, opaque) region to eps: the paper's heuristic "
                        "with --omc lt")
           ->group(group));
-  sel(render->add_option("--mcmc-share", st.mcmc_share, "Selective: share of the sampling time MMLT's passes get")
-          ->check(CLI::Range(0.01, 0.99))->capture_default_str()->group(group));
+  std::string mcmc_share = "0.5";
+  sel(render->add_option("--mcmc-share", mcmc_share,
+                         "Selective: share of the sampling time MMLT's passes get, in [0.01, 0.99], or auto (under "
+                         "--time: balanced by the measured variance of the OMC and MMLT parts)")
+          ->check([](const std::string& v) -> std::string {
+            if (v == "auto") return "";
+            try {
+              size_t used = 0;
+              double x = std::stod(v, &used);
+              if (used == v.size() && x >= 0.01 && x <= 0.99) return "";
+            } catch (const std::exception&) {
+            }
+            return "must be a number in [0.01, 0.99] or auto, not '" + v + "'";
+          })
+          ->capture_default_str()
+          ->group(group));
   sel(render->add_option("--mask-png", out.mask_png,
                          "Selective: write the tone-mapped image with the mask over it (hard regions red, region "
                          "borders dark)")
@@ -486,6 +502,10 @@ int main(int argc, char** argv) {
 
   try {
     if (*render) {
+      if (mcmc_share == "auto")
+        st.mcmc_share_auto = true;
+      else
+        st.mcmc_share = std::stod(mcmc_share);
       std::vector<std::string> selective_only;
       for (CLI::Option* o : selective_opts)
         if (o->count() > 0) selective_only.push_back(o->get_name());

@@ -233,7 +233,9 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   mutate_ = cl::Kernel(program_, "mmlt_mutate");
   int a = s.dscene.SetArgs(mutate_);
   for (cl::Buffer* buf : {&chain_buf_, &coords_, &cfg_.importance, &scale_buf_, &duty_buf_, &mis_buf_,
-                          &cfg_.splat_direct, &cfg_.splat_indirect})
+                          &cfg_.splat_direct, &cfg_.splat_indirect,
+                          cfg_.odd_splat_direct() ? &cfg_.odd_splat_direct : &cfg_.splat_direct,
+                          cfg_.odd_splat_indirect() ? &cfg_.odd_splat_indirect : &cfg_.splat_indirect})
     mutate_.setArg(a++, *buf);
   mutate_.setArg(a++, num_chains);
   mutations_arg_ = a;

@@ -28,6 +28,8 @@ struct MmltConfig {
   // direct ones (kernels/integrators/mmlt_path.h, mmlt_target).
   cl::Buffer importance;
   cl::Buffer splat_direct, splat_indirect;  // where the chains splat
+  // Where the chains of odd index splat, if set: two independent half-images.
+  cl::Buffer odd_splat_direct, odd_splat_indirect;
   long chains = 0;                          // population wanted; 0 = 1024 per compute unit
   long bootstrap = 0;                       // at least this many paths; 0 = 100 per chain (>= 100,000)
   double bootstrap_seconds = 0;             // then go on for this long (bounded by a cap)

@@ -10,7 +10,8 @@
 //     built); more hard pixels than `mmlt_everywhere_share` -> alpha = 1 everywhere
 //     (METHOD.md section 7: beyond 30-40 % MMLT on the whole image is better).
 //  3. Loop: OMC passes and MMLT passes (`--mmlt-light indirect`, importance alpha), the
-//     time split by `mcmc_share`, until the budget is spent.
+//     time split by `mcmc_share`, or under `mcmc_share_auto` by the measured variance of
+//     each part (UpdateAutoShare), until the budget is spent.
 //  4. Composite: direct = D_omc (+ MMLT's direct light where the OMC method cannot make
 //     it), indirect = I_omc (1 - alpha) + I_mmlt (eq. 3), or the binary selection.
 //
@@ -58,7 +59,7 @@ void Validate(const RenderSettings& st) {
     throw std::invalid_argument("--omc must be 'ibpt' or 'lt', not '" + st.omc + "'");
   if (st.composite != "blend" && st.composite != "binary")
     throw std::invalid_argument("--composite must be 'blend' or 'binary', not '" + st.composite + "'");
-  if (!(st.mcmc_share > 0 && st.mcmc_share < 1)) throw std::invalid_argument("--mcmc-share must be in (0, 1)");
+  if (!(st.mcmc_share > 0 && st.mcmc_share < 1)) throw std::invalid_argument("--mcmc-share must be in (0, 1) or auto");
   if (st.mask_spp < 1) throw std::invalid_argument("--mask-spp must be at least 1");
   if (!(st.mmlt_everywhere_share > 0 && st.mmlt_everywhere_share <= 1))
     throw std::invalid_argument("the share of hard pixels for MMLT everywhere must be in (0, 1]");
@@ -93,18 +94,26 @@ class Selective {
     const bool timed = st_.time_seconds > 0;
 
     // ---- 1. the mask --------------------------------------------------------------------
-    {
+    // In two halves, read back between them: their difference measures the OMC image's
+    // variance per pixel, which the automatic time split needs.
+    const long first_half = std::max<long>(1, st_.mask_spp / 2);
+    Image half_direct, half_indirect;
+    for (long target : {first_half, st_.mask_spp}) {
+      if (target <= s_.spp_done) continue;
       PassPlan plan;
-      plan.target = st_.mask_spp;
+      plan.target = target;
       plan.work_per_count = double(pixels_);
       std::string label = "mask (" + st_.omc + ")";
       PassLoop loop(s_, label.c_str(), plan);
       loop.Run([&](long first, long count) { omc_->Run(first, count); });
       omc_seconds_ += s_.stats.render_seconds;
+      if (s_.stats.interrupted) return Compose();
+      if (target == first_half) s_.film->ReadRadiance(&half_direct, &half_indirect, double(s_.spp_done));
     }
-    if (s_.stats.interrupted) return Compose();
     auto t_mask = std::chrono::steady_clock::now();
-    BuildTheMask();
+    Image mask_direct, mask_indirect;
+    s_.film->ReadRadiance(&mask_direct, &mask_indirect, double(s_.spp_done));
+    BuildTheMask(mask_indirect);
     ss.mask_seconds = Seconds(t_mask);
 
     // ---- 2. decide ------------------------------------------------------------------------
@@ -136,19 +145,21 @@ class Selective {
       mcmc_seconds_ -= s_.stats.program_seconds - program_before_mmlt;
     }
 
+    if (s_.spp_done > first_half)
+      omc_variance_ = OmcVariancePerSample(half_direct, half_indirect, first_half, mask_direct, mask_indirect);
+
     // ---- 3. the loop ----------------------------------------------------------------------
     Loop(t0);
     s_.stats.render_seconds = Seconds(t0) - (s_.stats.program_seconds - program_seconds_at_start_);
     ss.omc_seconds = omc_seconds_;
     ss.mcmc_seconds = mcmc_seconds_;
+    ss.mcmc_share = share_;
     if (chains_) chains_->FinishStats();
     return Compose();
   }
 
  private:
-  void BuildTheMask() {
-    Image d, i;
-    s_.film->ReadRadiance(&d, &i, double(s_.spp_done));
+  void BuildTheMask(const Image& i) {
     const Scene& sc = s_.scene;
     std::vector<std::string> objects, meshes;
     for (const ObjectInfo& o : sc.objects) {
@@ -185,11 +196,17 @@ class Selective {
       return;
     }
     auto t = std::chrono::steady_clock::now();
-    mcmc_film_ = std::make_unique<DeviceFilm>(s_.dc, s_.film->width, s_.film->height, FilmLayers{false, true, false});
-    s_.stats.device_bytes += mcmc_film_->bytes;
+    // Two half-images, chains of even and of odd index (their difference measures the
+    // MMLT image's variance, for the automatic time split).
+    for (auto* f : {&mcmc_film_, &mcmc_film_odd_}) {
+      *f = std::make_unique<DeviceFilm>(s_.dc, s_.film->width, s_.film->height, FilmLayers{false, true, false});
+      s_.stats.device_bytes += (*f)->bytes;
+    }
     cfg.importance = UploadImportance(s_, mask_.alpha, direct);
     cfg.splat_direct = mcmc_film_->splat_direct;
     cfg.splat_indirect = mcmc_film_->splat_indirect;
+    cfg.odd_splat_direct = mcmc_film_odd_->splat_direct;
+    cfg.odd_splat_indirect = mcmc_film_odd_->splat_indirect;
     cfg.chains = st_.chains;
     cfg.bootstrap = st_.bootstrap;
     cfg.bootstrap_seconds = time_left > 0 ? kBootstrapShare * st_.mcmc_share * time_left : 0;
@@ -208,6 +225,63 @@ class Selective {
     }
   }
 
+  // The two MMLT half-images (chains of even and odd index), each normalised as a share
+  // of the whole: their sum is MMLT's image. Returns the non-finite values found.
+  size_t ReadMcmc(Image* even_direct, Image* even_indirect, Image* odd_direct, Image* odd_indirect) const {
+    // The splat film over mutations per chain / pixels is the image (mmlt_chains.h).
+    const double divisor = double(chains_->MutationsPerChain()) / double(pixels_);
+    size_t bad = mcmc_film_->ReadRadiance(even_direct, even_indirect, divisor) +
+                 mcmc_film_odd_->ReadRadiance(odd_direct, odd_indirect, divisor);
+    for (Image* im : {even_direct, odd_direct})
+      for (float& v : im->data) v = float(double(v) * chains_->Gain(0));
+    for (Image* im : {even_indirect, odd_indirect})
+      for (float& v : im->data) v = float(double(v) * chains_->Gain(1));
+    return bad;
+  }
+
+  static double Lum(const Image& im, size_t p) {
+    return 0.2126 * im.data[p * 3] + 0.7152 * im.data[p * 3 + 1] + 0.0722 * im.data[p * 3 + 2];
+  }
+
+  // The OMC part's variance per sample per pixel, summed over the image (luminance of
+  // D + (1 - alpha) I), from two independent means of k1 and n - k1 samples:
+  // E (m1 - m2)^2 = sigma^2 (1/k1 + 1/k2).
+  double OmcVariancePerSample(const Image& d1, const Image& i1, long k1, const Image& d, const Image& i) const {
+    const double n = double(s_.spp_done), a = double(k1), b = n - a;
+    double sum = 0;
+    for (size_t p = 0; p < pixels_; ++p) {
+      const double w = omc_weight_[p];
+      const double m1 = Lum(d1, p) + w * Lum(i1, p);
+      const double m = Lum(d, p) + w * Lum(i, p);
+      const double m2 = (n * m - a * m1) / b;
+      const double v = (m1 - m2) * (m1 - m2) / (1.0 / a + 1.0 / b);
+      if (std::isfinite(v)) sum += v;
+    }
+    return sum;
+  }
+
+  // --mcmc-share auto: with the OMC part's summed pixel variance A / t_omc and MMLT's
+  // B / t_mcmc (each falling as one over its time), the total is least for
+  // t_mcmc / t = sqrt(B) / (sqrt(A) + sqrt(B)). A from the mask's two halves and the OMC
+  // rate; B from the two MMLT half-images: for independent halves e and o of equal mean,
+  // E (e - o)^2 = Var(e + o), the variance of MMLT's image now, times its time so far.
+  void UpdateAutoShare() {
+    if (!chains_ || chains_->MutationsPerChain() == 0 || omc_variance_ <= 0) return;
+    const double t_mcmc = mcmc_seconds_ - s_.stats.mmlt.bootstrap_seconds;
+    if (t_mcmc <= 0 || omc_seconds_ <= 0) return;
+    Image ed, ei, od, oi;
+    ReadMcmc(&ed, &ei, &od, &oi);
+    double var = 0;
+    for (size_t p = 0; p < pixels_; ++p) {
+      const double diff = Lum(ed, p) + Lum(ei, p) - Lum(od, p) - Lum(oi, p);
+      if (std::isfinite(diff)) var += diff * diff;
+    }
+    const double spp_per_second = double(s_.spp_done) / omc_seconds_;
+    const double a = omc_variance_ / spp_per_second, b = var * t_mcmc;
+    if (!(a > 0) || !(b >= 0)) return;
+    share_ = std::clamp(std::sqrt(b) / (std::sqrt(a) + std::sqrt(b)), 0.05, 0.95);
+  }
+
   long SppTarget() const { return st_.spp > 0 ? st_.spp : std::max(kDefaultSpp, st_.mask_spp); }
 
   // OMC and MMLT passes, each sized to about settings.pass_seconds, the next one being
@@ -220,7 +294,8 @@ class Selective {
     double omc_per_spp = omc_seconds_ / double(std::max<long>(1, s_.spp_done));
     double mcmc_per_mutation = 0;  // per mutation per chain, measured by the first pass
     const bool tty = ::isatty(2);
-    auto last_print = std::chrono::steady_clock::now(), last_checkpoint = last_print;
+    auto last_print = std::chrono::steady_clock::now(), last_checkpoint = last_print, last_split = last_print;
+    share_ = st_.mcmc_share;
     for (;;) {
       const double elapsed = elapsed_sampling();
       // Under a time budget each runs at least once.
@@ -233,7 +308,11 @@ class Selective {
       if (omc_done || mcmc_done) {
         run_mcmc = !mcmc_done;
       } else if (timed) {
-        run_mcmc = mcmc_seconds_ < st_.mcmc_share * (omc_seconds_ + mcmc_seconds_);
+        if (st_.mcmc_share_auto && Seconds(last_split) >= std::max(1.0, 0.1 * st_.time_seconds)) {
+          UpdateAutoShare();
+          last_split = std::chrono::steady_clock::now();
+        }
+        run_mcmc = mcmc_seconds_ < share_ * (omc_seconds_ + mcmc_seconds_);
       } else {
         run_mcmc = double(chains_->MutationsPerChain()) / double(mcmc_target_) < double(s_.spp_done) / double(spp_target);
       }
@@ -303,11 +382,12 @@ class Selective {
     r.indirect_mcmc = Image(w, h, 3);
     Image mcmc_direct(w, h, 3);
     if (chains_) {
-      // The splat film over mutations per chain / pixels is the image (mmlt_chains.h).
-      r.stats.nonfinite_film_values += mcmc_film_->ReadRadiance(
-          &mcmc_direct, &r.indirect_mcmc, double(chains_->MutationsPerChain()) / double(pixels_));
-      for (float& v : mcmc_direct.data) v = float(double(v) * chains_->Gain(0));
-      for (float& v : r.indirect_mcmc.data) v = float(double(v) * chains_->Gain(1));
+      Image odd_direct, odd_indirect;
+      r.stats.nonfinite_film_values += ReadMcmc(&mcmc_direct, &r.indirect_mcmc, &odd_direct, &odd_indirect);
+      for (size_t i = 0; i < mcmc_direct.data.size(); ++i) {
+        mcmc_direct.data[i] += odd_direct.data[i];
+        r.indirect_mcmc.data[i] += odd_indirect.data[i];
+      }
       RenderStats::Mmlt& m = r.stats.mmlt;
       m.mutations_per_chain = chains_->MutationsPerChain();
       m.mutations_per_pixel = MutationsPerPixel();
@@ -340,7 +420,7 @@ class Selective {
   const RenderSettings& st_;
   const size_t pixels_;
   std::unique_ptr<SamplePasses> omc_;
-  std::unique_ptr<DeviceFilm> mcmc_film_;
+  std::unique_ptr<DeviceFilm> mcmc_film_, mcmc_film_odd_;
   std::unique_ptr<MmltChains> chains_;
   std::vector<GBufferTexel> gbuffer_;
   Mask mask_;
@@ -348,6 +428,8 @@ class Selective {
   long mcmc_target_ = 0;           // mutations per chain, under sample budgets
   double omc_seconds_ = 0, mcmc_seconds_ = 0;
   double program_seconds_at_start_ = 0;
+  double omc_variance_ = 0;  // OMC part, per sample, summed over pixels (see UpdateAutoShare)
+  double share_ = 0.5;       // MMLT's share of the sampling time now
 };
 
 }  // namespace

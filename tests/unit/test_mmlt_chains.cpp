@@ -107,7 +107,7 @@ ChainRun RunChains(const std::string& path, int max_depth, int per_length, unsig
   cl::Buffer sd = buf(pixels * 16), si = buf(pixels * 16);
   cl::Kernel mutate(pss, "mmlt_mutate");
   a = ds.SetArgs(mutate);
-  for (cl::Buffer* b : {&cb, &coords, &importance, &sb, &db, &mb, &sd, &si}) mutate.setArg(a++, *b);
+  for (cl::Buffer* b : {&cb, &coords, &importance, &sb, &db, &mb, &sd, &si, &sd, &si}) mutate.setArg(a++, *b);
   mutate.setArg(a++, cl_int(num));
   mutate.setArg(a++, cl_uint(mutations));
   mutate.setArg(a++, cl_float(large_step));
