@@ -33,6 +33,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 
 #include <unistd.h>
@@ -41,8 +42,10 @@ namespace selmlt {
 
 namespace {
 
-// MMLT's bootstrap runs for this share of MMLT's time (as --method mmlt under --time).
-constexpr double kBootstrapShare = 0.05;
+// Under --time MMLT's bootstrap runs for this share of MMLT's time. More than --method
+// mmlt's 5 %: here b stays the bootstrap's (MmltConfig::refine_b), and its error scales
+// the hard pixels' image (on the water pool, 260,000 paths gave b to 40 %).
+constexpr double kBootstrapShare = 0.2;
 // Without a time budget: OMC samples per pixel (mask pass included).
 constexpr long kDefaultSpp = 64;
 
@@ -266,6 +269,10 @@ class Selective {
   // rate; B from the two MMLT half-images: for independent halves e and o of equal mean,
   // E (e - o)^2 = Var(e + o), the variance of MMLT's image now, times its time so far.
   void UpdateAutoShare() {
+    if (std::getenv("SELMLT_DEBUG_MMLT"))
+      std::fprintf(stderr, "auto split: %ld mutations per chain, OMC variance %.4g, MMLT %.3f s (bootstrap %.3f s)\n",
+                   chains_ ? chains_->MutationsPerChain() : 0L, omc_variance_, mcmc_seconds_,
+                   s_.stats.mmlt.bootstrap_seconds);
     if (!chains_ || chains_->MutationsPerChain() == 0 || omc_variance_ <= 0) return;
     const double t_mcmc = mcmc_seconds_ - s_.stats.mmlt.bootstrap_seconds;
     if (t_mcmc <= 0 || omc_seconds_ <= 0) return;
@@ -280,6 +287,8 @@ class Selective {
     const double a = omc_variance_ / spp_per_second, b = var * t_mcmc;
     if (!(a > 0) || !(b >= 0)) return;
     share_ = std::clamp(std::sqrt(b) / (std::sqrt(a) + std::sqrt(b)), 0.05, 0.95);
+    if (std::getenv("SELMLT_DEBUG_MMLT"))
+      std::fprintf(stderr, "auto split: OMC %.4g (variance x s), MMLT %.4g: share %.3f\n", a, b, share_);
   }
 
   long SppTarget() const { return st_.spp > 0 ? st_.spp : std::max(kDefaultSpp, st_.mask_spp); }
@@ -308,7 +317,7 @@ class Selective {
       if (omc_done || mcmc_done) {
         run_mcmc = !mcmc_done;
       } else if (timed) {
-        if (st_.mcmc_share_auto && Seconds(last_split) >= std::max(1.0, 0.1 * st_.time_seconds)) {
+        if (st_.mcmc_share_auto && Seconds(last_split) >= std::max(0.5, 0.05 * st_.time_seconds)) {
           UpdateAutoShare();
           last_split = std::chrono::steady_clock::now();
         }

@@ -176,10 +176,30 @@ TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
   EXPECT_NE(r.err.find("must be 'mcmc' or 'omc'"), std::string::npos) << r.err;
   r = Selmlt(base + "-o " + dir + "/z.exr --median 4");
   EXPECT_EQ(r.code, 2);
+  r = Selmlt(base + "-o " + dir + "/z.exr --mcmc-share 1.5");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("or auto"), std::string::npos) << r.err;
   r = Selmlt("render " + spheres + " -o " + dir + "/z.exr --method selective --spp 4 --mask-spp 16");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("must be at least --mask-spp"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir + "/z.exr"));
+}
+
+// --mcmc-share auto under a time budget: the split moves from its start (0.5) to what the
+// measured variances of the OMC and MMLT parts say, within [0.05, 0.95].
+TEST(Cli, SelectiveAutomaticTimeSplit) {
+  std::string dir = test::TempDir();
+  const std::string spheres = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
+  CliRun r = Selmlt("render " + spheres + " -o " + dir + "/a.exr --width 32 --height 32 --method selective --time 5 "
+                    "--mask-spp 4 --mcmc-share auto");
+  ASSERT_EQ(r.code, 0) << r.err;
+  size_t at = r.err.find("share ");
+  ASSERT_NE(at, std::string::npos) << r.err;
+  double share = std::atof(r.err.c_str() + at + 6);
+  EXPECT_NE(r.err.find(" auto)"), std::string::npos) << r.err;
+  EXPECT_GE(share, 0.05);
+  EXPECT_LE(share, 0.95);
+  EXPECT_GT(std::fabs(share - 0.5), 1e-3) << "the automatic split never moved: " << r.err;
 }
 
 TEST(Cli, UnwritableOutputFailsBeforeAnyWork) {
