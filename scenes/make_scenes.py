@@ -6,6 +6,7 @@ Standard library only and deterministic: running it twice gives identical files.
     python3 scenes/make_scenes.py                 # all scenes into scenes/<name>/
     python3 scenes/make_scenes.py --out DIR       # into DIR/<name>/
     python3 scenes/make_scenes.py --only bathroom # one scene (repeatable)
+    python3 scenes/make_scenes.py --stress DIR    # the numerical stress scenes into DIR/<name>/
 
 Conventions: metres, +Y up, right-handed, counter-clockwise front faces. Emissive
 materials are single-sided (they emit from the front face only); every other material
@@ -434,6 +435,7 @@ class Scene:
         self.materials = []  # (name, dict)
         self.meshes = []
         self.camera = None
+        self.camera_digits = 6  # decimals the camera translation is written with
 
     def material(self, name, m):
         for i, (n, _) in enumerate(self.materials):
@@ -510,7 +512,7 @@ class Scene:
 
         nodes = [{"name": m.name, "mesh": i} for i, m in enumerate(self.meshes)]
         eye, target, yfov, aspect, znear = self.camera
-        nodes.append({"name": "camera", "camera": 0, "translation": rnd(list(eye)),
+        nodes.append({"name": "camera", "camera": 0, "translation": rnd(list(eye), self.camera_digits),
                       "rotation": rnd(look_at_quaternion(eye, target), 9)})
         gltf = {
             "asset": {"version": "2.0", "generator": "selmlt scenes/make_scenes.py"},
@@ -816,15 +818,265 @@ SCENES = {
 }
 
 
+# ----------------------------------------------------------------------------------------
+# numerical stress scenes (--stress DIR; never written into scenes/): issue 6. Every one
+# is a closed room (nothing escapes, nothing comes in), so a furnace argument bounds its
+# radiance: with emitted radiance at most L and every diffuse albedo at most a (the other
+# BSDFs conserve energy), no radiance anywhere exceeds L / (1 - a).
+
+STRESS_ALBEDO = 0.5
+
+
+def glow(strength, albedo=STRESS_ALBEDO, double_sided=True):
+    """A Lambertian emitter of the stress scenes: albedo `albedo`, emitting `strength`."""
+    m = lambert((albedo, albedo, albedo))
+    m["emissiveFactor"] = [1.0, 1.0, 1.0]
+    m["extensions"]["KHR_materials_emissive_strength"] = {"emissiveStrength": strength}
+    m["doubleSided"] = double_sided
+    return m
+
+
+def metal(roughness):
+    return {"pbrMetallicRoughness": {"baseColorFactor": [0.9, 0.9, 0.9, 1.0],
+                                     "metallicFactor": 1.0, "roughnessFactor": roughness}}
+
+
+def sliver_quad(prim, p0, p1, p2, p3, hint, aspect=1e-6):
+    """Quad p0 p1 p2 p3 as a watertight fan of four triangles about a point `aspect` x
+    its height inside the edge p0 p1: the triangle on that edge is a sliver of aspect
+    ratio `aspect`."""
+    h = sub(p3, p0)
+    m = add(mul(add(p0, p1), 0.5), mul(h, aspect))
+    ids = [prim.vertex(p) for p in (p0, p1, p2, p3, m)]
+    for a, b in ((0, 1), (1, 2), (2, 3), (3, 0)):
+        prim.tri(ids[a], ids[b], ids[4], hint)
+
+
+def box_quads(lo, hi, inward):
+    """The six faces of box lo..hi as (corners, normal), normals in or out."""
+    x0, y0, z0 = lo
+    x1, y1, z1 = hi
+    c = mul(add(lo, hi), 0.5)
+    faces = [
+        [(x0, y0, z0), (x0, y0, z1), (x0, y1, z1), (x0, y1, z0)],
+        [(x1, y0, z0), (x1, y1, z0), (x1, y1, z1), (x1, y0, z1)],
+        [(x0, y0, z0), (x1, y0, z0), (x1, y0, z1), (x0, y0, z1)],
+        [(x0, y1, z0), (x0, y1, z1), (x1, y1, z1), (x1, y1, z0)],
+        [(x0, y0, z0), (x0, y1, z0), (x1, y1, z0), (x1, y0, z0)],
+        [(x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)],
+    ]
+    out = []
+    for q in faces:
+        qc = mul(add(add(q[0], q[1]), add(q[2], q[3])), 0.25)
+        n = norm(sub(qc, c))
+        out.append((q, mul(n, -1.0) if inward else n))
+    return out
+
+
+def stress_room(prim, lo=(-0.5, 0.0, -0.5), hi=(0.5, 1.0, 0.5), slivers=False):
+    for q, n in box_quads(lo, hi, inward=True):
+        (sliver_quad if slivers else Primitive.quad)(prim, q[0], q[1], q[2], q[3], n)
+
+
+def stress_lamp(s, strength, size=0.2, y=0.999):
+    lamp = s.material("lamp", glow(strength, double_sided=False))
+    add_square_light(s.mesh("lamp", emitterFacing={"direction": [0, -1, 0]}).prim(lamp),
+                     (0.0, y, 0.0), size, (0, -1, 0))
+
+
+def transform_scene(s, scale, offset=(0.0, 0.0, 0.0)):
+    """Every position and the camera to offset + scale p (radiance is scale-invariant)."""
+    for m in s.meshes:
+        for p in m.prims:
+            p.positions = [add(offset, mul(q, scale)) for q in p.positions]
+    eye, target, yfov, aspect, znear = s.camera
+    s.camera = (add(offset, mul(eye, scale)), add(offset, mul(target, scale)), yfov, aspect,
+                znear * scale)
+    s.camera_digits = 17
+    return s
+
+
+def stress_furnace():
+    """Every surface emits 1 and reflects 1/2 (both sides): the radiance is
+    sum_k 0.5^k everywhere, exactly. Walls and the block are fans with a 1e-6 sliver on
+    each face. (No coincident emitters here: which of two coincident emitting surfaces
+    is seen is ambiguous, and light tracing counts both.)"""
+    s = Scene("stress-furnace")
+    g = s.material("glow", glow(1.0))
+    stress_room(s.mesh("room").prim(g), slivers=True)
+    for q, n in box_quads((-0.2, 0.0, -0.25), (0.1, 0.45, 0.05), inward=False):
+        sliver_quad(s.mesh("block", closed=True).prim(g), q[0], q[1], q[2], q[3], n)
+    s.set_camera((0.3, 0.7, 0.45), (-0.05, 0.2, -0.1), 1.0)
+    return s
+
+
+def stress_inside_box():
+    """A lit room with the camera inside a closed opaque box: the image is exactly 0."""
+    s = Scene("stress-inside-box")
+    wall = s.material("wall", lambert((0.5, 0.5, 0.5)))
+    stress_room(s.mesh("room").prim(wall))
+    for q, n in box_quads((-0.2, 0.2, -0.2), (0.2, 0.6, 0.2), inward=False):
+        s.mesh("box", closed=True).prim(wall).quad(q[0], q[1], q[2], q[3], n)
+    stress_lamp(s, 10.0)
+    s.set_camera((0.0, 0.4, 0.1), (0.0, 0.35, -0.5), 1.2)
+    return s
+
+
+def stress_box(strength=10.0, lamp_size=0.2):
+    """The reference room of the scale and radiance variants: Lambertian, albedo <= 0.5,
+    a turned block, a square ceiling lamp."""
+    s = Scene("stress-box")
+    wall = s.material("wall", lambert((0.5, 0.5, 0.5)))
+    red = s.material("red", lambert((0.5, 0.1, 0.1)))
+    room = s.mesh("room")
+    for i, (q, n) in enumerate(box_quads((-0.5, 0.0, -0.5), (0.5, 1.0, 0.5), inward=True)):
+        room.prim(red if i == 0 else wall).quad(q[0], q[1], q[2], q[3], n)
+    add_box(s.mesh("block", closed=True).prim(wall), (-0.3, 0.0, -0.3), (0.0, 0.55, 0.0),
+            angle=math.radians(20))
+    stress_lamp(s, strength, lamp_size)
+    s.set_camera((0.2, 0.5, 0.45), (-0.1, 0.35, -0.5), 1.1)
+    return s
+
+
+def stress_box_variant(name, **kw):
+    def make():
+        scale, offset = kw.get("scale", 1.0), kw.get("offset", (0.0, 0.0, 0.0))
+        if "tiny" in kw:  # the same power from a lamp of 1e-8 the ceiling's area
+            side = math.sqrt(1e-8)
+            s = stress_box(10.0 * (0.2 / side) ** 2, side)
+        else:
+            s = stress_box(kw.get("strength", 10.0))
+        s.name = name
+        if scale != 1.0 or offset != (0.0, 0.0, 0.0):
+            transform_scene(s, scale, offset)
+        return s
+    return make
+
+
+def stress_materials():
+    """Rough and smooth glossy and metal (roughness 0, 1e-4, 1), glass of ior 1 and 3, a
+    glass cube turned 45 degrees (total internal reflection) and two coincident patches
+    of different albedo on the back wall."""
+    s = Scene("stress-materials")
+    wall = s.material("wall", lambert((0.5, 0.5, 0.5)))
+    stress_room(s.mesh("room").prim(wall))
+    mats = [("glossy-r0", glossy((0.5, 0.5, 0.5), 0.0)), ("glossy-r1e-4", glossy((0.5, 0.5, 0.5), 1e-4)),
+            ("glossy-r1", glossy((0.5, 0.5, 0.5), 1.0)), ("metal-r0", metal(0.0)),
+            ("metal-r1e-4", metal(1e-4)), ("metal-r1", metal(1.0)),
+            ("glass-ior1", dielectric(1.0)), ("glass-ior3", dielectric(3.0))]
+    for i, (name, m) in enumerate(mats):
+        c = (-0.35 + 0.23 * (i % 4), 0.12 + 0.3 * (i // 4), -0.3 + 0.1 * (i // 4))
+        add_sphere(s.mesh(name, closed=True).prim(s.material(name, m), smooth=True), c, 0.1, 8, 4)
+    glass_m = s.material("glass-tir", glass())
+    add_box(s.mesh("glass-cube", closed=True).prim(glass_m), (0.15, 0.55, 0.0), (0.35, 0.75, 0.2),
+            angle=math.radians(45))
+    red = s.material("patch-red", lambert((0.5, 0.1, 0.1)))
+    green = s.material("patch-green", lambert((0.1, 0.5, 0.1)))
+    for m, name in ((red, "patch-a"), (green, "patch-b")):
+        s.mesh(name).prim(m).quad((-0.3, 0.4, -0.5), (0.3, 0.4, -0.5), (0.3, 0.9, -0.5),
+                                  (-0.3, 0.9, -0.5), (0, 0, 1))
+    stress_lamp(s, 10.0)
+    s.set_camera((0.1, 0.5, 0.48), (-0.05, 0.4, -0.5), 1.2)
+    return s
+
+
+def stress_grazing():
+    """A corridor seen from 1 mm above its floor, lit by a lamp 0.5-20 mm above the floor
+    at its far end: camera rays and light meet the floor at grazing angles. The floor has
+    strips of Lambertian, glossy roughness 1e-4 and smooth metal."""
+    s = Scene("stress-grazing")
+    wall = s.material("wall", lambert((0.5, 0.5, 0.5)))
+    x0, x1, z0, z1, H = -0.5, 0.5, -4.0, 0.5, 0.5
+    room = s.mesh("room").prim(wall)
+    for q, n in box_quads((x0, 0.0, z0), (x1, H, z1), inward=True):
+        if n[1] <= 0.5:  # all but the floor
+            room.quad(q[0], q[1], q[2], q[3], n)
+    strips = [s.material("floor-lambert", lambert((0.5, 0.5, 0.5))),
+              s.material("floor-glossy-r1e-4", glossy((0.5, 0.5, 0.5), 1e-4)),
+              s.material("floor-metal-r0", metal(0.0))]
+    for i in range(3):
+        a, b = x0 + (x1 - x0) * i / 3, x0 + (x1 - x0) * (i + 1) / 3
+        s.mesh("floor-%d" % i).prim(strips[i]).quad((a, 0, z0), (a, 0, z1), (b, 0, z1), (b, 0, z0),
+                                                  (0, 1, 0))
+    lamp = s.material("lamp", glow(100.0, double_sided=False))
+    s.mesh("lamp", emitterFacing={"direction": [0, 0, 1]}).prim(lamp).quad(
+        (x0 + 0.01, 0.0005, z0 + 0.001), (x1 - 0.01, 0.0005, z0 + 0.001),
+        (x1 - 0.01, 0.0205, z0 + 0.001), (x0 + 0.01, 0.0205, z0 + 0.001), (0, 0, 1))
+    s.set_camera((0.0, 0.001, 0.45), (0.0, 0.0, z0), 0.6)
+    return s
+
+
+def stress_lamp_in_glass():
+    """The only lamp, a small cube emitting outward, inside a closed glass sphere."""
+    s = Scene("stress-lamp-in-glass")
+    wall = s.material("wall", lambert((0.5, 0.5, 0.5)))
+    stress_room(s.mesh("room").prim(wall))
+    add_sphere(s.mesh("globe", closed=True).prim(s.material("glass", glass()), smooth=True),
+               (0.0, 0.5, 0.0), 0.2, 12, 6)
+    lamp = s.material("lamp", glow(100.0, double_sided=False))
+    lp = s.mesh("lamp", closed=True, emitterFacing={"outwardFrom": [0.0, 0.5, 0.0]}).prim(lamp)
+    for q, n in box_quads((-0.03, 0.47, -0.03), (0.03, 0.53, 0.03), inward=False):
+        lp.quad(q[0], q[1], q[2], q[3], n)
+    s.set_camera((0.3, 0.6, 0.45), (0.0, 0.45, 0.0), 1.1)
+    return s
+
+
+def stress_hidden_lamp():
+    """A small bright lamp inside a closed opaque shade whose top has one 4 cm square
+    gap: almost every path carries nothing (MMLT's chains must find the gap)."""
+    s = Scene("stress-hidden-lamp")
+    wall = s.material("wall", lambert((0.5, 0.5, 0.5)))
+    stress_room(s.mesh("room").prim(wall))
+    shade = s.mesh("shade").prim(s.material("shade", lambert((0.5, 0.5, 0.5))))
+    lo, hi, g = (-0.1, 0.2, -0.1), (0.1, 0.4, 0.1), 0.02
+    for q, n in box_quads(lo, hi, inward=False):
+        if n[1] < 0.5:
+            shade.quad(q[0], q[1], q[2], q[3], n)
+    y = hi[1]
+    up = (0, 1, 0)  # the top, four quads around the gap |x|, |z| < g
+    shade.quad((lo[0], y, lo[2]), (lo[0], y, -g), (hi[0], y, -g), (hi[0], y, lo[2]), up)
+    shade.quad((lo[0], y, g), (lo[0], y, hi[2]), (hi[0], y, hi[2]), (hi[0], y, g), up)
+    shade.quad((lo[0], y, -g), (lo[0], y, g), (-g, y, g), (-g, y, -g), up)
+    shade.quad((g, y, -g), (g, y, g), (hi[0], y, g), (hi[0], y, -g), up)
+    lamp = s.material("lamp", glow(1000.0, double_sided=False))
+    lp = s.mesh("lamp", closed=True, emitterFacing={"outwardFrom": [0.0, 0.25, 0.0]}).prim(lamp)
+    for q, n in box_quads((-0.015, 0.235, -0.015), (0.015, 0.265, 0.015), inward=False):
+        lp.quad(q[0], q[1], q[2], q[3], n)
+    s.set_camera((0.3, 0.35, 0.45), (0.0, 0.4, -0.3), 1.2)
+    return s
+
+
+STRESS_SCENES = {
+    "stress-furnace": stress_furnace,
+    "stress-inside-box": stress_inside_box,
+    "stress-box": stress_box_variant("stress-box"),
+    "stress-box-scale1e-4": stress_box_variant("stress-box-scale1e-4", scale=1e-4),
+    "stress-box-scale1e4": stress_box_variant("stress-box-scale1e4", scale=1e4),
+    "stress-box-offset1e5": stress_box_variant("stress-box-offset1e5", offset=(1e5, 1e5, 1e5)),
+    "stress-box-L1e-6": stress_box_variant("stress-box-L1e-6", strength=1e-6),
+    "stress-box-L1e6": stress_box_variant("stress-box-L1e6", strength=1e6),
+    "stress-box-tiny-lamp": stress_box_variant("stress-box-tiny-lamp", tiny=True),
+    "stress-materials": stress_materials,
+    "stress-grazing": stress_grazing,
+    "stress-lamp-in-glass": stress_lamp_in_glass,
+    "stress-hidden-lamp": stress_hidden_lamp,
+}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=os.path.dirname(os.path.abspath(__file__)),
                     help="output folder (default: the folder holding this script)")
     ap.add_argument("--only", action="append", choices=sorted(SCENES),
                     help="write only this scene (repeatable)")
+    ap.add_argument("--stress", metavar="DIR",
+                    help="write the numerical stress scenes (issue 6) into DIR/<name>/ instead")
     args = ap.parse_args()
-    for name in args.only or list(SCENES):
-        scene = SCENES[name]()
+    table = SCENES
+    if args.stress:
+        table, args.out, args.only = STRESS_SCENES, args.stress, None
+    for name in args.only or list(table):
+        scene = table[name]()
         path = scene.write(args.out)
         print("%-12s %6d triangles  %s" % (name, scene.triangle_count(), path))
 
