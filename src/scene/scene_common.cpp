@@ -68,7 +68,12 @@ void FinalizeLights(Scene& scene) {
   const double radius = std::sqrt(half2);
   g.scene_center = {float(center[0]), float(center[1]), float(center[2]), 0.f};
   g.scene_radius = float(radius);
-  g.ray_epsilon = float(1e-4 * std::max({1e-3, maxabs, radius}));
+  // The offset must be well above the scene's scale of detail (1e-4 of its size) and above
+  // the float rounding of positions where the scene lies: a hit point far from the
+  // origin is off by an ulp or two of its coordinates (2 ulps: 2 x 2^-23 |x|). Scaling by
+  // |x| itself (as before) made it 10 m for a 1 m room at 1e5 from the origin, and every
+  // ray after the first hit started outside the room (tests/stress: FarFromOrigin).
+  g.ray_epsilon = float(std::max(1e-4 * std::max(1e-3, radius), 2.0 * std::ldexp(maxabs, -23)));
   g.num_triangles = sl_int(scene.triangles.size());
   g.num_materials = sl_int(scene.materials.size());
 

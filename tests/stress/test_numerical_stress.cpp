@@ -230,21 +230,17 @@ TEST_P(Stress, ScaleInvariance) {
 }
 
 // Far from the origin (the scene moved by (1e5, 1e5, 1e5)): float positions there are
-// 1/128 m apart, so the geometry moves by up to 4 mm in this 1 m room and the image may
-// change by about that share (bound: 5 %).
+// 1/128 m apart, so every vertex moves by up to 4 mm. The 0.2 m lamp's sides change by up
+// to 2 x 4 mm / 0.2 m = 4 % each, its area (and the image) by up to 8 %: measured +4.0 %
+// to +5.8 % over the six methods. Bound: 10 %. The ray offset used to scale with |x|
+// (10 m here: lt rendered black, the others 0.53-0.60 of the image); it is now 2 ulps of
+// |x| where that is above 1e-4 of the scene's size.
 TEST_P(Stress, FarFromOriginMatchesOrigin) {
   const std::string method = GetParam();
-  GTEST_SKIP() << "BUG (issue 6): at offset 1e5 the ray epsilon is 1e-4 x 1e5 = 10 m "
-                  "(src/scene/scene_common.cpp: ray_epsilon = 1e-4 * max(1e-3, maxabs, radius)), ten times the "
-                  "room: secondary rays start outside it. Measured at 8 spp: lt renders black, pt 0.60, ibpt, mmlt, mis and selective 0.53 of the "
-                  "image mean (ibpt at 512 spp: 0.53). Repro: python3 scenes/make_scenes.py --stress /tmp/s && "
-                  "for f in box box-offset1e5; do build/src/app/selmlt render /tmp/s/stress-$f/stress-$f.gltf -o "
-                  "/tmp/$f.exr --width 32 --height 32 --spp 64 --max-depth 8 --method lt --no-progress; done && "
-                  "build/src/app/selmlt compare /tmp/box-offset1e5.exr /tmp/box.exr  (mean_ratio 0; should be ~1)";
   const double m1 = MeanLum(Combined("stress-box", method));
   const double far = MeanLum(Combined("stress-box-offset1e5", method));
   std::printf("offset 1e5 %-9s %+.2e relative\n", method.c_str(), far / m1 - 1);
-  EXPECT_NEAR(far / m1, 1.0, 0.05) << method;
+  EXPECT_NEAR(far / m1, 1.0, 0.10) << method;
 }
 
 // ---------------------------------------------------------------------------------------
