@@ -187,6 +187,8 @@ METHOD_VARIANTS = {
     "selective-lt": ("selective", ["--omc", "lt"]),
     "selective-binary": ("selective", ["--composite", "binary"]),
     "selective-lt-binary": ("selective", ["--omc", "lt", "--composite", "binary"]),
+    "selective-auto": ("selective", ["--mcmc-share", "auto"]),
+    "selective-lt-auto": ("selective", ["--omc", "lt", "--mcmc-share", "auto"]),
 }
 
 
