@@ -185,6 +185,22 @@ TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
   EXPECT_FALSE(fs::exists(dir + "/z.exr"));
 }
 
+// --lambertian-omc: the Cornell box is all Lambertian, so with it no pixel is hard and MMLT
+// is not run; without it the mask finds hard pixels there (light tracing's noise at 4 spp).
+TEST(Cli, SelectiveLambertianRegionsToOmc) {
+  std::string dir = test::TempDir();
+  const std::string base = "render " + CornellBox() + " -o " + dir + "/l.exr --width 32 --height 32 --method "
+                           "selective --spp 8 --mask-spp 4 --omc lt";
+  CliRun r = Selmlt(base + " --lambertian-omc");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("no hard pixel in the mask"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("mmlt: b ="), std::string::npos) << r.err;
+  r = Selmlt(base);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("% of pixels are hard"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("mmlt: b ="), std::string::npos) << r.err;
+}
+
 // --mcmc-share auto under a time budget: the split moves from its start (0.5) to what the
 // measured variances of the OMC and MMLT parts say, within [0.05, 0.95].
 TEST(Cli, SelectiveAutomaticTimeSplit) {
