@@ -58,6 +58,10 @@ struct RenderSettings {
   // Under time_seconds: balance the share by the measured variance of each part (starting
   // from mcmc_share); under sample budgets the two targets decide.
   bool mcmc_share_auto = false;
+  // The scale of MMLT's image: "bootstrap" (MMLT's own b) or "omc" (an experiment: per
+  // mask class, from the OMC image's totals there; src/render/selective.cpp,
+  // NormaliseByOmc: right means, but unstable where MMLT's class total is small).
+  std::string mmlt_normalisation = "bootstrap";
   double mmlt_everywhere_share = 0.35;  // hard pixels above this share: alpha = 1 everywhere
 };
 

@@ -474,6 +474,11 @@ int main(int argc, char** argv) {
           })
           ->capture_default_str()
           ->group(group));
+  sel(render->add_option("--mmlt-normalisation", st.mmlt_normalisation,
+                         "Selective: scale of MMLT's image: bootstrap (MMLT's own b) or omc (experimental: per mask "
+                         "class, from the OMC image's totals there; right means, unstable where MMLT's share of a "
+                         "class is small)")
+          ->check(CLI::IsMember({"omc", "bootstrap"}))->capture_default_str()->group(group));
   sel(render->add_option("--mask-png", out.mask_png,
                          "Selective: write the tone-mapped image with the mask over it (hard regions red, region "
                          "borders dark)")

@@ -64,6 +64,8 @@ void Validate(const RenderSettings& st) {
     throw std::invalid_argument("--composite must be 'blend' or 'binary', not '" + st.composite + "'");
   if (!(st.mcmc_share > 0 && st.mcmc_share < 1)) throw std::invalid_argument("--mcmc-share must be in (0, 1) or auto");
   if (st.mask_spp < 1) throw std::invalid_argument("--mask-spp must be at least 1");
+  if (st.mmlt_normalisation != "omc" && st.mmlt_normalisation != "bootstrap")
+    throw std::invalid_argument("--mmlt-normalisation must be 'omc' or 'bootstrap', not '" + st.mmlt_normalisation + "'");
   if (!(st.mmlt_everywhere_share > 0 && st.mmlt_everywhere_share <= 1))
     throw std::invalid_argument("the share of hard pixels for MMLT everywhere must be in (0, 1]");
   if (st.time_seconds <= 0 && st.spp > 0 && st.spp < st.mask_spp)
@@ -407,6 +409,7 @@ class Selective {
     if (mask_.alpha.empty()) return r;  // interrupted before the mask: the OMC image as it is
     const bool binary = st_.composite == "binary";
     const bool with_mcmc = s_.stats.selective.decision != "omc";
+    if (with_mcmc && st_.mmlt_normalisation == "omc") NormaliseByOmc(r.indirect, &r.indirect_mcmc);
     for (size_t p = 0; p < pixels_; ++p) {
       const float a = mask_.alpha[p];
       // Binary (eq. 5-6): I_omc (1 - a) / (1 - eps) = I_omc where a = eps, else 0;
@@ -423,6 +426,37 @@ class Selective {
       }
     }
     return r;
+  }
+
+  // MMLT's indirect image, scaled per mask class (alpha = 1, alpha = eps) so that its total
+  // equals alpha x the OMC image's total there. MMLT's own scale is its bootstrap's b,
+  // which is heavy-tailed exactly where the mask sends the chains (CornellBox-Sphere at
+  // 512x512: 590,000 paths gave b to 35 %; the water pool needs 30 million for 9 %), and
+  // its split between the classes is the bootstrap's until the chains have crossed
+  // between them by accepted large steps. The OMC image estimates the same integrals with
+  // every path length and MIS at once: its class totals are far better, while MMLT keeps
+  // the shape within each class. A ratio of two consistent estimators: consistent, with a
+  // bias of the order of the OMC total's relative variance. Where MMLT has put nothing in
+  // a class, alpha x I_omc stands in for it, so no light is lost.
+  // Measured (30 s, seed 1): the image means come right (glass torus 1.005 against 0.915
+  // with the bootstrap's b, water pool 1.02 against 0.74), but a class whose MMLT total is
+  // small and carried by a few splats gets a large factor on them: relMSE 0.038 against
+  // 0.023 (torus), 60 against 14 (water), and on CornellBox-Sphere with seed 2 a relMSE
+  // of 10.9. Hence not the default; a bounded factor or per-region totals might save it.
+  void NormaliseByOmc(const Image& omc, Image* mcmc) const {
+    double t_omc[2] = {0, 0}, t_mcmc[2] = {0, 0};
+    for (size_t p = 0; p < pixels_; ++p) {
+      const int k = mask_.alpha[p] >= 1.0f ? 1 : 0;
+      t_omc[k] += double(mask_.alpha[p]) * Lum(omc, p);
+      t_mcmc[k] += Lum(*mcmc, p);
+    }
+    for (size_t p = 0; p < pixels_; ++p) {
+      const int k = mask_.alpha[p] >= 1.0f ? 1 : 0;
+      for (int c = 0; c < 3; ++c) {
+        float& v = mcmc->data[p * 3 + c];
+        v = t_mcmc[k] > 0 ? float(double(v) * t_omc[k] / t_mcmc[k]) : mask_.alpha[p] * omc.data[p * 3 + c];
+      }
+    }
   }
 
   RenderSession& s_;
