@@ -188,8 +188,8 @@ METHOD_VARIANTS = {
     "selective-binary": ("selective", ["--composite", "binary"]),
     "selective-lt-binary": ("selective", ["--omc", "lt", "--composite", "binary"]),
     "selective-auto": ("selective", ["--mcmc-share", "auto"]),
-    "selective-bootstrap": ("selective", ["--mmlt-normalisation", "bootstrap"]),
-    "selective-lt-bootstrap": ("selective", ["--omc", "lt", "--mmlt-normalisation", "bootstrap"]),
+    "selective-omcnorm": ("selective", ["--mmlt-normalisation", "omc"]),
+    "selective-lt-omcnorm": ("selective", ["--omc", "lt", "--mmlt-normalisation", "omc"]),
     "selective-lt-auto": ("selective", ["--omc", "lt", "--mcmc-share", "auto"]),
 }
 
