@@ -57,6 +57,14 @@ inline void mmlt_splat(__global float4* film, int pixel, float3 c, float weight)
   if (is_valid_radiance(v)) splat_add(film, pixel, v);
 }
 
+/* Chain c's state and the start of its coordinates (stride per stream). */
+inline __global PssCoord* mmlt_chain(__global MmltChain* chains, __global PssCoord* coords, int c, MmltChain* ch,
+                                     int* stride) {
+  *ch = chains[c];
+  *stride = sl_pss_stride(ch->length);
+  return coords + ch->coord_offset;
+}
+
 /* Fills each chain's coordinates with its bootstrap path's numbers and evaluates that
  * path as the chain's current state. */
 __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global PssCoord* coords,
@@ -64,9 +72,9 @@ __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global P
   int c = get_global_id(0);
   SL_SCENE_INIT(s);
   if (c >= num_chains) return;
-  MmltChain ch = chains[c];
-  int stride = sl_pss_stride(ch.length);
-  __global PssCoord* x = coords + ch.coord_offset;
+  MmltChain ch;
+  int stride;
+  __global PssCoord* x = mmlt_chain(chains, coords, c, &ch, &stride);
   uint key = sl_path_key(seed, ch.bootstrap_index, SL_MMLT_BOOTSTRAP_SAMPLE);
   for (int stream = 0; stream < SL_NUM_STREAMS; ++stream)
     for (int dim = 0; dim < stride; ++dim) {
@@ -99,9 +107,9 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
   int c = get_global_id(0);
   SL_SCENE_INIT(s);
   if (c >= num_chains) return;
-  MmltChain ch = chains[c];
-  int stride = sl_pss_stride(ch.length);
-  __global PssCoord* x = coords + ch.coord_offset;
+  MmltChain ch;
+  int stride;
+  __global PssCoord* x = mmlt_chain(chains, coords, c, &ch, &stride);
   /* Chains of odd index splat into the odd_ buffers: the same as the others unless the
    * driver wants two independent half-images (their difference measures the image's
    * variance: the selective method's automatic time split). */

@@ -49,6 +49,12 @@ struct MaskOverride {
   bool mcmc = true;
 };
 
+// Throws std::invalid_argument (naming the override) if an override's name is empty or
+// matches no object, mesh or material: BuildMask's check, for callers that want it before
+// any rendering.
+void CheckOverrides(const std::vector<MaskOverride>& overrides, const std::vector<std::string>& object_names,
+                    const std::vector<std::string>& mesh_names, const std::vector<std::string>& material_names);
+
 // What the mask stages made, kept so that each can be written out and looked at.
 struct Mask {
   std::vector<float> noise;    // normalised impulse noise (steps 2-4)

@@ -69,6 +69,11 @@ bool Hits(const std::vector<char>& set, int id) { return id >= 0 && size_t(id) <
 
 }  // namespace
 
+void CheckOverrides(const std::vector<MaskOverride>& overrides, const std::vector<std::string>& object_names,
+                    const std::vector<std::string>& mesh_names, const std::vector<std::string>& material_names) {
+  for (const MaskOverride& o : overrides) Resolve(o, object_names, mesh_names, material_names);
+}
+
 Mask BuildMask(const Image& indirect, const std::vector<GBufferTexel>& gbuffer, const MaskSettings& settings,
                const std::vector<MaskOverride>& overrides, const std::vector<std::string>& object_names,
                const std::vector<std::string>& mesh_names, const std::vector<std::string>& material_names,

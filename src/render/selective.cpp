@@ -74,15 +74,16 @@ void Validate(const RenderSettings& st) {
   ValidateMmltSettings(st);
 }
 
-// An override that names nothing is refused before any sampling (BuildMask would find it
-// too, after the mask's render).
-void ValidateOverrides(const RenderSettings& st, const Scene& scene) {
-  for (const MaskOverride& o : st.overrides) {
-    bool found = std::find(scene.material_names.begin(), scene.material_names.end(), o.name) != scene.material_names.end();
-    for (const ObjectInfo& obj : scene.objects) found = found || obj.name == o.name || obj.mesh == o.name;
-    if (!found) throw std::invalid_argument("--override " + o.name + ": no object, mesh or material of that name");
+// The names overrides match: every object's node and mesh name, every material's.
+struct SceneNames {
+  std::vector<std::string> objects, meshes;
+  explicit SceneNames(const Scene& scene) {
+    for (const ObjectInfo& o : scene.objects) {
+      objects.push_back(o.name);
+      meshes.push_back(o.mesh);
+    }
   }
-}
+};
 
 // The selective render's state between passes, and the composite it reads back.
 class Selective {
@@ -91,7 +92,9 @@ class Selective {
 
   RenderResult Run() {
     Validate(st_);
-    ValidateOverrides(st_, s_.scene);
+    // An override that names nothing is refused before any sampling.
+    const SceneNames names(s_.scene);
+    CheckOverrides(st_.overrides, names.objects, names.meshes, s_.scene.material_names);
     auto t0 = std::chrono::steady_clock::now();
     program_seconds_at_start_ = s_.stats.program_seconds;
     RenderStats::Selective& ss = s_.stats.selective;
@@ -148,6 +151,12 @@ class Selective {
       const double sampled = Seconds(t0) - (s_.stats.program_seconds - program_seconds_at_start_);
       StartMmlt(timed ? std::max(0.0, st_.time_seconds - sampled) : 0);
       mcmc_seconds_ -= s_.stats.program_seconds - program_before_mmlt;
+      if (!chains_) {
+        // MMLT could not start (StartMmlt said why): the OMC method keeps all the indirect
+        // light, or the composite would lose alpha x I where alpha = 1.
+        ss.decision = "omc";
+        omc_weight_.assign(pixels_, 1.0f);
+      }
     }
 
     if (s_.spp_done > first_half)
@@ -166,17 +175,13 @@ class Selective {
  private:
   void BuildTheMask(const Image& i) {
     const Scene& sc = s_.scene;
-    std::vector<std::string> objects, meshes;
-    for (const ObjectInfo& o : sc.objects) {
-      objects.push_back(o.name);
-      meshes.push_back(o.mesh);
-    }
+    const SceneNames names(sc);
     std::vector<int> lambertian;
     if (st_.lambertian_omc)
       for (size_t m = 0; m < sc.materials.size(); ++m)
         if (IsLambertian(sc.materials[m])) lambertian.push_back(int(m));
     gbuffer_ = s_.film->ReadGBuffer();
-    mask_ = BuildMask(i, gbuffer_, st_.mask, st_.overrides, objects, meshes, sc.material_names, UnreachableFlags(),
+    mask_ = BuildMask(i, gbuffer_, st_.mask, st_.overrides, names.objects, names.meshes, sc.material_names, UnreachableFlags(),
                       lambertian);
   }
 

@@ -230,9 +230,10 @@ TEST_P(Stress, ScaleInvariance) {
 }
 
 // Far from the origin (the scene moved by (1e5, 1e5, 1e5)): float positions there are
-// 1/128 m apart, so every vertex moves by up to 4 mm. The 0.2 m lamp's sides change by up
-// to 2 x 4 mm / 0.2 m = 4 % each, its area (and the image) by up to 8 %: measured +4.0 %
-// to +5.8 % over the six methods. Bound: 10 %. The ray offset used to scale with |x|
+// 1/128 m apart, so every vertex moves by up to 4 mm. The 0.2 m lamp's sides can change
+// by up to 2 x 4 mm / 0.2 m = 4 % each; in this scene its float32 area is 3.1 % larger
+// (computed from the generated vertices), and the walls move too: measured +4.0 % to
+// +5.8 % over the six methods. Bound: 10 %. The ray offset used to scale with |x|
 // (10 m here: lt rendered black, the others 0.53-0.60 of the image); it is now 2 ulps of
 // |x| where that is above 1e-4 of the scene's size.
 TEST_P(Stress, FarFromOriginMatchesOrigin) {

@@ -1,6 +1,7 @@
 // One render of a scene file for the convergence tests, with the checks every render
 // must pass whatever the method: no non-finite sum reached the film, no MMLT chain holds
-// a non-finite or negative state, and every pixel of both layers is finite and >= 0.
+// a non-finite or negative state, every pixel of every layer (the selective method's two
+// indirect terms too) is finite and >= 0, and a mask's alpha lies in (0, 1].
 #pragma once
 
 #include <selmlt/render.h>
