@@ -75,6 +75,10 @@ struct RenderStats {
   bool interrupted = false;
   std::string device;          // device description
   size_t device_bytes = 0;     // device memory the render allocated
+  // Sampling kernel launches and the longest of them: each is kept near
+  // RenderSettings::pass_seconds (GPU display watchdogs reset a device after ~2 s).
+  long launches = 0;
+  double longest_launch_seconds = 0;
   int bvh_nodes = 0, bvh_depth = 0;
   // Light tracing only: pixels whose first hit is a delta surface (mirror, smooth glass),
   // or that see the environment, which no light path can reach; they stay black

@@ -30,9 +30,12 @@ constexpr int kExitInput = 2;
 
 std::atomic<bool> g_stop{false};
 
-void OnSignal(int) {
-  // Second signal: the user really wants out.
-  if (g_stop.exchange(true)) std::_Exit(130);
+std::atomic<int> g_signal{0};
+void OnSignal(int sig) {
+  // The first signal stops the render after its current launch and the image so far is
+  // written; a second one means the user really wants out.
+  g_signal = sig;
+  if (g_stop.exchange(true)) std::_Exit(128 + sig);
 }
 
 // Fails early, before any work, when `path` cannot be written: its directory must exist
@@ -129,6 +132,8 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
       {"selmlt:seed", std::to_string(st.seed)},
       {"selmlt:interrupted", r.stats.interrupted ? "yes" : "no"},
       {"selmlt:device", r.stats.device},
+      {"selmlt:launches", std::to_string(r.stats.launches)},
+      {"selmlt:longest_launch_seconds", std::to_string(r.stats.longest_launch_seconds)},
   };
   if (st.method == "mmlt" || st.method == "mis" || st.method == "selective") {
     attrs["selmlt:mutations_per_pixel"] = std::to_string(r.stats.mmlt.mutations_per_pixel);
@@ -137,6 +142,7 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
   if (st.method == "mmlt") attrs["selmlt:mmlt_light"] = st.mmlt_light;
   if (st.method == "selective") {
     attrs["selmlt:omc"] = st.omc;
+    attrs["selmlt:omc_spp"] = std::to_string(r.stats.selective.omc_spp);
     attrs["selmlt:composite"] = st.composite;
     attrs["selmlt:decision"] = r.stats.selective.decision;
     attrs["selmlt:hard_share"] = std::to_string(r.stats.selective.hard_share);
@@ -274,7 +280,8 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
   WriteOutputs(r, scene, st, out);
   std::fprintf(stderr, "wrote %s%s%s%s%s\n", out.exr.c_str(), png.empty() ? "" : " and ", png.c_str(),
                mask_png.empty() ? "" : " and ", mask_png.c_str());
-  return r.stats.interrupted ? 130 : 0;
+  // As a shell reports a process ended by the signal: 130 for SIGINT, 143 for SIGTERM.
+  return r.stats.interrupted ? 128 + (g_signal ? int(g_signal) : SIGINT) : 0;
 }
 
 int CmdDevices() {
@@ -530,6 +537,9 @@ int main(int argc, char** argv) {
     return kExitInput;
   } catch (const DeviceError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitDevice;
+  } catch (const cl::Error& e) {  // a device call with no DeviceError of its own
+    std::fprintf(stderr, "error: %s\n", ClFailure("an OpenCL call", e).what());
     return kExitDevice;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

@@ -1,5 +1,7 @@
 #include "render/device_scene.h"
 
+#include "cl/device_calls.h"
+
 namespace selmlt {
 
 namespace {
@@ -8,14 +10,14 @@ namespace {
 template <class T>
 cl::Buffer Upload(DeviceContext& dc, const std::vector<T>& v, size_t* bytes, const char* what) {
   size_t size = std::max<size_t>(v.size() * sizeof(T), 16);
+  cl::Buffer b = AllocateBuffer(dc, CL_MEM_READ_ONLY, size, std::string("the scene's ") + what, nullptr);
   try {
-    cl::Buffer b(dc.context, CL_MEM_READ_ONLY, size);
     if (!v.empty()) dc.queue.enqueueWriteBuffer(b, CL_TRUE, 0, v.size() * sizeof(T), v.data());
-    *bytes += size;
-    return b;
   } catch (const cl::Error& e) {
-    throw ClFailure(std::string("uploading ") + what + " (" + std::to_string(size >> 10) + " KiB)", e);
+    throw ClFailure(std::string("uploading the scene's ") + what + " (" + std::to_string(size >> 10) + " KiB)", e);
   }
+  *bytes += size;
+  return b;
 }
 }  // namespace
 
@@ -41,7 +43,7 @@ DeviceScene UploadScene(DeviceContext& dc, const Scene& scene, const Bvh& bvh) {
   d.texels = Upload(dc, scene.texels, &d.bytes, "texels");
   d.lights = Upload(dc, scene.lights, &d.bytes, "lights");
   d.light_cdf = Upload(dc, LightCdf(scene), &d.bytes, "light cdf");
-  d.globals = Upload(dc, std::vector<SceneGlobals>{scene.globals}, &d.bytes, "scene globals");
+  d.globals = Upload(dc, std::vector<SceneGlobals>{scene.globals}, &d.bytes, "globals");
   d.camera = Upload(dc, std::vector<Camera>{scene.camera}, &d.bytes, "camera");
   return d;
 }

@@ -1,28 +1,27 @@
 #include "render/film.h"
 
+#include "cl/device_calls.h"
+
 #include <cmath>
 
 namespace selmlt {
 
 DeviceFilm::DeviceFilm(DeviceContext& dc, int w, int h, FilmLayers l) : width(w), height(h), layers(l), dc_(dc) {
   size_t n = size_t(w) * h;
-  auto make = [&](size_t size) {
-    bytes += size;
-    return cl::Buffer(dc.context, CL_MEM_READ_WRITE, size);
+  const std::string size = " (" + std::to_string(w) + "x" + std::to_string(h) + ")";
+  auto make = [&](size_t bytes_wanted, const char* what) {
+    bytes += bytes_wanted;
+    return AllocateBuffer(dc, CL_MEM_READ_WRITE, bytes_wanted, std::string("the film's ") + what + size);
   };
-  try {
-    if (layers.camera) {
-      direct = make(n * sizeof(sl_float4));
-      indirect = make(n * sizeof(sl_float4));
-    }
-    if (layers.splat) {
-      splat_direct = make(n * sizeof(sl_float4));
-      splat_indirect = make(n * sizeof(sl_float4));
-    }
-    if (layers.gbuffer) gbuffer = make(n * sizeof(GBufferTexel));
-  } catch (const cl::Error& e) {
-    throw ClFailure("allocating the film (" + std::to_string(w) + "x" + std::to_string(h) + ")", e);
+  if (layers.camera) {
+    direct = make(n * sizeof(sl_float4), "direct layer");
+    indirect = make(n * sizeof(sl_float4), "indirect layer");
   }
+  if (layers.splat) {
+    splat_direct = make(n * sizeof(sl_float4), "direct splat layer");
+    splat_indirect = make(n * sizeof(sl_float4), "indirect splat layer");
+  }
+  if (layers.gbuffer) gbuffer = make(n * sizeof(GBufferTexel), "G-buffer");
   Clear();
 }
 

@@ -3,6 +3,8 @@
 // one chain population (render/mmlt_chains.h) run in a pass loop to the budget.
 #include "render/mmlt_chains.h"
 
+#include "cl/device_calls.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -24,13 +26,10 @@ cl::Buffer UploadImportance(RenderSession& s, const std::vector<float>& indirect
                                 std::to_string(pixels));
   std::vector<float> planes(indirect);
   planes.insert(planes.end(), direct.begin(), direct.end());
-  try {
-    cl::Buffer b(s.dc.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, planes.size() * sizeof(float), planes.data());
-    s.stats.device_bytes += planes.size() * sizeof(float);
-    return b;
-  } catch (const cl::Error& e) {
-    throw ClFailure("allocating the importance buffer", e);
-  }
+  cl::Buffer b = AllocateBuffer(s.dc, CL_MEM_READ_ONLY, planes.size() * sizeof(float), "the importance buffer",
+                                planes.data());
+  s.stats.device_bytes += planes.size() * sizeof(float);
+  return b;
 }
 
 RenderResult RenderMmlt(RenderSession& s) {

@@ -2,6 +2,8 @@
 // (src/render/mmlt_chains.h explains the steps).
 #include "render/mmlt_chains.h"
 
+#include "cl/device_calls.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -19,13 +21,8 @@ constexpr long kBootstrapCap = 1L << 24;  // bounds host memory under a time bud
 constexpr long kDefaultBootstrap = 100000;
 constexpr long kChainsPerComputeUnit = 1024;
 
-cl::Buffer ReadOnlyCopy(cl::Context& ctx, const std::vector<float>& v, const char* what) {
-  try {
-    return cl::Buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, v.size() * sizeof(float),
-                      const_cast<float*>(v.data()));
-  } catch (const cl::Error& e) {
-    throw ClFailure(std::string("allocating ") + what, e);
-  }
+cl::Buffer ReadOnlyCopy(DeviceContext& dc, const std::vector<float>& v, const char* what) {
+  return AllocateBuffer(dc, CL_MEM_READ_ONLY, v.size() * sizeof(float), what, v.data());
 }
 
 }  // namespace
@@ -49,7 +46,6 @@ double MmltChains::LengthEstimate::Variance() const {
 MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_(config) {
   const RenderSettings& st = s.settings;
   RenderStats::Mmlt& ms = s.stats.mmlt;
-  cl::Context& ctx = s.dc.context;
   cl::CommandQueue& q = s.dc.queue;
   auto t_start = std::chrono::steady_clock::now();
   const int min_length = cfg_.min_length, max_length = cfg_.max_length;
@@ -80,12 +76,7 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   {
     cl::Program program = s.Program("mmlt.cl", "-DSL_SOURCE_HASH");
     cl::Kernel k(program, "mmlt_bootstrap");
-    cl::Buffer out;
-    try {
-      out = cl::Buffer(ctx, CL_MEM_WRITE_ONLY, per_round * sizeof(float));
-    } catch (const cl::Error& e) {
-      throw ClFailure("allocating the bootstrap buffer", e);
-    }
+    cl::Buffer out = AllocateBuffer(s.dc, CL_MEM_WRITE_ONLY, per_round * sizeof(float), "the bootstrap buffer");
     int a = s.dscene.SetArgs(k);
     k.setArg(a++, cfg_.importance);
     k.setArg(a++, out);
@@ -101,11 +92,11 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
       k.setArg(a, cl_uint(first));
       k.setArg(a + 1, cl_uint(count));
       boot.resize(first + count);
+      RunKernel(s.dc, k, size_t(count), local, "mmlt_bootstrap");
       try {
-        q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange((count + local - 1) / local * local), cl::NDRange(local));
         q.enqueueReadBuffer(out, CL_TRUE, 0, count * sizeof(float), boot.data() + first);
       } catch (const cl::Error& e) {
-        throw ClFailure("running mmlt_bootstrap", e);
+        throw ClFailure("reading the MMLT bootstrap", e);
       }
     }
   }
@@ -189,19 +180,17 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
     return;
   }
   const long total_coords = chains_.back().coord_offset + SL_NUM_STREAMS * sl_pss_stride(chains_.back().length);
-  try {
-    chain_buf_ = cl::Buffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, chains_.size() * sizeof(MmltChain),
-                            chains_.data());
-    coords_ = cl::Buffer(ctx, CL_MEM_READ_WRITE, size_t(total_coords) * sizeof(PssCoord));
-  } catch (const cl::Error& e) {
-    throw ClFailure("allocating " + std::to_string(chains_.size()) + " MMLT chains", e);
-  }
+  const std::string chains_what = std::to_string(chains_.size()) + " MMLT chains";
+  chain_buf_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, chains_.size() * sizeof(MmltChain), "the states of " + chains_what,
+                              chains_.data());
+  coords_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, size_t(total_coords) * sizeof(PssCoord),
+                           "the sample coordinates of " + chains_what);
   ms.device_bytes = chains_.size() * sizeof(MmltChain) + size_t(total_coords) * sizeof(PssCoord);
   s.stats.device_bytes += ms.device_bytes;
 
   program_ = s.Program("mmlt.cl", "-DSL_SOURCE_PSS");
   const size_t local = s.work_group_size;
-  global_ = (chains_.size() + local - 1) / local * local;
+  launches_.emplace(chains_.size(), local, st.pass_seconds);
   const cl_int num_chains = cl_int(chains_.size());
   {
     cl::Kernel k(program_, "mmlt_start");
@@ -211,12 +200,7 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
     k.setArg(a++, cfg_.importance);
     k.setArg(a++, cl_uint(st.seed));
     k.setArg(a++, num_chains);
-    try {
-      q.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(global_), cl::NDRange(local));
-      q.finish();
-    } catch (const cl::Error& e) {
-      throw ClFailure("running mmlt_start", e);
-    }
+    RunKernel(s.dc, k, chains_.size(), local, "mmlt_start");
   }
   // Bootstrap and start, without the program builds (reported apart).
   bootstrap_seconds_ = Seconds(t_start) - (s.stats.program_seconds - program_before);
@@ -227,9 +211,9 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   length_mis_.assign(max_length + 1, 0.0f);
   used_.assign(max_length + 1, 0.0);
   UpdateNormalisation(false);
-  scale_buf_ = ReadOnlyCopy(ctx, length_scale_, "the MMLT normalisation");
-  duty_buf_ = ReadOnlyCopy(ctx, duty_, "the MMLT duty cycles");
-  mis_buf_ = ReadOnlyCopy(ctx, length_mis_, "the MMLT combination weights");
+  scale_buf_ = ReadOnlyCopy(s.dc, length_scale_, "the MMLT normalisation");
+  duty_buf_ = ReadOnlyCopy(s.dc, duty_, "the MMLT duty cycles");
+  mis_buf_ = ReadOnlyCopy(s.dc, length_mis_, "the MMLT combination weights");
   mutate_ = cl::Kernel(program_, "mmlt_mutate");
   int a = s.dscene.SetArgs(mutate_);
   for (cl::Buffer* buf : {&chain_buf_, &coords_, &cfg_.importance, &scale_buf_, &duty_buf_, &mis_buf_,
@@ -286,9 +270,8 @@ void MmltChains::Mutate(long count) {
   RenderStats::Mmlt& ms = s_.stats.mmlt;
   cl::CommandQueue& q = s_.dc.queue;
   mutate_.setArg(mutations_arg_, cl_uint(count));
+  launches_->Run(s_.dc, mutate_, "mmlt_mutate", &s_.stats.launches, &s_.stats.longest_launch_seconds);
   try {
-    q.enqueueNDRangeKernel(mutate_, cl::NullRange, cl::NDRange(global_), cl::NDRange(s_.work_group_size));
-    q.finish();
     for (int n = cfg_.min_length; n <= cfg_.max_length; ++n) used_[n] += ms.b_per_length[n] * double(count);
     mutations_per_chain_ += count;
     UpdateNormalisation(true);
@@ -302,7 +285,7 @@ void MmltChains::Mutate(long count) {
     q.enqueueWriteBuffer(scale_buf_, CL_TRUE, 0, length_scale_.size() * sizeof(float), length_scale_.data());
     q.enqueueWriteBuffer(mis_buf_, CL_TRUE, 0, length_mis_.size() * sizeof(float), length_mis_.data());
   } catch (const cl::Error& e) {
-    throw ClFailure("running mmlt_mutate", e);
+    throw ClFailure("updating the MMLT normalisation", e);
   }
 }
 

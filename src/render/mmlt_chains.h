@@ -16,8 +16,10 @@
 //     multiplied by Gain() is the image.
 #pragma once
 
+#include "cl/device_calls.h"
 #include "render/session.h"
 
+#include <optional>
 #include <vector>
 
 namespace selmlt {
@@ -95,7 +97,7 @@ class MmltChains {
   long mutations_per_chain_ = 0;
   double gain_[2] = {1.0, 1.0};
   double bootstrap_seconds_ = 0;
-  size_t global_ = 0;
+  std::optional<BoundedLaunches> launches_;  // mutation launches over the chains
   int mutations_arg_ = 0;
 };
 

@@ -47,8 +47,7 @@ void RenderSession::RenderGBuffer() {
   cl::Kernel k(p, "gbuffer_render");
   int a = dscene.SetArgs(k);
   k.setArg(a, film->gbuffer);
-  dc.queue.enqueueNDRangeKernel(k, cl::NullRange, cl::NDRange(size_t(film->width) * film->height));
-  dc.queue.finish();
+  RunKernel(dc, k, size_t(film->width) * film->height, work_group_size, "gbuffer_render");
 }
 
 RenderResult RenderSession::Result() {
@@ -88,18 +87,13 @@ SamplePasses::SamplePasses(RenderSession& s, const std::string& file, const char
   size_t pixels = size_t(s.film->width) * s.film->height;
   // Work-groups of 64: measured on PoCL (2 cores, Cornell box 256x256), letting the
   // runtime choose ran 0.41 M paths/s on one core; 64 ran 1.05 M paths/s on both.
-  global_ = (pixels + s.work_group_size - 1) / s.work_group_size * s.work_group_size;
+  launches_.emplace(pixels, s.work_group_size, s.settings.pass_seconds);
 }
 
 void SamplePasses::Run(long first, long count) {
   kernel_.setArg(first_arg_, cl_uint(first));
   kernel_.setArg(first_arg_ + 1, cl_uint(count));
-  try {
-    s_.dc.queue.enqueueNDRangeKernel(kernel_, cl::NullRange, cl::NDRange(global_), cl::NDRange(s_.work_group_size));
-    s_.dc.queue.finish();
-  } catch (const cl::Error& e) {
-    throw ClFailure("running " + name_, e);
-  }
+  launches_->Run(s_.dc, kernel_, name_, &s_.stats.launches, &s_.stats.longest_launch_seconds);
 }
 
 SamplePasses OmcSamplePasses(RenderSession& s, const std::string& method) {

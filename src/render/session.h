@@ -3,6 +3,7 @@
 #pragma once
 
 #include "accel/bvh.h"
+#include "cl/device_calls.h"
 #include "cl/program.h"
 #include "render/device_scene.h"
 #include "render/film.h"
@@ -11,6 +12,7 @@
 
 #include <chrono>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace selmlt {
@@ -127,7 +129,7 @@ class SamplePasses {
   cl::Program program_;
   cl::Kernel kernel_;
   int first_arg_ = 0;
-  size_t global_ = 0;
+  std::optional<BoundedLaunches> launches_;  // over the pixels
 };
 
 // The sample kernel and film buffers of the OMC method `method` (pt, lt or ibpt).

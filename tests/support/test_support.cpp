@@ -2,9 +2,12 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <mutex>
 #include <vector>
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 namespace selmlt::test {
@@ -41,6 +44,16 @@ std::string TempDir() {
       return p.string();
     }
   }
+}
+
+CliRun RunSelmlt(const std::string& args, const std::string& env) {
+  std::string errfile = TempDir() + "/stderr.txt";
+  std::string cmd = (env.empty() ? "" : env + " ") + SelmltBinary() + " " + args + " >/dev/null 2>" + errfile;
+  int st = std::system(cmd.c_str());
+  std::ifstream f(errfile);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, ss.str()};
 }
 
 }  // namespace selmlt::test

@@ -16,4 +16,13 @@ std::string SelmltBinary();
 // A fresh empty directory under the system temp dir, removed at process exit.
 std::string TempDir();
 
+// The selmlt executable run through the shell with `args` (stdout discarded), with
+// `env` ("NAME=value ...", may be empty) before it: its exit code and what it wrote
+// on stderr.
+struct CliRun {
+  int code;
+  std::string err;
+};
+CliRun RunSelmlt(const std::string& args, const std::string& env = "");
+
 }  // namespace selmlt::test

@@ -18,20 +18,8 @@ using namespace selmlt;
 namespace fs = std::filesystem;
 
 namespace {
-struct CliRun {
-  int code;
-  std::string err;
-};
-
-CliRun Selmlt(const std::string& args) {
-  std::string errfile = test::TempDir() + "/stderr.txt";
-  std::string cmd = test::SelmltBinary() + " " + args + " >/dev/null 2>" + errfile;
-  int st = std::system(cmd.c_str());
-  std::ifstream f(errfile);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, ss.str()};
-}
+using test::CliRun;
+CliRun Selmlt(const std::string& args) { return test::RunSelmlt(args); }
 
 std::string CornellBox() { return test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf"; }
 }  // namespace
@@ -261,23 +249,4 @@ TEST(Cli, HelpDevicesInfoCompare) {
   EXPECT_EQ(Selmlt("info " + CornellBox()).code, 0);
   std::string ref = test::SharedDir() + "/refs/cornell-box-tungsten-128.exr";
   EXPECT_EQ(Selmlt("compare " + ref + " " + ref + " --block 4").code, 0);
-}
-
-TEST(Cli, InterruptWritesTheImageSoFar) {
-  std::string dir = test::TempDir();
-  // SIGINT after 4 s of a 60 s render: the image so far is written, marked interrupted.
-  std::string cmd = "(" + test::SelmltBinary() + " render " + CornellBox() + " -o " + dir +
-                    "/i.exr --time 60 --width 32 --height 32 2>" + dir + "/err.txt & pid=$!; sleep 4; kill -INT $pid; wait $pid)";
-  int st = std::system(cmd.c_str());
-  std::ifstream ef(dir + "/err.txt");
-  std::stringstream es;
-  es << ef.rdbuf();
-  CliRun r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, es.str()};
-  EXPECT_EQ(r.code, 130) << r.err;
-  ASSERT_TRUE(fs::exists(dir + "/i.exr")) << r.err;
-  Image img = ReadImage(dir + "/i.exr");
-  double sum = 0;
-  for (float v : img.data) sum += v;
-  EXPECT_GT(sum, 0);
-  EXPECT_NE(r.err.find("interrupted"), std::string::npos) << r.err;
 }

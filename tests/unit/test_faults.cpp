@@ -1,0 +1,276 @@
+// Device faults and interruptions (issue 6): no OpenCL device, a kernel that fails to
+// build, an allocation or a launch that fails (injected at every site in turn through
+// SELMLT_FAULT), SIGINT and SIGTERM mid-render, periodic checkpoints, and launches
+// bounded in length for GPU display watchdogs.
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/imageio.h>
+
+#include <selmlt/image.h>
+#include <selmlt/render.h>
+#include <selmlt/scene.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include <sys/wait.h>
+
+#include "cl/device_calls.h"
+#include "test_support.h"
+
+using namespace selmlt;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string CornellBox() { return test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf"; }
+
+int ErrorLines(const std::string& err) {
+  int n = 0;
+  std::istringstream in(err);
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("error:", 0) == 0) ++n;
+  return n;
+}
+
+// No image and no temporary file of one in `dir`.
+void ExpectNoImages(const std::string& dir, const std::string& context) {
+  for (auto& e : fs::directory_iterator(dir)) {
+    std::string name = e.path().filename().string();
+    EXPECT_EQ(name.find(".exr"), std::string::npos) << context << ": " << name;
+    EXPECT_EQ(name.find(".png"), std::string::npos) << context << ": " << name;
+  }
+}
+
+std::string HeaderAttribute(const std::string& path, const std::string& name) {
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) return "";
+  std::string v = in->spec().get_string_attribute(name);
+  in->close();
+  return v;
+}
+
+// A render started in the background, signalled after `wait_s`, then waited for.
+struct Background {
+  int code = -1;
+  std::string err;
+};
+Background SignalledRender(const std::string& args, const std::string& signal, int wait_s, const std::string& dir) {
+  std::string cmd = "(" + test::SelmltBinary() + " " + args + " 2>" + dir + "/err.txt & pid=$!; sleep " +
+                    std::to_string(wait_s) + "; kill -" + signal + " $pid; wait $pid)";
+  int st = std::system(cmd.c_str());
+  std::ifstream ef(dir + "/err.txt");
+  std::stringstream es;
+  es << ef.rdbuf();
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, es.str()};
+}
+
+}  // namespace
+
+TEST(Faults, NoOpenClDeviceIsOneLineAndNoOutput) {
+  std::string dir = test::TempDir();
+  fs::create_directory(dir + "/no-vendors");
+  // The ICD loader reads its drivers from OCL_ICD_VENDORS: an empty folder is a machine
+  // with no OpenCL driver installed.
+  std::string env = "OCL_ICD_VENDORS=" + dir + "/no-vendors";
+  test::CliRun r = test::RunSelmlt("render " + CornellBox() + " -o " + dir + "/a.exr --png " + dir + "/a.png --spp 1", env);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.err.find("no OpenCL device"), std::string::npos) << r.err;
+  EXPECT_EQ(ErrorLines(r.err), 1) << r.err;
+  ExpectNoImages(dir, "no device");
+  test::CliRun d = test::RunSelmlt("devices", env);
+  EXPECT_EQ(d.code, 1) << d.err;
+  EXPECT_NE(d.err.find("no OpenCL device"), std::string::npos) << d.err;
+}
+
+TEST(Faults, KernelThatFailsToBuildNamesTheFileAndWritesNothing) {
+  std::string dir = test::TempDir();
+  // A copy of the kernel sources with an error in the path tracer, read through the
+  // development knob SELMLT_KERNEL_DIR; an empty program cache so nothing is reused.
+  fs::create_directories(dir + "/src");
+  fs::copy(test::SourceDir() + "/kernels", dir + "/src/kernels", fs::copy_options::recursive);
+  fs::copy(test::SourceDir() + "/include", dir + "/src/include", fs::copy_options::recursive);
+  {
+    std::ofstream f(dir + "/src/kernels/pt.cl", std::ios::app);
+    f << "\nkernel void broken(global float* x) { x[0] = undeclared_name; }\n";
+  }
+  fs::create_directory(dir + "/out");
+  std::string env = "SELMLT_KERNEL_DIR=" + dir + "/src/kernels SELMLT_CACHE_DIR=" + dir + "/cache";
+  test::CliRun r = test::RunSelmlt("render " + CornellBox() + " -o " + dir + "/out/a.exr --spp 1 --width 16 --height 16", env);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(ErrorLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("pt.cl"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("undeclared_name"), std::string::npos) << "the compiler's first error: " << r.err;
+  ExpectNoImages(dir + "/out", "build failure");
+  // The same sources unbroken build and render: the failure was the injected error.
+  fs::copy(test::SourceDir() + "/kernels/pt.cl", dir + "/src/kernels/pt.cl", fs::copy_options::overwrite_existing);
+  EXPECT_EQ(test::RunSelmlt("render " + CornellBox() + " -o " + dir + "/out/a.exr --spp 1 --width 16 --height 16", env).code, 0);
+}
+
+// Every allocation (then every launch) of a render made to fail in turn, until the
+// render outlives the injection: each must end with exit code 1, one error line saying
+// what was being done and the driver's error, and no image.
+struct FaultCase {
+  const char* method;
+  const char* args;
+};
+class EveryFaultSite : public ::testing::TestWithParam<FaultCase> {
+ protected:
+  // Returns the number of sites that failed cleanly.
+  int Sweep(const std::string& site, const std::string& what, const std::string& code_name, int max_sites) {
+    std::string dir = test::TempDir();
+    std::string args = std::string("render ") + CornellBox() + " -o " + dir + "/a.exr --png " + dir +
+                       "/a.png --width 24 --height 24 --method " + GetParam().method + " " + GetParam().args;
+    int n = 1;
+    for (; n <= max_sites; ++n) {
+      test::CliRun r = test::RunSelmlt(args, "SELMLT_FAULT=" + site + ":" + std::to_string(n));
+      if (r.code == 0) break;
+      std::string ctx = site + ":" + std::to_string(n);
+      EXPECT_EQ(r.code, 1) << ctx << "\n" << r.err;
+      EXPECT_EQ(ErrorLines(r.err), 1) << ctx << "\n" << r.err;
+      EXPECT_NE(r.err.find(what), std::string::npos) << ctx << "\n" << r.err;
+      EXPECT_NE(r.err.find(code_name), std::string::npos) << ctx << "\n" << r.err;
+      ExpectNoImages(dir, ctx);
+      if (::testing::Test::HasFailure()) break;
+    }
+    return n - 1;
+  }
+};
+
+TEST_P(EveryFaultSite, AllocationFailures) {
+  int sites = Sweep("alloc", "allocating", "CL_MEM_OBJECT_ALLOCATION_FAILURE", 60);
+  EXPECT_LT(sites, 60) << "the render never got past the injected allocation failures";
+  // The scene alone needs 9 buffers and the film 2 or more.
+  EXPECT_GE(sites, 11) << "fewer allocation sites than the scene and film have: injection not reached";
+}
+
+TEST_P(EveryFaultSite, LaunchFailures) {
+  int sites = Sweep("launch", "running", "CL_OUT_OF_RESOURCES", 40);
+  EXPECT_GE(sites, 2);
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, EveryFaultSite,
+                         ::testing::Values(FaultCase{"pt", "--spp 2"}, FaultCase{"ibpt", "--spp 2"},
+                                           FaultCase{"mmlt", "--mutations-per-pixel 2 --bootstrap 2000"},
+                                           FaultCase{"selective", "--spp 20 --mask-spp 16 --mutations-per-pixel 2"}),
+                         [](const auto& info) { return std::string(info.param.method); });
+
+TEST(Faults, SigintAndSigtermWriteTheImageSoFarWithItsSampleCount) {
+  for (const char* sig : {"INT", "TERM"}) {
+    std::string dir = test::TempDir();
+    Background r = SignalledRender("render " + CornellBox() + " -o " + dir + "/i.exr --time 60 --width 32 --height 32",
+                                   sig, 4, dir);
+    EXPECT_EQ(r.code, std::string(sig) == "INT" ? 130 : 143) << sig << "\n" << r.err;
+    ASSERT_TRUE(fs::exists(dir + "/i.exr")) << r.err;
+    Image img = ReadImage(dir + "/i.exr");
+    double sum = 0;
+    for (float v : img.data) sum += v;
+    EXPECT_GT(sum, 0) << sig;
+    EXPECT_NE(r.err.find("interrupted"), std::string::npos) << r.err;
+    EXPECT_EQ(HeaderAttribute(dir + "/i.exr", "selmlt:interrupted"), "yes") << sig;
+    long spp = std::atol(HeaderAttribute(dir + "/i.exr", "selmlt:spp").c_str());
+    EXPECT_GT(spp, 0) << sig;
+    // The image is the mean of those samples: its brightness matches a render of exactly
+    // that many samples (within the noise of a few dozen samples per pixel).
+    std::string ref = dir + "/ref.exr";
+    ASSERT_EQ(test::RunSelmlt("render " + CornellBox() + " -o " + ref + " --spp " + std::to_string(spp) +
+                              " --width 32 --height 32").code, 0);
+    Image rimg = ReadImage(ref);
+    double rsum = 0;
+    for (float v : rimg.data) rsum += v;
+    EXPECT_NEAR(sum / rsum, 1.0, 0.1) << sig << ": " << spp << " spp";
+  }
+}
+
+TEST(Faults, CheckpointsAreWrittenWhileRenderingAndAreWholeFiles) {
+  std::string dir = test::TempDir();
+  // 1 s checkpoints in a 60 s render: after 5 s a complete image must be there, marked
+  // not interrupted, with the samples so far; then SIGTERM ends it.
+  std::string cmd = "(" + test::SelmltBinary() + " render " + CornellBox() + " -o " + dir +
+                    "/c.exr --time 60 --checkpoint 1 --width 32 --height 32 2>" + dir + "/err.txt & pid=$!; " +
+                    "sleep 5; cp " + dir + "/c.exr " + dir + "/snapshot.exr; kill -TERM $pid; wait $pid)";
+  int st = std::system(cmd.c_str());
+  EXPECT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 143);
+  ASSERT_TRUE(fs::exists(dir + "/snapshot.exr"));
+  Image snap = ReadImage(dir + "/snapshot.exr");
+  EXPECT_EQ(snap.width, 32);
+  double sum = 0;
+  for (float v : snap.data) {
+    ASSERT_TRUE(std::isfinite(v));
+    sum += v;
+  }
+  EXPECT_GT(sum, 0);
+  EXPECT_EQ(HeaderAttribute(dir + "/snapshot.exr", "selmlt:interrupted"), "no");
+  long snap_spp = std::atol(HeaderAttribute(dir + "/snapshot.exr", "selmlt:spp").c_str());
+  long final_spp = std::atol(HeaderAttribute(dir + "/c.exr", "selmlt:spp").c_str());
+  EXPECT_GT(snap_spp, 0);
+  EXPECT_GE(final_spp, snap_spp);
+  // Written beside the target and renamed: no temporary file is left.
+  for (auto& e : fs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+}
+
+TEST(Faults, AllocationOverTheDeviceLimitIsRefusedBeforeTheDriver) {
+  DeviceContext dc(ChooseDevice(""));
+  ASSERT_GT(dc.info.max_alloc, 0u);
+  try {
+    AllocateBuffer(dc, CL_MEM_READ_WRITE, dc.info.max_alloc + 1, "the test's buffer");
+    FAIL() << "an allocation over CL_DEVICE_MAX_MEM_ALLOC_SIZE was accepted";
+  } catch (const DeviceError& e) {
+    std::string m = e.what();
+    EXPECT_NE(m.find("the test's buffer"), std::string::npos) << m;
+    EXPECT_NE(m.find("largest allocation"), std::string::npos) << m;
+  }
+  EXPECT_NO_THROW(AllocateBuffer(dc, CL_MEM_READ_WRITE, 1 << 20, "a small buffer"));
+}
+
+TEST(BoundedLaunches, NextChunkAimsAtTheTargetInWholeGroupsWithinAFactorOfTwo) {
+  // 4096 items took 1 s against a 0.25 s target: halve (at most), in whole groups of 64.
+  EXPECT_EQ(BoundedLaunches::NextChunk(4096, 1.0, 0.25, 64, 65536), 2048u);
+  // Took 0.2 s against 0.25 s: 5120 items.
+  EXPECT_EQ(BoundedLaunches::NextChunk(4096, 0.2, 0.25, 64, 65536), 5120u);
+  // Far too fast: at most double, and never more than all the items.
+  EXPECT_EQ(BoundedLaunches::NextChunk(4096, 1e-6, 0.25, 64, 65536), 8192u);
+  EXPECT_EQ(BoundedLaunches::NextChunk(4096, 1e-6, 0.25, 64, 6000), 6000u);
+  // Never below one work-group.
+  EXPECT_EQ(BoundedLaunches::NextChunk(64, 10.0, 0.25, 64, 65536), 64u);
+  EXPECT_EQ(BoundedLaunches::NextChunk(100, 0.0, 0.25, 64, 65536), 192u);
+}
+
+// Launches cut into pieces of a few work-groups give the same image as whole-image
+// launches: the work items are the same, only their launches differ.
+TEST(BoundedLaunches, ShortLaunchesRenderTheSameImage) {
+  for (const char* method : {"pt", "ibpt"}) {
+    LoadOptions lo;
+    lo.width = lo.height = 48;
+    RenderSettings st;
+    st.method = method;
+    st.spp = 4;
+    st.progress = false;
+    Scene a = LoadScene(CornellBox(), lo);
+    RenderResult whole = Render(a, st);
+    st.pass_seconds = 1e-7;  // every launch too long: one work-group per launch, soon
+    Scene b = LoadScene(CornellBox(), lo);
+    RenderResult cut = Render(b, st);
+    EXPECT_EQ(whole.stats.spp, cut.stats.spp);
+    const long groups = (48 * 48 + 63) / 64;
+    EXPECT_GT(cut.stats.launches, 4 * groups / 2) << method;
+    EXPECT_LE(whole.stats.launches, 4) << method;
+    double worst = 0;
+    for (const Image* im : {&whole.direct, &whole.indirect}) {
+      const Image& other = im == &whole.direct ? cut.direct : cut.indirect;
+      ASSERT_EQ(im->data.size(), other.data.size());
+      for (size_t i = 0; i < im->data.size(); ++i)
+        worst = std::max(worst, std::abs(double(im->data[i]) - other.data[i]) / (std::abs(double(im->data[i])) + 1e-3));
+    }
+    // Float sums in another order (IBPT's splats are atomic adds): a few ulps.
+    EXPECT_LT(worst, 1e-4) << method;
+  }
+}
