@@ -194,8 +194,10 @@ TEST(Cli, SelectiveLambertianRegionsToOmc) {
 TEST(Cli, SelectiveAutomaticTimeSplit) {
   std::string dir = test::TempDir();
   const std::string spheres = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
+  // A small population and bootstrap, so that MMLT gets several passes of the 5 s even on
+  // a loaded machine (the split needs two to measure its variance).
   CliRun r = Selmlt("render " + spheres + " -o " + dir + "/a.exr --width 32 --height 32 --method selective --time 5 "
-                    "--mask-spp 4 --mcmc-share auto");
+                    "--mask-spp 4 --mcmc-share auto --chains 512 --bootstrap 20000");
   ASSERT_EQ(r.code, 0) << r.err;
   size_t at = r.err.find("share ");
   ASSERT_NE(at, std::string::npos) << r.err;
