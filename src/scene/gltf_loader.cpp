@@ -559,27 +559,13 @@ void Loader::WalkNodes() {
       if (!is_child[i]) roots.push_back(int(i));
     if (!model_.nodes.empty()) Warn("no scene defined: using every root node");
   }
-  // A node reached again through another parent is instanced again; only a path back
-  // to a node that is still being visited (on the path from the root) is a cycle.
-  on_path_.assign(model_.nodes.size(), 0);
-  for (int r : roots) {
-    Enter(r, M4{});
-    while (!walk_.empty()) {
-      Frame& top = walk_.back();
-      const auto& children = model_.nodes[size_t(top.node)].children;
-      if (top.next_child < children.size()) {
-        const int child = children[top.next_child++];
-        const M4 world = top.world;  // Enter may reallocate walk_
-        Enter(child, world);
-      } else {
-        on_path_[size_t(top.node)] = 0;
-        walk_.pop_back();
-      }
-    }
-  }
-  // Nodes that are part of a cycle unreachable from the scene are still malformed.
+  // The node graph first, as a whole: every child exists and there is no cycle (also
+  // among nodes the scene does not reach: still malformed). The post-order it leaves
+  // gives each node's instance count, children first, so that a graph expanding to an
+  // absurd number of instances is refused in time linear in its size, not walked.
   std::vector<char> color(model_.nodes.size(), 0);
   std::vector<std::pair<int, size_t>> stack;
+  std::vector<int> post;
   for (size_t s = 0; s < model_.nodes.size(); ++s) {
     if (color[s]) continue;
     stack.push_back({int(s), 0});
@@ -599,7 +585,39 @@ void Loader::WalkNodes() {
         }
       } else {
         color[size_t(n)] = 2;
+        post.push_back(n);
         stack.pop_back();
+      }
+    }
+  }
+  const size_t cap = limits_.max_node_instances + 1;  // counts saturate here
+  std::vector<size_t> instances(model_.nodes.size(), 0);
+  for (int n : post) {
+    size_t c = 1;
+    for (int child : model_.nodes[size_t(n)].children) c = std::min(cap, c + instances[size_t(child)]);
+    instances[size_t(n)] = c;
+  }
+  size_t total = 0;
+  for (int r : roots)
+    if (r >= 0 && size_t(r) < instances.size()) total = std::min(cap, total + instances[size_t(r)]);
+  if (total > limits_.max_node_instances)
+    Fail("the node graph reaches more than " + LimitText(limits_.max_node_instances) +
+         " node instances (absurd size)");
+  // A node reached again through another parent is instanced again; only a path back
+  // to a node that is still being visited (on the path from the root) is a cycle.
+  on_path_.assign(model_.nodes.size(), 0);
+  for (int r : roots) {
+    Enter(r, M4{});
+    while (!walk_.empty()) {
+      Frame& top = walk_.back();
+      const auto& children = model_.nodes[size_t(top.node)].children;
+      if (top.next_child < children.size()) {
+        const int child = children[top.next_child++];
+        const M4 world = top.world;  // Enter may reallocate walk_
+        Enter(child, world);
+      } else {
+        on_path_[size_t(top.node)] = 0;
+        walk_.pop_back();
       }
     }
   }

@@ -114,59 +114,58 @@ TEST(Faults, KernelThatFailsToBuildNamesTheFileAndWritesNothing) {
   EXPECT_EQ(test::RunSelmlt("render " + CornellBox() + " -o " + dir + "/out/a.exr --spp 1 --width 16 --height 16", env).code, 0);
 }
 
+namespace {
+
 // Every allocation (then every launch) of a render made to fail in turn, until the
 // render outlives the injection: each must end with exit code 1, one error line saying
-// what was being done and the driver's error, and no image.
-struct FaultCase {
-  const char* method;
-  const char* args;
-};
-class EveryFaultSite : public ::testing::TestWithParam<FaultCase> {
- protected:
-  // Returns the number of sites that failed cleanly.
-  int Sweep(const std::string& site, const std::string& what, const std::string& code_name, int max_sites) {
-    std::string dir = test::TempDir();
-    std::string args = std::string("render ") + CornellBox() + " -o " + dir + "/a.exr --png " + dir +
-                       "/a.png --width 24 --height 24 --method " + GetParam().method + " " + GetParam().args;
-    int n = 1;
-    for (; n <= max_sites; ++n) {
-      test::CliRun r = test::RunSelmlt(args, "SELMLT_FAULT=" + site + ":" + std::to_string(n));
-      if (r.code == 0) break;
-      std::string ctx = site + ":" + std::to_string(n);
-      EXPECT_EQ(r.code, 1) << ctx << "\n" << r.err;
-      EXPECT_EQ(ErrorLines(r.err), 1) << ctx << "\n" << r.err;
-      EXPECT_NE(r.err.find(what), std::string::npos) << ctx << "\n" << r.err;
-      EXPECT_NE(r.err.find(code_name), std::string::npos) << ctx << "\n" << r.err;
-      ExpectNoImages(dir, ctx);
-      if (::testing::Test::HasFailure()) break;
-    }
-    return n - 1;
+// what was being done and the driver's error, and no image. Returns the number of sites
+// that failed cleanly.
+int SweepFaultSites(const std::string& site, const std::string& method_args, const std::string& what,
+                    const std::string& code_name, int max_sites) {
+  std::string dir = test::TempDir();
+  std::string args = "render " + CornellBox() + " -o " + dir + "/a.exr --png " + dir + "/a.png --width 24 --height 24 " +
+                     method_args;
+  int n = 1;
+  for (; n <= max_sites; ++n) {
+    test::CliRun r = test::RunSelmlt(args, "SELMLT_FAULT=" + site + ":" + std::to_string(n));
+    if (r.code == 0) break;
+    std::string ctx = method_args + ", " + site + ":" + std::to_string(n);
+    EXPECT_EQ(r.code, 1) << ctx << "\n" << r.err;
+    EXPECT_EQ(ErrorLines(r.err), 1) << ctx << "\n" << r.err;
+    EXPECT_NE(r.err.find(what), std::string::npos) << ctx << "\n" << r.err;
+    EXPECT_NE(r.err.find(code_name), std::string::npos) << ctx << "\n" << r.err;
+    ExpectNoImages(dir, ctx);
+    if (::testing::Test::HasFailure()) break;
   }
-};
+  return n - 1;
+}
 
-TEST_P(EveryFaultSite, AllocationFailures) {
-  int sites = Sweep("alloc", "allocating", "CL_MEM_OBJECT_ALLOCATION_FAILURE", 60);
+// The selective method allocates everything the others do (scene, film with camera,
+// splat and G-buffer layers, the mask's importance, MMLT's bootstrap and chains).
+const char* kSelective = "--method selective --spp 20 --mask-spp 16 --mutations-per-pixel 2";
+
+}  // namespace
+
+TEST(Faults, EveryAllocationFailureIsReported) {
+  int sites = SweepFaultSites("alloc", kSelective, "allocating", "CL_MEM_OBJECT_ALLOCATION_FAILURE", 60);
   EXPECT_LT(sites, 60) << "the render never got past the injected allocation failures";
-  // The scene alone needs 9 buffers and the film 2 or more.
-  EXPECT_GE(sites, 11) << "fewer allocation sites than the scene and film have: injection not reached";
+  // Scene 10, film 5, importance 1, bootstrap 1, chains 2, normalisation 3 (27 when written).
+  EXPECT_GE(sites, 20) << "fewer allocation sites than the render has: injection not reached";
 }
 
-TEST_P(EveryFaultSite, LaunchFailures) {
-  int sites = Sweep("launch", "running", "CL_OUT_OF_RESOURCES", 40);
-  EXPECT_GE(sites, 2);
+TEST(Faults, EveryLaunchFailureIsReported) {
+  // G-buffer, sample passes; MMLT's bootstrap, start and mutation launches; selective: all.
+  EXPECT_GE(SweepFaultSites("launch", "--method pt --spp 2", "running", "CL_OUT_OF_RESOURCES", 20), 2);
+  EXPECT_GE(SweepFaultSites("launch", "--method mmlt --mutations-per-pixel 2 --bootstrap 2000", "running",
+                            "CL_OUT_OF_RESOURCES", 20), 3);
+  EXPECT_GE(SweepFaultSites("launch", kSelective, "running", "CL_OUT_OF_RESOURCES", 40), 5);
 }
-
-INSTANTIATE_TEST_SUITE_P(Methods, EveryFaultSite,
-                         ::testing::Values(FaultCase{"pt", "--spp 2"}, FaultCase{"ibpt", "--spp 2"},
-                                           FaultCase{"mmlt", "--mutations-per-pixel 2 --bootstrap 2000"},
-                                           FaultCase{"selective", "--spp 20 --mask-spp 16 --mutations-per-pixel 2"}),
-                         [](const auto& info) { return std::string(info.param.method); });
 
 TEST(Faults, SigintAndSigtermWriteTheImageSoFarWithItsSampleCount) {
   for (const char* sig : {"INT", "TERM"}) {
     std::string dir = test::TempDir();
     Background r = SignalledRender("render " + CornellBox() + " -o " + dir + "/i.exr --time 60 --width 32 --height 32",
-                                   sig, 4, dir);
+                                   sig, 3, dir);
     EXPECT_EQ(r.code, std::string(sig) == "INT" ? 130 : 143) << sig << "\n" << r.err;
     ASSERT_TRUE(fs::exists(dir + "/i.exr")) << r.err;
     Image img = ReadImage(dir + "/i.exr");

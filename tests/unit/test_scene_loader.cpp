@@ -971,7 +971,7 @@ TEST(SceneLoader, ErrorSelfAndUnreachableNodeCycles) {
   ExpectError(Write(dir, "island.gltf", g.Json()), "node cycle through node 1");
   g = Quad();
   g.node = R"({"name":"a","mesh":0,"children":[7]})";
-  ExpectError(Write(dir, "child.gltf", g.Json()), "node 7 does not exist");
+  ExpectError(Write(dir, "child.gltf", g.Json()), "node 0 has child 7 which does not exist");
 }
 
 TEST(SceneLoader, DeepNodeChainLoadsAndInstanceExplosionIsRefused) {
