@@ -12,4 +12,5 @@ $SUDO apt-get install -y -qq --no-install-recommends \
   libopenimageio-dev openimageio-tools libopenexr-dev \
   libtinygltf-dev nlohmann-json3-dev libstb-dev \
   libembree-dev libcli11-dev libgtest-dev libbenchmark-dev \
+  clang libclang-rt-14-dev \
   python3 python3-numpy python3-matplotlib >/dev/null

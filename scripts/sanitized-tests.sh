@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The host code under AddressSanitizer and UndefinedBehaviorSanitizer (a second build with
+# SELMLT_SANITIZE=ON), running the unit tests of host code: scene loading and bad input,
+# images, the mask, the program cache, MMLT's host side, the CLI end to end (those tests
+# run the sanitized selmlt: every method, the selective layers, bad options), device
+# faults and interruptions. Left out, to stay fast: tests whose time goes into kernels
+# (BSDF probes, traversal against Embree, every kernel variant's build), the fault sweeps
+# (hundreds of renders through host code the other tests run too), the scene scripts,
+# and the fuzz run (it has its own sanitized build). The kernels run on the OpenCL device
+# as ever; only host code is instrumented.
+#
+#   scripts/sanitized-tests.sh            (SANITIZE_BUILD: the build folder, default build-sanitize)
+#
+# A sanitizer report (LeakSanitizer's included: PoCL 3.1 reports no leak) ends the
+# process with exit code 86, so that a test expecting an error exit (1 or 2) fails on it
+# too. Checked by planting a heap over-read in `selmlt info`: Cli.HelpDevicesInfoCompare
+# failed with AddressSanitizer's report.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD="${SANITIZE_BUILD:-build-sanitize}"
+cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Debug -DSELMLT_SANITIZE=ON -DSELMLT_BUILD_BENCH=OFF -DSELMLT_FUZZ=OFF >/dev/null
+cmake --build "$BUILD" -j2 --target selmlt test_unit
+export ASAN_OPTIONS="exitcode=86:detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=86"
+ctest --test-dir "$BUILD" -L unit -j2 --output-on-failure \
+  -R '^(SceneLoader|Cli|Issue6/BadSceneCli|BadSceneCli|Faults|BoundedLaunches|Image|Mask|MmltChains|Layout|SampleSource|IbptMis|KernelBuildCache|TraversalEdgeCases)' \
+  -E '^Faults\.Every'
