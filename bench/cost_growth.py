@@ -71,7 +71,7 @@ QUICK = {
 }
 
 COLUMNS = ["axis", "scene", "method", "width", "height", "triangles", "max_depth", "chains", "rep", "budget_s",
-           "wall_s", "program_s", "setup_s", "render_s", "samples", "rate_M_per_s", "us_per_sample",
+           "wall_s", "overhead_s", "program_s", "setup_s", "render_s", "samples", "rate_M_per_s", "us_per_sample",
            "s_per_spp", "bootstrap_s", "bootstrap_paths", "chains_wanted", "chains_state_MB",
            "mean_chain_length", "device"]
 
@@ -90,6 +90,7 @@ def parse_args():
                    help="multiply image sizes of the tris/depth/chains axes and the chain counts' top by this "
                         "(e.g. 4 on a GPU); resolution axis unchanged")
     p.add_argument("--quick", action="store_true", help="tiny run for smoke-testing (about a minute)")
+    p.add_argument("--plot-only", action="store_true", help="redraw the plots from the CSVs in --results")
     return p.parse_args()
 
 
@@ -295,7 +296,7 @@ class Runner:
         if not m:
             sys.exit("no summary line in the output of %s:\n%s" % (" ".join(cmd), err))
         render_s, samples, rate = float(m.group(1)), float(m.group(2)), float(m.group(3))
-        row.update(render_s=render_s, samples=samples, rate_M_per_s=rate,
+        row.update(render_s=render_s, samples=samples, rate_M_per_s=rate, overhead_s="%.3f" % (wall - render_s),
                    us_per_sample="%.5g" % (1.0 / rate if rate > 0 else float("nan")))
         if method in ("mmlt", "mis"):
             b = RE_BOOT.search(err)
@@ -411,11 +412,14 @@ def plots(results, axis, rows, device):
         return g
 
     def mean_by(rs, x, y):
+        """y of the fastest rep at each x: the one least slowed by other load on the machine."""
         d = {}
         for r in rs:
-            d.setdefault(float(r[x]), []).append(float(r[y]))
+            k = float(r[x])
+            if k not in d or float(r["rate_M_per_s"]) > float(d[k]["rate_M_per_s"]):
+                d[k] = r
         xs = sorted(d)
-        return xs, [sum(d[k]) / len(d[k]) for k in xs]
+        return xs, [float(d[k][y]) for k in xs]
 
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.2))
     if axis == "res":
@@ -435,8 +439,8 @@ def plots(results, axis, rows, device):
             axs[0].loglog(xs, ys, "o-", label=s)
             xs, ys = mean_by(rs, "triangles", "setup_s")
             axs[1].loglog(xs, ys, "o-", label=s + " setup (BVH+upload)")
-            xs, ys = mean_by(rs, "triangles", "wall_s")
-            axs[1].loglog(xs, [y - rs[0]["budget_s"] for y in ys], "s--", label=s + " wall - budget")
+            xs, ys = mean_by(rs, "triangles", "overhead_s")
+            axs[1].loglog(xs, ys, "s--", label=s + " wall - render (load, setup, program, write)")
         axs[0].set(xlabel="triangles", ylabel="microseconds per path (pt, depth 64)", title="path cost")
         axs[1].set(xlabel="triangles", ylabel="seconds", title="setup and load")
     elif axis == "depth":
@@ -486,6 +490,20 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     run = Runner(args, out)
     axes = [a for a in args.axes.split(",") if a]
+    if args.plot_only:
+        for axis in axes:
+            path = results / ("%s.csv" % axis)
+            if path.exists():
+                with open(path) as f:
+                    rows = list(csv.DictReader(f))
+                for r in rows:
+                    for k in ("width", "height", "triangles", "max_depth", "chains"):
+                        r[k] = int(r[k]) if r[k] else r[k]
+                    r["budget_s"] = float(r["budget_s"])
+                    if not r.get("overhead_s"):
+                        r["overhead_s"] = float(r["wall_s"]) - float(r["render_s"])
+                plots(results, axis, rows, rows[0].get("device", "?") if rows else "?")
+        return
     start = time.monotonic()
     with open("/proc/loadavg") as f:
         load0 = f.read().split()[:3]
