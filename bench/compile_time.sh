@@ -41,7 +41,7 @@ case "$device" in *"Portable Computing Language"*) pocl=1 ;; esac
 echo "device: $device"
 echo "load average: $(cut -d' ' -f1-3 /proc/loadavg)"
 
-echo "scene,method,state,rep,program,program_s,setup_s,wall_s,device" > "$csv"
+echo "scene,method,state,rep,program,program_s,setup_s,render_s,bootstrap_s,wall_s,device" > "$csv"
 now() { date +%s.%N; }
 
 # run SCENE METHOD STATE REP: one tiny render under the current cache variables
@@ -57,18 +57,21 @@ run() {
   err=$("$bin" render "$scene" -o "$tmp/out.exr" --method "$method" --width 16 --height 16 "${samples[@]}" \
           --no-progress 2>&1) || { echo "render failed: $scene $method" >&2; echo "$err" >&2; exit 1; }
   t1=$(now)
-  local line prog ps setup wall
+  local line prog ps setup wall render boot
   line=$(echo "$err" | grep '^program:')
   prog=$(echo "$line" | sed -E 's/^program: (from cache|compiled) .*/\1/')
   ps=$(echo "$line" | sed -E 's/^program: [a-z ]+ \(([0-9.]+) s\).*/\1/')
   setup=$(echo "$line" | sed -E 's/.*setup ([0-9.]+) s.*/\1/')
+  # sampling time (summary line) and, for the MMLT methods, the bootstrap inside it
+  render=$(echo "$err" | sed -nE 's/.*render ([0-9.]+) s[,:].*/\1/p' | head -1)
+  boot=$(echo "$err" | sed -nE 's/.*bootstrap of [0-9]+ paths in ([0-9.]+) s.*/\1/p' | head -1)
   wall=$(awk -v a="$t0" -v b="$t1" 'BEGIN { print b - a }')
   local name
   name=$(basename "$scene" .gltf)
-  printf '%s,%s,%s,%s,%s,%s,%s,%.3f,"%s"\n' "$name" "$method" "$state" "$rep" "$prog" "$ps" "$setup" "$wall" \
-    "$device" >> "$csv"
-  printf '  %-12s %-10s %-10s rep %s  program %-10s %7s s   wall %7.2f s\n' "$name" "$method" "$state" "$rep" \
-    "$prog" "$ps" "$wall"
+  printf '%s,%s,%s,%s,%s,%s,%s,%s,%s,%.3f,"%s"\n' "$name" "$method" "$state" "$rep" "$prog" "$ps" "$setup" \
+    "$render" "$boot" "$wall" "$device" >> "$csv"
+  printf '  %-12s %-10s %-10s rep %s  program %-10s %7s s  render %6s s (bootstrap %5s s)  wall %7.2f s\n' \
+    "$name" "$method" "$state" "$rep" "$prog" "$ps" "$render" "${boot:--}" "$wall"
 }
 
 for scene in $scenes; do

@@ -534,7 +534,17 @@ def main():
             "host": platform.node(), "cpus": os.cpu_count(), "load_start": " ".join(load0),
             "load_end": " ".join(load1), "command": " ".join(sys.argv), "seconds": round(time.monotonic() - start, 1),
             "time_per_point": args.time, "reps": args.reps, "quick": args.quick, "axes": axes}
-    (results / "run.json").write_text(json.dumps(meta, indent=1) + "\n")
+    # one entry per axis: a later run of some axes keeps the others' record
+    path = results / "run.json"
+    try:
+        runs = json.loads(path.read_text())
+        if "axes" in runs:  # the older format: one record for all axes
+            runs = {a: runs for a in runs["axes"]}
+    except (OSError, ValueError):
+        runs = {}
+    for a in axes:
+        runs[a] = meta
+    path.write_text(json.dumps(runs, indent=1) + "\n")
     print("done in %.0f s; load average at end: %s; results in %s" % (meta["seconds"], meta["load_end"], results))
 
 
