@@ -480,8 +480,10 @@ def main():
     if args.scale != 1.0:
         for k in ("tri_size", "depth_size", "chains_size"):
             cfg[k] = int(cfg[k] * args.scale)
+        cfg["chains"] = list(cfg["chains"])
         top = cfg["chains"][-1]
-        while top * 4 <= cfg["chains"][-1] * args.scale and top * 4 <= 16777216:
+        limit = min(top * args.scale, 16777216)
+        while top * 4 <= limit:
             top *= 4
             cfg["chains"].append(top)
     results = Path(args.results)
