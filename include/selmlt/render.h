@@ -74,7 +74,7 @@ struct RenderStats {
   double paths_per_second = 0;
   bool interrupted = false;
   std::string device;          // device description
-  size_t device_bytes = 0;     // device memory the render allocated
+  size_t device_bytes = 0;     // device memory the render allocated (all its buffers, freed or not)
   // Sampling kernel launches and the longest of them: each is kept near
   // RenderSettings::pass_seconds (GPU display watchdogs reset a device after ~2 s).
   long launches = 0;

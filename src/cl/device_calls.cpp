@@ -39,7 +39,11 @@ std::string Size(size_t bytes) {
   return buf;
 }
 
+std::atomic<size_t> g_allocated_bytes{0};
+
 }  // namespace
+
+size_t AllocatedBytes() { return g_allocated_bytes.load(); }
 
 void FaultInjection::At(Site site, const char* call) {
   static const FaultPlan plan = ReadFaultPlan();
@@ -59,7 +63,9 @@ cl::Buffer AllocateBuffer(DeviceContext& dc, cl_mem_flags flags, size_t bytes, c
   try {
     FaultInjection::At(FaultInjection::kAlloc, "clCreateBuffer");
     if (host) flags |= CL_MEM_COPY_HOST_PTR;
-    return cl::Buffer(dc.context, flags, bytes, const_cast<void*>(host));
+    cl::Buffer b(dc.context, flags, bytes, const_cast<void*>(host));
+    g_allocated_bytes += bytes;
+    return b;
   } catch (const cl::Error& e) {
     throw ClFailure("allocating " + what + " (" + Size(bytes) + ")", e);
   }

@@ -16,6 +16,10 @@ namespace selmlt {
 cl::Buffer AllocateBuffer(DeviceContext& dc, cl_mem_flags flags, size_t bytes, const std::string& what,
                           const void* host = nullptr);
 
+// Bytes of every device buffer AllocateBuffer has made in this process (never lowered
+// when one is released): what the tests of "skip what is not needed" count.
+size_t AllocatedBytes();
+
 // Runs `kernel` over work items [0, items) (rounded up to whole work-groups of `local`)
 // and waits for it. Throws DeviceError naming `what` when the launch or the wait fails.
 void RunKernel(DeviceContext& dc, const cl::Kernel& kernel, size_t items, size_t local, const std::string& what);

@@ -28,7 +28,6 @@ cl::Buffer UploadImportance(RenderSession& s, const std::vector<float>& indirect
   planes.insert(planes.end(), direct.begin(), direct.end());
   cl::Buffer b = AllocateBuffer(s.dc, CL_MEM_READ_ONLY, planes.size() * sizeof(float), "the importance buffer",
                                 planes.data());
-  s.stats.device_bytes += planes.size() * sizeof(float);
   return b;
 }
 

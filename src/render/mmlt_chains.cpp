@@ -186,7 +186,6 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   coords_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, size_t(total_coords) * sizeof(PssCoord),
                            "the sample coordinates of " + chains_what);
   ms.device_bytes = chains_.size() * sizeof(MmltChain) + size_t(total_coords) * sizeof(PssCoord);
-  s.stats.device_bytes += ms.device_bytes;
 
   program_ = s.Program("mmlt.cl", "-DSL_SOURCE_PSS");
   const size_t local = s.work_group_size;

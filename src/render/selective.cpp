@@ -210,7 +210,6 @@ class Selective {
     // MMLT image's variance, for the automatic time split).
     for (auto* f : {&mcmc_film_, &mcmc_film_odd_}) {
       *f = std::make_unique<DeviceFilm>(s_.dc, s_.film->width, s_.film->height, FilmLayers{false, true, false});
-      s_.stats.device_bytes += (*f)->bytes;
     }
     cfg.importance = UploadImportance(s_, mask_.alpha, direct);
     cfg.splat_direct = mcmc_film_->splat_direct;

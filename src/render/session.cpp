@@ -13,7 +13,7 @@ double Seconds(std::chrono::steady_clock::time_point since) {
 }
 
 RenderSession::RenderSession(Scene& sc, const RenderSettings& st, FilmLayers layers)
-    : scene(sc), settings(st), dc(ChooseDevice(st.device)) {
+    : scene(sc), settings(st), dc(ChooseDevice(st.device)), allocated_at_start_(AllocatedBytes()) {
   auto t0 = std::chrono::steady_clock::now();
   scene.globals.max_depth = settings.max_depth;
   scene.globals.rr_depth = settings.rr_depth;
@@ -30,7 +30,6 @@ RenderSession::RenderSession(Scene& sc, const RenderSettings& st, FilmLayers lay
   stats.device = dc.info.Describe();
   stats.bvh_nodes = int(bvh.nodes.size());
   stats.bvh_depth = bvh.depth;
-  stats.device_bytes = dscene.bytes + film->bytes;
   stats.setup_seconds = Seconds(t0);
 }
 
@@ -59,6 +58,7 @@ RenderResult RenderSession::Result() {
       for (float& v : (layer == 0 ? r.direct : r.indirect).data) v = float(double(v) * splat_gain[layer]);
   r.gbuffer = film->ReadGBuffer();
   r.stats = stats;
+  r.stats.device_bytes = AllocatedBytes() - allocated_at_start_;
   r.stats.nonfinite_film_values = bad;
   if (mmlt_chains > 0) {
     r.stats.spp = 0;

@@ -29,6 +29,7 @@ struct RenderSession {
   Scene& scene;
   const RenderSettings& settings;
   DeviceContext dc;
+  size_t allocated_at_start_ = 0;  // AllocatedBytes() before this render's first buffer
   Bvh bvh;
   DeviceScene dscene;
   std::unique_ptr<DeviceFilm> film;
