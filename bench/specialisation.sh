@@ -11,7 +11,7 @@
 #   - a correctness check: both variants at a fixed sample count and seed, compared with
 #     `selmlt compare` (identical images, or means within noise: then a second seed of the
 #     specialised variant gives the noise scale);
-#   - throughput: --time T renders, specialised and generic interleaved A B A B ..., both
+#   - throughput: after one untimed --time 1 render each, --time T renders, specialised and generic interleaved A B A B ..., both
 #     caches warm (compile excluded), the renderer's own M paths/s or M mutations/s.
 #
 # Usage: bench/specialisation.sh [BUILD_DIR] [CSV]
@@ -19,7 +19,7 @@
 #   env: SELMLT_SHARED_DIR (default ../shared beside the repository; holds
 #          scenes/conv-CornellBox-Sphere), SCENES (space-separated glTF files),
 #        METHODS (default "pt ibpt", every scene), MMLT_SCENES (scenes also run with mmlt;
-#          default the cornell box), PAIRS (A B pairs, default 3), TIME (seconds per timed
+#          default the cornell box), PAIRS (A B pairs, default 4), TIME (seconds per timed
 #          render, default 5), SIZE (width = height, default 256), CHECK_SPP (default 8),
 #        SELMLT_DEVICE (the device, as --device).
 # The summary's "## Conclusion" section, if there is one, is kept across reruns.
@@ -33,7 +33,7 @@ shared=${SELMLT_SHARED_DIR:-$root/../shared}
 scenes=${SCENES:-"$root/scenes/cornell-box/cornell-box.gltf $root/scenes/bathroom/bathroom.gltf $shared/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf"}
 methods=${METHODS:-"pt ibpt"}
 mmlt_scenes=${MMLT_SCENES:-"$root/scenes/cornell-box/cornell-box.gltf"}
-pairs=${PAIRS:-3}
+pairs=${PAIRS:-4}
 time_s=${TIME:-5}
 size=${SIZE:-256}
 check_spp=${CHECK_SPP:-8}
@@ -146,6 +146,12 @@ for cfg in "${configs[@]}"; do
     printf '%s,%s,specialised-seed2,compare,1,,,,,,,,,,,%s,%s,,\n' "$name" "$method" "$C_REL" "$C_RATIO" >> "$csv"
   fi
   printf '%s,%s,generic,compare,1,,,,,,,,,,,%s,%s,,\n' "$name" "$method" "$rel" "$ratio" >> "$csv"
+  # one short timed render each: PoCL still generates code for some kernels on the first
+  # --time run (the cache grows), which must not fall into the timed pairs
+  for v in specialised generic; do
+    render "$scene" "$method" "$v" "$tmp/timed.exr" --time 1
+    row "$scene" "$method" "$v" warm 1
+  done
   # timed pairs, A B A B ...
   for p in $(seq "$pairs"); do
     for v in specialised generic; do
@@ -208,7 +214,8 @@ for k in configs:
         if rb and float(rb[0]["rate_fine"]) > 0:
             ratios.append(float(ra["rate_fine"]) / float(rb[0]["rate_fine"]))
     ca = get(k, "specialised", "cold")[0]; cb = get(k, "generic", "cold")[0]
-    sa = get(k, "specialised", "check")[0]; sb = get(k, "generic", "check")[0]
+    sa = a[-1]; sb = b[-1]
+    grew = [x for x in a + b if x["pocl_cache_bytes"] != (sa if x in a else sb)["pocl_cache_bytes"]]
     cmp = get(k, "generic", "compare")[0]
     noise = get(k, "specialised-seed2", "compare")
     if cmp["relmse"] == "0":
@@ -217,6 +224,8 @@ for k in configs:
         check = f"mean ratio {float(cmp['mean_ratio']):.4f}, relMSE {float(cmp['relmse']):.2g}"
         if noise:
             check += f" (seed 2: {float(noise[0]['mean_ratio']):.4f}, {float(noise[0]['relmse']):.2g})"
+    if grew:
+        check += "; PoCL cache grew during the timed renders"
     feats = ca["features"]
     out.append(
         f"| {k[0]} | {k[1]} | {feats} | {statistics.median(float(x['rate']) for x in a):.3f} "
@@ -232,7 +241,8 @@ out.append("Rates: median over the pairs of the renderer's figure (3 digits prin
            "kernel is faster. Cold: first render with empty SELMLT_CACHE_DIR and POCL_CACHE_DIR; "
            "program s is clBuildProgram for every program the method builds, wall s the whole process "
            "(PoCL generates the machine code at the first launch, which is in wall s only). Cache: "
-           "bytes in both cache folders after the check render. Check: generic against specialised at "
+           "bytes in both cache folders after the timed renders (selmlt: the program binaries it caches; "
+           "PoCL: bitcode and the kernels' shared objects). Check: generic against specialised at "
            "the same seed and sample count (\`selmlt compare\`).\n")
 text = "\n".join(out)
 if keep:
