@@ -208,14 +208,29 @@ for k in configs:
     a = get(k, "specialised", "rate"); b = get(k, "generic", "rate")
     if not a or not b:
         continue
+    # PoCL generates a kernel's code for some launch conditions only when it first meets
+    # them, which can happen inside a timed render even after the warm-up: its cache then
+    # grows. Such a render is timing a compile: leave its pair out.
+    def grown(rates, variant):
+        prev = get(k, variant, "warm")[0]["pocl_cache_bytes"]
+        out = set()
+        for x in rates:
+            if x["pocl_cache_bytes"] != prev:
+                out.add(x["rep"])
+            prev = x["pocl_cache_bytes"]
+        return out
+    bad = grown(a, "specialised") | grown(b, "generic")
+    n_all = len(a)
+    a = [x for x in a if x["rep"] not in bad]; b = [x for x in b if x["rep"] not in bad]
     ratios = []
     for ra in a:
         rb = [x for x in b if x["rep"] == ra["rep"]]
         if rb and float(rb[0]["rate_fine"]) > 0:
             ratios.append(float(ra["rate_fine"]) / float(rb[0]["rate_fine"]))
+    if not ratios:
+        continue
     ca = get(k, "specialised", "cold")[0]; cb = get(k, "generic", "cold")[0]
-    sa = a[-1]; sb = b[-1]
-    grew = [x for x in a + b if x["pocl_cache_bytes"] != (sa if x in a else sb)["pocl_cache_bytes"]]
+    sa = get(k, "specialised", "rate")[-1]; sb = get(k, "generic", "rate")[-1]
     cmp = get(k, "generic", "compare")[0]
     noise = get(k, "specialised-seed2", "compare")
     if cmp["relmse"] == "0":
@@ -224,18 +239,19 @@ for k in configs:
         check = f"mean ratio {float(cmp['mean_ratio']):.4f}, relMSE {float(cmp['relmse']):.2g}"
         if noise:
             check += f" (seed 2: {float(noise[0]['mean_ratio']):.4f}, {float(noise[0]['relmse']):.2g})"
-    if grew:
-        check += "; PoCL cache grew during the timed renders"
     feats = ca["features"]
     out.append(
         f"| {k[0]} | {k[1]} | {feats} | {statistics.median(float(x['rate']) for x in a):.3f} "
         f"| {statistics.median(float(x['rate']) for x in b):.3f} | {a[0]['rate_unit']} "
         f"| {statistics.median(ratios):.3f} ({min(ratios):.3f}-{max(ratios):.3f}) "
+        f"{'' if len(ratios) == n_all else f'{len(ratios)} of {n_all} pairs '}"
         f"| {f(ca['program_s'], 2)} / {f(cb['program_s'], 2)} | {f(ca['wall_s'], 1)} / {f(cb['wall_s'], 1)} "
         f"| {int(sa['selmlt_cache_bytes']) // 1024}, {int(sa['pocl_cache_bytes']) // 1024} / "
         f"{int(sb['selmlt_cache_bytes']) // 1024}, {int(sb['pocl_cache_bytes']) // 1024} | {check} |")
 out.append("")
-out.append("Rates: median over the pairs of the renderer's figure (3 digits printed). Ratio: median over "
+out.append("Rates: median over the pairs of the renderer's figure (3 digits printed); a pair where "
+           "PoCL's cache grew during a timed render (code generation fell into it) is left out, and "
+           "the count of pairs used is shown. Ratio: median over "
            "pairs of specialised / generic in the same pair, from pixels x spp / render s for pt and ibpt "
            "(more digits than the printed rate), from the printed rate for mmlt; > 1 means the specialised "
            "kernel is faster. Cold: first render with empty SELMLT_CACHE_DIR and POCL_CACHE_DIR; "
