@@ -28,6 +28,17 @@ pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 find_package(TinyGLTF REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(Threads REQUIRED)
+# MPI ranks (src/scale/team.cpp): with Open MPI from Debian (libopenmpi-dev) found, or
+# SELMLT_MPI=ON to insist; without it selmlt runs one process with one or more devices.
+set(SELMLT_MPI AUTO CACHE STRING "Build with MPI: AUTO, ON or OFF")
+set_property(CACHE SELMLT_MPI PROPERTY STRINGS AUTO ON OFF)
+if(NOT SELMLT_MPI STREQUAL "OFF")
+  if(SELMLT_MPI STREQUAL "ON")
+    find_package(MPI REQUIRED COMPONENTS CXX)
+  else()
+    find_package(MPI COMPONENTS CXX)
+  endif()
+endif()
 
 # Kernel sources are embedded into the binary at build time (kernels/ -> a generated
 # .cpp holding every file as a string), so an installed selmlt needs no source tree.
@@ -58,6 +69,15 @@ add_subdirectory(src/cl)
 add_subdirectory(src/render)
 add_subdirectory(src/image)
 add_subdirectory(src/mask)
+add_subdirectory(src/scale)
+if(MPI_CXX_FOUND)
+  message(STATUS "MPI: ${MPI_CXX_LIBRARIES}")
+  target_link_libraries(selmlt_core PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(selmlt_core PUBLIC SELMLT_WITH_MPI=1)
+  find_program(SELMLT_MPIEXEC NAMES mpirun mpiexec HINTS ${MPIEXEC_EXECUTABLE})
+else()
+  message(STATUS "MPI: not built (no MPI found, or SELMLT_MPI=OFF)")
+endif()
 add_subdirectory(src/app)
 
 if(SELMLT_BUILD_TESTS)

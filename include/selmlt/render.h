@@ -22,6 +22,9 @@ struct RenderSettings {
   int rr_depth = 2;           // Russian roulette from this many bounces on
   uint32_t seed = 0;
   std::string device;         // index or name ("" = SELMLT_DEVICE or the default)
+  // Several devices in one process: "all" or a comma-separated list of indices or names
+  // ("" = the one of `device`). Each renders its own film (src/scale/), merged at the end.
+  std::string devices;
   bool progress = true;       // progress line on stderr
   double pass_seconds = 0.2;  // target length of one kernel launch (keeps GPU watchdogs away)
   const std::atomic<bool>* stop = nullptr;  // set (e.g. by SIGINT) to end after the current pass
@@ -96,6 +99,9 @@ struct RenderStats {
     double b = 0, b_stderr = 0;
     long b_samples = 0;
     std::vector<double> b_per_length;  // index = path segments (0 unused)
+    // The estimates behind b_per_length, to pool several devices' (src/scale/merge.h).
+    std::vector<double> b_sum_per_length, b_sum2_per_length;
+    std::vector<long> b_count_per_length;
     std::vector<long> chains_per_length;
     long chains = 0;
     long bootstrap_paths = 0;
@@ -117,6 +123,15 @@ struct RenderStats {
     double omc_seconds = 0, mcmc_seconds = 0;  // sampling time of each
     double mcmc_share = 0;     // MMLT's share of the time at the end (--mcmc-share auto moves it)
   } selective;
+
+  // The job: every device of every process (src/scale/). Counts and rates above are the
+  // job's; `device` lists the devices.
+  struct Job {
+    int members = 1, ranks = 1;
+    std::vector<std::string> devices;   // that rendered, each "rank r (host): device" under MPI
+    std::vector<std::string> failures;  // "device NAME: what went wrong", of this process
+    bool writes_outputs = true;         // this process holds the job's leader
+  } job;
 };
 
 struct RenderResult {

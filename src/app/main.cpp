@@ -7,6 +7,7 @@
 
 #include "cl/device.h"
 #include "cl/program.h"
+#include "scale/team.h"
 
 #include <atomic>
 #include <cmath>
@@ -135,6 +136,15 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
       {"selmlt:launches", std::to_string(r.stats.launches)},
       {"selmlt:longest_launch_seconds", std::to_string(r.stats.longest_launch_seconds)},
   };
+  if (r.stats.job.members > 1) {
+    attrs["selmlt:devices"] = std::to_string(r.stats.job.devices.size());
+    attrs["selmlt:ranks"] = std::to_string(r.stats.job.ranks);
+  }
+  if (!r.stats.job.failures.empty()) {
+    std::string f;
+    for (const std::string& x : r.stats.job.failures) f += (f.empty() ? "" : "; ") + x;
+    attrs["selmlt:failed"] = f;
+  }
   if (st.method == "mmlt" || st.method == "mis" || st.method == "selective") {
     attrs["selmlt:mutations_per_pixel"] = std::to_string(r.stats.mmlt.mutations_per_pixel);
     attrs["selmlt:mmlt_b"] = std::to_string(r.stats.mmlt.b);
@@ -208,6 +218,7 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
   for (const std::string& o : overrides) st.overrides.push_back(ParseOverride(o));
   const std::string& png = out.png;
   const std::string& mask_png = out.mask_png;
+  const bool rank0 = World().rank == 0;
   if (!mask_png.empty()) CheckWritable(mask_png);
   CheckWritable(out.exr);
   if (!png.empty()) CheckWritable(png);
@@ -217,7 +228,7 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
   lo.width = so.width;
   lo.height = so.height;
   Scene scene = LoadScene(scene_path, lo);
-  PrintWarnings(scene);
+  if (rank0) PrintWarnings(scene);
   if (!importance.empty()) st.importance = ReadImportance(importance, scene.camera.width, scene.camera.height);
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
@@ -226,10 +237,15 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
     st.checkpoint_seconds = checkpoint;
     st.checkpoint = [&](const RenderResult& r) { WriteOutputs(r, scene, st, out); };
   }
-  std::fprintf(stderr, "%s: %d triangles, %zu lights, %dx%d, features: %s\n", scene_path.c_str(),
-               int(scene.triangles.size()), scene.lights.size(), scene.camera.width, scene.camera.height,
-               FeatureNames(scene.features).c_str());
+  if (rank0)
+    std::fprintf(stderr, "%s: %d triangles, %zu lights, %dx%d, features: %s\n", scene_path.c_str(),
+                 int(scene.triangles.size()), scene.lights.size(), scene.camera.width, scene.camera.height,
+                 FeatureNames(scene.features).c_str());
   RenderResult r = Render(scene, st);
+  // A device that failed: its work is not in the image; the others' is.
+  for (const std::string& f : r.stats.job.failures)
+    std::fprintf(stderr, "warning: %s; the image holds the other devices' work\n", f.c_str());
+  if (!r.stats.job.writes_outputs) return 0;  // another rank writes the job's image
   std::fprintf(stderr, "device: %s\nprogram: %s (%.2f s); setup %.2f s; ", r.stats.device.c_str(),
                r.stats.program_from_cache ? "from cache" : "compiled", r.stats.program_seconds, r.stats.setup_seconds);
   if (st.method == "mmlt" || st.method == "mis")
@@ -359,7 +375,7 @@ int CmdCompare(const std::string& a, const std::string& b, int block) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int RunCommand(int argc, char** argv) {
   CLI::App app{"selmlt: an OpenCL renderer for hard light: path tracing, light tracing, IBPT, MMLT, and the "
                "selective method that gives MMLT only the pixels where the others leave impulse noise"};
   app.require_subcommand(1);
@@ -400,6 +416,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   render->add_option("--seed", st.seed, "Random seed")->capture_default_str();
   render->add_option("--device", st.device, "OpenCL device: index or name (see 'selmlt devices'); default SELMLT_DEVICE or the first GPU");
+  render->add_option("--devices", st.devices,
+                     "Render on several devices at once: 'all' or a comma-separated list of indices or names; each "
+                     "renders its own share (samples, chains) and the films are merged. Under mpirun, per rank");
   render->add_option("--camera", so.camera, "Index of the glTF camera")->check(CLI::NonNegativeNumber)->capture_default_str();
   render->add_option("--exposure", out.exposure, "Exposure in EV for the PNG")->capture_default_str();
   render->add_flag("--env-white", so.env_white, "Light the scene with a uniform white environment (radiance 1)");
@@ -546,4 +565,14 @@ int main(int argc, char** argv) {
     return kExitDevice;
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  const MpiWorld& world = InitMpi(&argc, &argv);
+  int rc = RunCommand(argc, argv);
+  // A rank that stops with an error (bad input, no device) while the others wait in a
+  // collective would hang the job: end it.
+  if (rc != 0 && world.active && world.ranks > 1 && !g_stop.load()) AbortMpi(rc);
+  FinalizeMpi();
+  return rc;
 }

@@ -89,6 +89,29 @@ DeviceInfo ChooseDevice(const std::string& spec_in) {
   throw DeviceError("no OpenCL device matches '" + spec + "' (see 'selmlt devices')");
 }
 
+std::vector<DeviceInfo> ChooseDevices(const std::string& spec) {
+  if (spec.empty()) return {ChooseDevice("")};
+  if (Lower(spec) == "all") {
+    auto devices = ListDevices();
+    if (devices.empty()) return {ChooseDevice("")};  // throws the usual error
+    return devices;
+  }
+  std::vector<DeviceInfo> out;
+  size_t start = 0;
+  while (start <= spec.size()) {
+    size_t comma = spec.find(',', start);
+    std::string one = spec.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    if (one.empty()) throw DeviceError("--devices " + spec + ": an empty device in the list");
+    DeviceInfo d = ChooseDevice(one);
+    for (const DeviceInfo& o : out)
+      if (o.index == d.index) throw DeviceError("--devices " + spec + ": device " + std::to_string(d.index) + " is named twice");
+    out.push_back(d);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
 DeviceContext::DeviceContext(const DeviceInfo& i) : info(i) {
   try {
     context = cl::Context(info.device);

@@ -30,6 +30,10 @@ std::vector<DeviceInfo> ListDevices();
 // is the first GPU, else the first device. Throws DeviceError when none matches or none
 // exists.
 DeviceInfo ChooseDevice(const std::string& spec);
+// The devices of --devices: "all", or a comma-separated list of specs as above ("" = the
+// one device ChooseDevice("") gives). Throws DeviceError naming a spec that matches none
+// or a device named twice.
+std::vector<DeviceInfo> ChooseDevices(const std::string& spec);
 int DefaultDeviceIndex(const std::vector<DeviceInfo>& devices);
 
 // A device with its context and in-order queue.

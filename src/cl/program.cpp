@@ -6,8 +6,10 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include <unistd.h>
 
@@ -93,7 +95,8 @@ bool WriteFileAtomic(const fs::path& path, const void* data, size_t size) {
   std::error_code ec;
   fs::create_directories(path.parent_path(), ec);
   fs::path tmp = path;
-  tmp += ".tmp-" + std::to_string(::getpid());
+  // Per process and thread: the devices of a job build in threads of one process.
+  tmp += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(std::hash<std::thread::id>()(std::this_thread::get_id()));
   {
     std::ofstream f(tmp, std::ios::binary);
     if (!f) return false;
@@ -129,6 +132,10 @@ cl::Program BuildProgram(DeviceContext& dc, const std::string& main_file, const 
   std::string key_text = di.platform_name + "\n" + di.platform_version + "\n" + di.name + "\n" + di.version + "\n" +
                          di.driver_version + "\n" + options + "\n" + source;
   std::string key = Hex(Fnv1a(key_text));
+  // One build at a time in a process: the devices of a job (threads) that share a device
+  // kind then find the first one's program in the cache instead of compiling it again.
+  static std::mutex build_mutex;
+  std::lock_guard<std::mutex> lock(build_mutex);
   fs::path base = fs::path(main_file).stem();
   fs::path cache_file = fs::path(ProgramCacheDir()) / (base.string() + "-" + key + ".bin");
   ProgramBuildStats local;

@@ -70,7 +70,14 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   const long per_round = (kBootstrapLaunch / num_lengths) * num_lengths;
   const long want_boot = cfg_.bootstrap > 0 ? cfg_.bootstrap : std::max<long>(kDefaultBootstrap, 100L * num_chains_wanted);
   const long min_boot = (std::max<long>(want_boot, num_lengths) + num_lengths - 1) / num_lengths * num_lengths;
-  const long max_boot = std::max(min_boot, (kBootstrapCap / per_round) * per_round);
+  // This member's bootstrap paths and chains are numbered from its stream base
+  // (scale/streams.h), so that no two devices of a job replay the same path.
+  const uint64_t base = s.streams.base;
+  const long cap = long(std::min<uint64_t>(uint64_t(kBootstrapCap), s.streams.size));
+  const long max_boot = std::max(min_boot, (cap / per_round) * per_round);
+  if (uint64_t(max_boot) > s.streams.size)
+    throw std::invalid_argument("--bootstrap " + std::to_string(max_boot) + " is more than one device's share of "
+                                "the path indices (" + std::to_string(s.streams.size) + ")");
   std::vector<float> boot;
   double program_before = s.stats.program_seconds;
   {
@@ -89,7 +96,7 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
     for (long first = 0; first < max_boot; first += per_round) {
       if (first >= min_boot && !(timed && Seconds(t_boot) < cfg_.bootstrap_seconds)) break;
       long count = std::min(per_round, (timed ? max_boot : min_boot) - first);
-      k.setArg(a, cl_uint(first));
+      k.setArg(a, cl_uint(base + uint64_t(first)));
       k.setArg(a + 1, cl_uint(count));
       boot.resize(first + count);
       RunKernel(s.dc, k, size_t(count), local, "mmlt_bootstrap");
@@ -103,7 +110,7 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   const long nboot = long(boot.size());
   est_.assign(max_length + 1, LengthEstimate{});
   for (long i = 0; i < nboot; ++i) {
-    LengthEstimate& e = est_[min_length + i % num_lengths];
+    LengthEstimate& e = est_[min_length + long((base + uint64_t(i)) % uint64_t(num_lengths))];
     double f = boot[i];
     if (!std::isfinite(f) || f < 0) f = boot[i] = 0;  // the kernel never writes these; stay safe
     e.sum += f;
@@ -120,6 +127,14 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   ms.b = ms.bootstrap_b = b;
   ms.b_stderr = ms.bootstrap_b_stderr = std::sqrt(var_b);
   ms.bootstrap_paths = nboot;
+  ms.b_sum_per_length.assign(max_length + 1, 0.0);
+  ms.b_sum2_per_length.assign(max_length + 1, 0.0);
+  ms.b_count_per_length.assign(max_length + 1, 0);
+  for (int n = min_length; n <= max_length; ++n) {
+    ms.b_sum_per_length[n] = est_[n].sum;
+    ms.b_sum2_per_length[n] = est_[n].sum2;
+    ms.b_count_per_length[n] = est_[n].count;
+  }
 
   // ---- 2. chains ------------------------------------------------------------------------
   // n_n = round(N b_n / b) chains per length, at least one where b_n > 0. A length whose
@@ -145,7 +160,10 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
       std::vector<double> u(count);
       for (double& x : u) x = uni(rng) * e.sum;
       std::sort(u.begin(), u.end());
-      long i = n - min_length, last_nonzero = -1;
+      // Bootstrap path i (this member's numbering) has length min_length + (base + i) mod lengths.
+      long i = long((uint64_t(n - min_length) + uint64_t(num_lengths) - base % uint64_t(num_lengths)) %
+                    uint64_t(num_lengths));
+      long last_nonzero = -1;
       double run = 0;
       size_t next = 0;
       for (; i < nboot && next < u.size(); i += num_lengths) {
@@ -154,21 +172,21 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
         last_nonzero = i;
         while (next < u.size() && u[next] < run) {
           MmltChain ch{};
-          ch.bootstrap_index = sl_uint(i);
+          ch.bootstrap_index = sl_uint(base + uint64_t(i));
           chains_.push_back(ch);
           ++next;
         }
       }
       for (; next < u.size(); ++next) {  // rounding at the top end of the sum
         MmltChain ch{};
-        ch.bootstrap_index = sl_uint(last_nonzero);
+        ch.bootstrap_index = sl_uint(base + uint64_t(last_nonzero));
         chains_.push_back(ch);
       }
       for (size_t c = chains_.size() - count; c < chains_.size(); ++c) {
         MmltChain& ch = chains_[c];
         ch.length = n;
         ch.coord_offset = sl_int(coord_offset);
-        ch.key = sl_path_key(st.seed, sl_uint(c), 0xc4a1c4a1u);
+        ch.key = sl_path_key(st.seed, sl_uint(base + uint64_t(c)), 0xc4a1c4a1u);
         coord_offset += SL_NUM_STREAMS * sl_pss_stride(n);
         if (coord_offset > 0x7fffffffL) throw std::invalid_argument("too many MMLT chains for one coordinate buffer");
       }
@@ -251,7 +269,13 @@ void MmltChains::UpdateNormalisation(bool read_chains) {
     }
   double bsum = 0, var = 0;
   ms.b_samples = 0;
+  ms.b_sum_per_length.assign(ms.b_per_length.size(), 0.0);
+  ms.b_sum2_per_length.assign(ms.b_per_length.size(), 0.0);
+  ms.b_count_per_length.assign(ms.b_per_length.size(), 0);
   for (int n = cfg_.min_length; n <= cfg_.max_length; ++n) {
+    ms.b_sum_per_length[n] = all[n].sum;
+    ms.b_sum2_per_length[n] = all[n].sum2;
+    ms.b_count_per_length[n] = all[n].count;
     ms.b_per_length[n] = all[n].Mean();
     bsum += all[n].Mean();
     if (all[n].count > 0) var += all[n].Variance() / double(all[n].count);

@@ -27,6 +27,8 @@
 // that is 1 on those pixels and 0 elsewhere (so the chains of one and two segments go
 // only there).
 #include "render/mmlt_chains.h"
+#include "scale/balance.h"
+#include "scale/merge.h"
 
 #include <selmlt/mask.h>
 
@@ -116,12 +118,25 @@ class Selective {
       loop.Run([&](long first, long count) { omc_->Run(first, count); });
       omc_seconds_ += s_.stats.render_seconds;
       if (s_.stats.interrupted) return Compose();
-      if (target == first_half) s_.film->ReadRadiance(&half_direct, &half_indirect, double(s_.spp_done));
+      if (target == first_half) {
+        s_.film->ReadRadiance(&half_direct, &half_indirect, double(s_.spp_done));
+        local_half_ = s_.spp_done;
+      }
     }
     auto t_mask = std::chrono::steady_clock::now();
     Image mask_direct, mask_indirect;
     s_.film->ReadRadiance(&mask_direct, &mask_indirect, double(s_.spp_done));
-    BuildTheMask(mask_indirect);
+    gbuffer_ = s_.film->ReadGBuffer();
+    if (s_.team.Shared()) {
+      // One mask for the whole job: built by the leader from every device's mask samples,
+      // then sent to all, so that every device's chains have the same importance.
+      Image merged_direct = mask_direct, merged_indirect = mask_indirect;
+      MergeImages(s_.team, double(s_.spp_done), {&merged_direct, &merged_indirect});
+      if (s_.team.Leader()) BuildTheMask(merged_indirect);
+      BroadcastMask();
+    } else {
+      BuildTheMask(mask_indirect);
+    }
     ss.mask_seconds = Seconds(t_mask);
 
     // ---- 2. decide ------------------------------------------------------------------------
@@ -130,21 +145,24 @@ class Selective {
     if (mask_.hard_share <= 0) {
       ss.decision = "omc";
       omc_weight_.assign(pixels_, 1.0f);
-      std::fprintf(stderr, "selective: no hard pixel in the mask (%ld spp of %s): %s renders the whole image, MMLT is not run\n",
-                   s_.spp_done, st_.omc.c_str(), st_.omc.c_str());
+      if (Speaks())
+        std::fprintf(stderr, "selective: no hard pixel in the mask (%ld spp of %s): %s renders the whole image, MMLT is not run\n",
+                     st_.mask_spp, st_.omc.c_str(), st_.omc.c_str());
     } else {
       const double program_before_mmlt = s_.stats.program_seconds;
       if (mask_.hard_share > st_.mmlt_everywhere_share) {
         ss.decision = "mmlt everywhere";
         std::fill(mask_.alpha.begin(), mask_.alpha.end(), 1.0f);
-        std::fprintf(stderr,
-                     "selective: %.1f%% of pixels are hard (above %.0f%%): MMLT renders the indirect light of the "
-                     "whole image, %s the direct light\n",
-                     pct, 100.0 * st_.mmlt_everywhere_share, st_.omc.c_str());
+        if (Speaks())
+          std::fprintf(stderr,
+                       "selective: %.1f%% of pixels are hard (above %.0f%%): MMLT renders the indirect light of the "
+                       "whole image, %s the direct light\n",
+                       pct, 100.0 * st_.mmlt_everywhere_share, st_.omc.c_str());
       } else {
         ss.decision = "selective";
-        std::fprintf(stderr, "selective: %.1f%% of pixels are hard (at most %.0f%%): MMLT renders their indirect light, %s the rest\n",
-                     pct, 100.0 * st_.mmlt_everywhere_share, st_.omc.c_str());
+        if (Speaks())
+          std::fprintf(stderr, "selective: %.1f%% of pixels are hard (at most %.0f%%): MMLT renders their indirect light, %s the rest\n",
+                       pct, 100.0 * st_.mmlt_everywhere_share, st_.omc.c_str());
       }
       omc_weight_.resize(pixels_);
       for (size_t p = 0; p < pixels_; ++p) omc_weight_[p] = 1.0f - mask_.alpha[p];
@@ -159,11 +177,14 @@ class Selective {
       }
     }
 
-    if (s_.spp_done > first_half)
-      omc_variance_ = OmcVariancePerSample(half_direct, half_indirect, first_half, mask_direct, mask_indirect);
+    if (s_.spp_done > local_half_ && local_half_ > 0)
+      omc_variance_ = OmcVariancePerSample(half_direct, half_indirect, local_half_, mask_direct, mask_indirect);
 
     // ---- 3. the loop ----------------------------------------------------------------------
-    Loop(t0);
+    if (s_.team.Shared())
+      LoopShared(t0);
+    else
+      Loop(t0);
     s_.stats.render_seconds = Seconds(t0) - (s_.stats.program_seconds - program_seconds_at_start_);
     ss.omc_seconds = omc_seconds_;
     ss.mcmc_seconds = mcmc_seconds_;
@@ -173,6 +194,37 @@ class Selective {
   }
 
  private:
+  // Whether this member prints what the job decides (the leader of a job of several).
+  bool Speaks() const { return !s_.team.Shared() || s_.team.Leader(); }
+
+  // The leader's mask to every member: its planes, region count and hard share.
+  void BroadcastMask() {
+    std::vector<float> v;
+    if (s_.team.Leader()) {
+      v = {float(mask_.region_count), float(mask_.hard_share)};
+      v.insert(v.end(), mask_.alpha.begin(), mask_.alpha.end());
+      v.insert(v.end(), mask_.noise.begin(), mask_.noise.end());
+      v.insert(v.end(), mask_.aggregated.begin(), mask_.aggregated.end());
+      for (int r : mask_.regions) v.push_back(float(r));  // region ids < 2^24: exact
+    }
+    s_.team.Broadcast(v);
+    if (v.size() != 2 + 4 * pixels_) throw std::logic_error("the broadcast mask has the wrong size");
+    if (!s_.team.Leader()) {
+      mask_.region_count = int(v[0]);
+      mask_.hard_share = double(v[1]);
+      auto plane = [&](int k) { return std::vector<float>(v.begin() + long(2 + k * pixels_), v.begin() + long(2 + (k + 1) * pixels_)); };
+      mask_.alpha = plane(0);
+      mask_.noise = plane(1);
+      mask_.aggregated = plane(2);
+      std::vector<float> regions = plane(3);
+      mask_.regions.assign(regions.begin(), regions.end());
+    }
+    // hard_share went through a float: the leader's double is what every member must use.
+    std::vector<double> hs = {s_.team.Leader() ? mask_.hard_share : 0.0};
+    s_.team.SumAll(hs);
+    mask_.hard_share = hs[0];
+  }
+
   void BuildTheMask(const Image& i) {
     const Scene& sc = s_.scene;
     const SceneNames names(sc);
@@ -180,7 +232,6 @@ class Selective {
     if (st_.lambertian_omc)
       for (size_t m = 0; m < sc.materials.size(); ++m)
         if (IsLambertian(sc.materials[m])) lambertian.push_back(int(m));
-    gbuffer_ = s_.film->ReadGBuffer();
     mask_ = BuildMask(i, gbuffer_, st_.mask, st_.overrides, names.objects, names.meshes, sc.material_names, UnreachableFlags(),
                       lambertian);
   }
@@ -223,11 +274,16 @@ class Selective {
     cfg.refine_b = false;
     chains_ = std::make_unique<MmltChains>(s_, cfg);
     mcmc_seconds_ += Seconds(t);
-    if (chains_->Empty()) {
-      std::fprintf(stderr, "selective: no bootstrap path carries light to the hard pixels: MMLT is not run\n");
+    // In a job of several devices MMLT runs if any device's bootstrap found light; one
+    // whose did not keeps its (empty) chains and takes part with no MMLT work.
+    std::vector<double> any = {chains_->Empty() ? 0.0 : 1.0};
+    s_.team.SumAll(any);
+    if (any[0] == 0) {
+      if (Speaks()) std::fprintf(stderr, "selective: no bootstrap path carries light to the hard pixels: MMLT is not run\n");
       chains_.reset();
       return;
     }
+    if (chains_->Empty()) return;
     if (st_.time_seconds <= 0) {
       double mpp = st_.mutations_per_pixel > 0 ? st_.mutations_per_pixel : double(SppTarget());
       mcmc_target_ = std::max<long>(1, std::lround(std::ceil(mpp * double(pixels_) / chains_->EffectiveChains())));
@@ -239,6 +295,10 @@ class Selective {
   size_t ReadMcmc(Image* even_direct, Image* even_indirect, Image* odd_direct, Image* odd_indirect) const {
     // The splat film over mutations per chain / pixels is the image (mmlt_chains.h).
     const double divisor = double(chains_->MutationsPerChain()) / double(pixels_);
+    if (divisor <= 0) {  // no mutation yet (or this device has no chains): black
+      for (Image* im : {even_direct, even_indirect, odd_direct, odd_indirect}) *im = Image(s_.film->width, s_.film->height, 3);
+      return 0;
+    }
     size_t bad = mcmc_film_->ReadRadiance(even_direct, even_indirect, divisor) +
                  mcmc_film_odd_->ReadRadiance(odd_direct, odd_indirect, divisor);
     for (Image* im : {even_direct, odd_direct})
@@ -367,6 +427,145 @@ class Selective {
     if (st_.progress) Progress(tty, true, spp_target);
   }
 
+  // Loop() for a job of several devices, in step (scale/balance.h): before every pass the
+  // members exchange their counts, times and rates; all then run the same kind of pass
+  // (whichever part of the job is behind its share), each sized to its own rate, with the
+  // work left near a target divided by those rates. The leader's clock decides the time
+  // budget and checkpoints, and its measured split (--mcmc-share auto) is everyone's.
+  void LoopShared(std::chrono::steady_clock::time_point t0) {
+    const bool timed = st_.time_seconds > 0;
+    auto elapsed_sampling = [&] { return Seconds(t0) - (s_.stats.program_seconds - program_seconds_at_start_); };
+    const double spp_target = timed ? 0 : double(SppTarget());
+    const double mpp = st_.mutations_per_pixel > 0 ? st_.mutations_per_pixel : double(SppTarget());
+    const double mcmc_target_work = timed ? 0 : mpp * double(pixels_);
+    double omc_per_spp = omc_seconds_ / double(std::max<long>(1, s_.spp_done));
+    double mcmc_per_mutation = 0;
+    auto last_print = std::chrono::steady_clock::now(), last_checkpoint = last_print, last_split = last_print;
+    share_ = st_.mcmc_share;
+    const bool has_chains = chains_ && !chains_->Empty();
+    const double effective = has_chains ? chains_->EffectiveChains() : 0.0;
+    enum { kSpp, kOmcWant, kMcmcWork, kMcmcWant, kEffective, kOmcSec, kMcmcSec, kStop, kElapsed, kCheckpoint, kShare, kN };
+    const size_t n = size_t(s_.team.Size());
+    for (;;) {
+      const double elapsed = elapsed_sampling();
+      if (s_.team.Leader() && st_.mcmc_share_auto && timed && Seconds(last_split) >= std::max(0.5, 0.05 * st_.time_seconds)) {
+        UpdateAutoShare();
+        last_split = std::chrono::steady_clock::now();
+      }
+      double want_s = st_.pass_seconds;
+      if (timed) want_s = std::min(want_s, std::max(1e-3, st_.time_seconds - elapsed));
+      std::vector<double> mine(kN, 0.0);
+      mine[kSpp] = double(s_.spp_done);
+      mine[kOmcWant] = std::clamp(want_s / std::max(omc_per_spp, 1e-9), 1.0, 256.0);
+      mine[kMcmcWork] = has_chains ? double(chains_->MutationsPerChain()) * effective : 0.0;
+      mine[kMcmcWant] = !has_chains ? 0.0
+                        : mcmc_per_mutation > 0 ? std::clamp(want_s / mcmc_per_mutation, 1.0, 65536.0) * effective
+                                                : effective;
+      mine[kEffective] = effective;
+      mine[kOmcSec] = omc_seconds_;
+      mine[kMcmcSec] = mcmc_seconds_;
+      mine[kStop] = st_.stop && st_.stop->load() ? 1.0 : 0.0;
+      mine[kElapsed] = elapsed;
+      mine[kCheckpoint] = st_.checkpoint && st_.checkpoint_seconds > 0 && Seconds(last_checkpoint) >= st_.checkpoint_seconds;
+      mine[kShare] = share_;
+      const std::vector<double> all = s_.team.Gather(mine);
+      const double* lead = all.data() + size_t(s_.team.LeaderIndex()) * kN;
+      double spp = 0, mcmc_work = 0, omc_sec = 0, mcmc_sec = 0;
+      bool stop = false, any_chains = false;
+      std::vector<double> omc_want(n), mcmc_want(n), pixels_per(n, double(pixels_)), eff(n);
+      for (size_t i = 0; i < n; ++i) {
+        const double* m = all.data() + i * kN;
+        spp += m[kSpp];
+        mcmc_work += m[kMcmcWork];
+        omc_sec += m[kOmcSec];
+        mcmc_sec += m[kMcmcSec];
+        stop = stop || m[kStop] > 0;
+        any_chains = any_chains || m[kEffective] > 0;
+        omc_want[i] = m[kOmcWant] * double(pixels_);
+        mcmc_want[i] = m[kMcmcWant];
+        eff[i] = m[kEffective];
+      }
+      share_ = lead[kShare];
+      job_spp_ = long(spp);
+      job_mutations_ = mcmc_work;
+      s_.stats.render_seconds = elapsed;
+      if (s_.team.Leader() && st_.progress && Seconds(last_print) > (::isatty(2) ? 0.5 : 5.0)) {
+        ProgressShared(false, lead[kElapsed], spp_target, mcmc_target_work);
+        last_print = std::chrono::steady_clock::now();
+      }
+      if (lead[kCheckpoint] > 0) {
+        RenderResult r = Compose();
+        if (r.stats.job.writes_outputs) st_.checkpoint(r);
+        last_checkpoint = std::chrono::steady_clock::now();
+      }
+      if (stop) {
+        s_.stats.interrupted = true;
+        break;
+      }
+      const double el = lead[kElapsed];
+      const bool omc_done = timed ? el >= st_.time_seconds : spp >= spp_target;
+      const bool mcmc_done = !any_chains || (timed ? el >= st_.time_seconds && mcmc_work > 0 : mcmc_work >= mcmc_target_work);
+      if (omc_done && mcmc_done) break;
+      bool run_mcmc;
+      if (omc_done || mcmc_done)
+        run_mcmc = !mcmc_done;
+      else if (timed)
+        run_mcmc = mcmc_sec < share_ * (omc_sec + mcmc_sec);
+      else
+        run_mcmc = mcmc_work / mcmc_target_work < spp / spp_target;
+      const std::vector<long> counts =
+          run_mcmc ? ShareOutPass(mcmc_want, eff, timed ? 0.0 : mcmc_target_work - mcmc_work)
+                   : ShareOutPass(omc_want, pixels_per, timed ? 0.0 : (spp_target - spp) * double(pixels_));
+      const long count = counts[size_t(s_.team.Index())];
+      if (count <= 0) continue;
+      auto t = std::chrono::steady_clock::now();
+      if (run_mcmc) {
+        chains_->Mutate(count);
+        const double dt = Seconds(t);
+        mcmc_seconds_ += dt;
+        mcmc_per_mutation = dt / double(count);
+      } else {
+        omc_->Run(s_.spp_done, count);
+        s_.spp_done += count;
+        const double dt = Seconds(t);
+        omc_seconds_ += dt;
+        omc_per_spp = dt / double(count);
+      }
+    }
+    if (st_.progress) {
+      std::vector<double> mine = {double(s_.spp_done),
+                                  has_chains ? double(chains_->MutationsPerChain()) * effective : 0.0,
+                                  elapsed_sampling()};
+      const std::vector<double> all = s_.team.Gather(mine);
+      double el = 0;
+      job_spp_ = 0;
+      job_mutations_ = 0;
+      for (size_t i = 0; i < n; ++i) {
+        job_spp_ += long(all[i * 3]);
+        job_mutations_ += all[i * 3 + 1];
+        el = std::max(el, all[i * 3 + 2]);
+      }
+      if (s_.team.Leader()) ProgressShared(true, el, spp_target, mcmc_target_work);
+    }
+  }
+
+  void ProgressShared(bool final, double el, double spp_target, double mcmc_target_work) {
+    const bool tty = ::isatty(2);
+    double remaining = 0;
+    if (st_.time_seconds > 0) {
+      remaining = std::max(0.0, st_.time_seconds - el);
+    } else if (spp_target > 0) {
+      double f = double(job_spp_) / spp_target;
+      if (mcmc_target_work > 0 && job_mutations_ > 0) f = std::min(f, job_mutations_ / mcmc_target_work);
+      remaining = f > 0 ? el * (1 - f) / f : 0;
+    }
+    std::fprintf(stderr, "%sselective [%d devices]  %s %ld spp  mmlt %.4g mutations/px  elapsed %.1f s  remaining %.1f s   ",
+                 tty ? "\r" : "", s_.team.Size(), st_.omc.c_str(), job_spp_, job_mutations_ / double(pixels_), el,
+                 remaining);
+    if (final || !tty) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+  }
+
   double MutationsPerPixel() const {
     return chains_ ? double(chains_->MutationsPerChain()) * chains_->EffectiveChains() / double(pixels_) : 0.0;
   }
@@ -391,6 +590,7 @@ class Selective {
   RenderResult Compose() {
     RenderResult r = s_.Result();  // the OMC film, normalised by its samples per pixel
     r.stats.selective.omc_spp = s_.spp_done;
+    MergeImages(s_.team, double(s_.spp_done), {&r.direct, &r.indirect});
     r.mask = mask_;
     const int w = s_.film->width, h = s_.film->height;
     r.indirect_omc = r.indirect;
@@ -409,7 +609,10 @@ class Selective {
       m.mutations_per_second = mcmc_seconds_ > m.bootstrap_seconds
                                    ? m.mutations_per_pixel * double(pixels_) / (mcmc_seconds_ - m.bootstrap_seconds)
                                    : 0;
+      MergeMmlt(s_.team, m, size_t(st_.max_depth) + 2, m.mutations_per_pixel, &mcmc_direct, &r.indirect_mcmc);
     }
+    MergeStats(s_.team, r.stats);
+    r.stats.job.writes_outputs = !s_.team.Shared() || s_.team.Leader();
     if (mask_.alpha.empty()) return r;  // interrupted before the mask: the OMC image as it is
     const bool binary = st_.composite == "binary";
     const bool with_mcmc = s_.stats.selective.decision != "omc";
@@ -477,6 +680,9 @@ class Selective {
   double program_seconds_at_start_ = 0;
   double omc_variance_ = 0;  // OMC part, per sample, summed over pixels (see UpdateAutoShare)
   double share_ = 0.5;       // MMLT's share of the sampling time now
+  long local_half_ = 0;      // this member's samples per pixel after the mask's first half
+  long job_spp_ = 0;         // a job of several: OMC samples per pixel of all members
+  double job_mutations_ = 0; // and their mutations
 };
 
 }  // namespace

@@ -1,5 +1,8 @@
 #include "render/session.h"
 
+#include "scale/balance.h"
+#include "scale/merge.h"
+
 #include <cstdio>
 #include <cstdlib>
 #include <stdexcept>
@@ -12,13 +15,16 @@ double Seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
 }
 
-RenderSession::RenderSession(Scene& sc, const RenderSettings& st, FilmLayers layers)
-    : scene(sc), settings(st), dc(ChooseDevice(st.device)), allocated_at_start_(AllocatedBytes()) {
+RenderSession::RenderSession(Scene& sc, const RenderSettings& st, FilmLayers layers, const DeviceInfo& device,
+                             const Bvh& b, Team t)
+    : scene(sc),
+      settings(st),
+      team(std::move(t)),
+      streams(MemberStreams(team.Index(), team.Size())),
+      dc(device),
+      allocated_at_start_(AllocatedBytes()),
+      bvh(b) {
   auto t0 = std::chrono::steady_clock::now();
-  scene.globals.max_depth = settings.max_depth;
-  scene.globals.rr_depth = settings.rr_depth;
-  bvh = BuildBvh(scene.triangles);
-  ApplyBvhOrder(scene, bvh);
   dscene = UploadScene(dc, scene, bvh);
   film = std::make_unique<DeviceFilm>(dc, scene.camera.width, scene.camera.height, layers);
   // Unsafe math (reassociation, reciprocals, approximate functions) ran the Cornell box
@@ -75,6 +81,24 @@ RenderResult RenderSession::Result() {
   return r;
 }
 
+RenderResult RenderSession::JobResult() {
+  RenderResult r = Result();
+  r.stats.job.writes_outputs = true;
+  if (!team.Shared()) {
+    MergeStats(team, r.stats);
+    return r;
+  }
+  const bool mmlt = settings.method == "mmlt" || settings.method == "mis";
+  if (mmlt)
+    MergeMmlt(team, r.stats.mmlt, size_t(settings.max_depth) + 2, r.stats.mmlt.mutations_per_pixel, &r.direct,
+              &r.indirect);
+  else
+    MergeImages(team, double(r.stats.spp), {&r.direct, &r.indirect});
+  MergeStats(team, r.stats);
+  r.stats.job.writes_outputs = team.Leader();
+  return r;
+}
+
 SamplePasses::SamplePasses(RenderSession& s, const std::string& file, const char* name,
                            std::initializer_list<const cl::Buffer*> film)
     : s_(s), name_(name) {
@@ -91,7 +115,11 @@ SamplePasses::SamplePasses(RenderSession& s, const std::string& file, const char
 }
 
 void SamplePasses::Run(long first, long count) {
-  kernel_.setArg(first_arg_, cl_uint(first));
+  // Sample indices from this member's stream base (scale/streams.h).
+  if (uint64_t(first) + uint64_t(count) > s_.streams.size)
+    throw std::invalid_argument("more samples per pixel than one device's share of the sample indices (" +
+                                std::to_string(s_.streams.size) + ")");
+  kernel_.setArg(first_arg_, cl_uint(s_.streams.base + uint64_t(first)));
   kernel_.setArg(first_arg_ + 1, cl_uint(count));
   launches_->Run(s_.dc, kernel_, name_, &s_.stats.launches, &s_.stats.longest_launch_seconds);
 }
@@ -136,21 +164,123 @@ bool PassLoop::Done() const {
 
 void PassLoop::Progress(bool final) {
   double el = s_.stats.render_seconds;
-  double rate = el > 0 ? plan_.work_per_count * double(s_.spp_done) / el / 1e6 : 0;
+  double rate = el > 0 ? plan_.work_per_count * double(s_.spp_done) / el : 0;
   double remaining = 0;
   if (plan_.target > 0 && s_.spp_done > 0) remaining = el / double(s_.spp_done) * double(plan_.target - s_.spp_done);
   if (plan_.budget_seconds > 0) remaining = std::max(0.0, plan_.budget_seconds - el);
+  PrintProgress(final, double(s_.spp_done) * plan_.shown_per_count, double(plan_.target) * plan_.shown_per_count, el,
+                rate, remaining);
+}
+
+void PassLoop::PrintProgress(bool final, double shown_done, double shown_target, double el, double rate,
+                             double remaining) {
   char done[64];
-  if (plan_.target > 0)
-    std::snprintf(done, sizeof done, "%.6g/%.6g", double(s_.spp_done) * plan_.shown_per_count,
-                  double(plan_.target) * plan_.shown_per_count);
+  if (shown_target > 0)
+    std::snprintf(done, sizeof done, "%.6g/%.6g", shown_done, shown_target);
   else
-    std::snprintf(done, sizeof done, "%.6g", double(s_.spp_done) * plan_.shown_per_count);
-  std::fprintf(stderr, "%s%s  %s %s  elapsed %.1f s  remaining %.1f s  %.2f M %s/s   ", tty_ ? "\r" : "", label_, done,
-               plan_.unit, el, remaining, rate, plan_.rate_unit);
+    std::snprintf(done, sizeof done, "%.6g", shown_done);
+  std::string label = label_;
+  if (s_.team.Shared()) label += " [" + std::to_string(s_.team.Size()) + " devices]";
+  std::fprintf(stderr, "%s%s  %s %s  elapsed %.1f s  remaining %.1f s  %.2f M %s/s   ", tty_ ? "\r" : "",
+               label.c_str(), done, plan_.unit, el, remaining, rate / 1e6, plan_.rate_unit);
   // On a terminal the line is rewritten in place; in a log, one line per report.
   if (final || !tty_) std::fprintf(stderr, "\n");
   std::fflush(stderr);
+}
+
+}  // namespace selmlt
+
+namespace selmlt {
+
+// The pass loop of one member of a job of several. Before every pass the members
+// exchange what they have done and what one pass of theirs can do; from the same
+// numbers each decides the same thing: stop (target reached, the leader's clock past the
+// budget, any stop flag), a merged checkpoint (the leader's clock), and how many counts
+// each runs next (ShareOutPass). A member with nothing to do (no chains) takes part
+// with no work.
+void PassLoop::RunShared(const std::function<void(long, long)>& pass) {
+  enum { kDoneWork, kWant, kPerCount, kShownDone, kStop, kElapsed, kTargetWork, kShownTarget, kBudget, kCheckpoint, kN };
+  long per_pass = 1;
+  const double per_count = plan_.work_per_count;
+  start_ = last_print_ = last_checkpoint_ = std::chrono::steady_clock::now();
+  const bool checkpoints = s_.settings.checkpoint && s_.settings.checkpoint_seconds > 0;
+  for (;;) {
+    std::vector<double> mine(kN, 0.0);
+    mine[kDoneWork] = per_count * double(s_.spp_done);
+    mine[kWant] = per_count * double(per_pass);
+    mine[kPerCount] = per_count;
+    mine[kShownDone] = plan_.shown_per_count * double(s_.spp_done);
+    mine[kStop] = s_.settings.stop && s_.settings.stop->load() ? 1.0 : 0.0;
+    mine[kElapsed] = Seconds(start_);
+    mine[kTargetWork] = per_count * double(plan_.target);
+    mine[kShownTarget] = plan_.shown_per_count * double(plan_.target);
+    mine[kBudget] = plan_.budget_seconds;
+    mine[kCheckpoint] = checkpoints && Seconds(last_checkpoint_) >= s_.settings.checkpoint_seconds ? 1.0 : 0.0;
+    const std::vector<double> all = s_.team.Gather(mine);
+    const int n = s_.team.Size();
+    const double* lead = all.data() + size_t(s_.team.LeaderIndex()) * kN;
+    double done = 0, shown = 0, target = lead[kTargetWork];
+    bool stop = false;
+    std::vector<double> want(static_cast<size_t>(n), 0.0), count_work(static_cast<size_t>(n), 0.0);
+    for (int i = 0; i < n; ++i) {
+      const double* m = all.data() + size_t(i) * kN;
+      done += m[kDoneWork];
+      shown += m[kShownDone];
+      stop = stop || m[kStop] > 0;
+      want[size_t(i)] = m[kWant];
+      count_work[size_t(i)] = m[kPerCount];
+      // Members with work to do hold the target (the leader may have none: no chains).
+      if (target <= 0 && m[kTargetWork] > 0) target = m[kTargetWork];
+    }
+    s_.stats.render_seconds = Seconds(start_);
+    const double el = lead[kElapsed];
+    const double rate = el > 0 ? done / el : 0;
+    if (s_.team.Leader() && s_.settings.progress && Seconds(last_print_) > (tty_ ? 0.5 : 5.0)) {
+      PrintProgress(false, shown, lead[kShownTarget], el, rate,
+                    lead[kBudget] > 0 ? std::max(0.0, lead[kBudget] - el) : target > done && done > 0 ? el * (target - done) / done : 0);
+      last_print_ = std::chrono::steady_clock::now();
+    }
+    if (lead[kCheckpoint] > 0) {
+      RenderResult r = s_.JobResult();
+      if (r.stats.job.writes_outputs) s_.settings.checkpoint(r);
+      last_checkpoint_ = std::chrono::steady_clock::now();
+    }
+    if (stop) {
+      s_.stats.interrupted = true;
+      break;
+    }
+    if (target > 0 && done >= target) break;
+    if (lead[kBudget] > 0 && done > 0 && el >= lead[kBudget]) break;
+    const std::vector<long> counts = ShareOutPass(want, count_work, target > 0 ? target - done : 0.0);
+    long total = 0;
+    for (long c : counts) total += c;
+    if (total == 0) break;  // no member has anything to do
+    const long count = counts[size_t(s_.team.Index())];
+    if (count <= 0) continue;
+    auto t0 = std::chrono::steady_clock::now();
+    pass(s_.spp_done, count);
+    const double dt = Seconds(t0);
+    s_.spp_done += count;
+    const double per_sample = dt / double(count);
+    double want_s = s_.settings.pass_seconds;
+    if (lead[kBudget] > 0) want_s = std::min(want_s, std::max(0.0, lead[kBudget] - el));
+    per_pass = std::clamp<long>(long(want_s / std::max(per_sample, 1e-9)), 1, plan_.max_per_pass);
+  }
+  s_.stats.render_seconds = Seconds(start_);
+  if (s_.settings.progress) {
+    // The final line, from the job's totals (every member takes part in the exchange).
+    std::vector<double> mine = {plan_.shown_per_count * double(s_.spp_done), per_count * double(s_.spp_done),
+                                s_.stats.render_seconds, plan_.shown_per_count * double(plan_.target)};
+    const std::vector<double> all = s_.team.Gather(mine);
+    double shown = 0, done = 0, el = 0, target = 0;
+    for (int i = 0; i < s_.team.Size(); ++i) {
+      shown += all[size_t(i) * 4];
+      done += all[size_t(i) * 4 + 1];
+      el = std::max(el, all[size_t(i) * 4 + 2]);
+      target = std::max(target, all[size_t(i) * 4 + 3]);
+    }
+    if (s_.team.Leader()) PrintProgress(true, shown, target, el, el > 0 ? done / el : 0, 0);
+  }
 }
 
 }  // namespace selmlt

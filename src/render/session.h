@@ -7,10 +7,13 @@
 #include "cl/program.h"
 #include "render/device_scene.h"
 #include "render/film.h"
+#include "scale/streams.h"
+#include "scale/team.h"
 
 #include <selmlt/render.h>
 
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -18,19 +21,28 @@
 namespace selmlt {
 
 struct RenderSession {
-  RenderSession(Scene& scene, const RenderSettings& settings, FilmLayers layers);
+  // One member of the job `team` on `device`, over the scene's BVH (built once for all).
+  RenderSession(Scene& scene, const RenderSettings& settings, FilmLayers layers, const DeviceInfo& device,
+                const Bvh& bvh, Team team = Team());
 
   // The program of a kernel file, built for this scene's features (cached).
   cl::Program Program(const std::string& file, const std::string& extra_options = "");
   // Renders the G-buffer of the first hits into film.
   void RenderGBuffer();
+  // This member's film so far, normalised by its own work.
   RenderResult Result();
+  // The job's film so far: this member's merged with the others' (src/scale/merge.h). A
+  // collective; the same as Result() for a job of one. Not for the selective method,
+  // which merges its two films itself.
+  RenderResult JobResult();
 
   Scene& scene;
   const RenderSettings& settings;
+  Team team;
+  StreamRange streams;  // this member's sample, path and chain indices
   DeviceContext dc;
   size_t allocated_at_start_ = 0;  // AllocatedBytes() before this render's first buffer
-  Bvh bvh;
+  const Bvh& bvh;
   DeviceScene dscene;
   std::unique_ptr<DeviceFilm> film;
   std::string options;  // feature defines + sample source
@@ -69,8 +81,11 @@ class PassLoop {
   void Run(F&& pass);
 
  private:
+  // The job's passes in step with the other members (scale/balance.h).
+  void RunShared(const std::function<void(long, long)>& pass);
   bool Done() const;
   void Progress(bool final);
+  void PrintProgress(bool final, double done, double target, double elapsed, double rate, double remaining);
   bool tty_;
   RenderSession& s_;
   const char* label_;
@@ -82,6 +97,7 @@ double Seconds(std::chrono::steady_clock::time_point since);
 
 template <class F>
 void PassLoop::Run(F&& pass) {
+  if (s_.team.Shared()) return RunShared(pass);
   long per_pass = 1;
   start_ = last_print_ = last_checkpoint_ = std::chrono::steady_clock::now();
   while (!Done()) {
@@ -103,7 +119,10 @@ void PassLoop::Run(F&& pass) {
     }
     if (s_.settings.checkpoint && s_.settings.checkpoint_seconds > 0 &&
         Seconds(last_checkpoint_) >= s_.settings.checkpoint_seconds) {
-      s_.settings.checkpoint(s_.Result());
+      {
+        RenderResult r = s_.JobResult();
+        if (r.stats.job.writes_outputs) s_.settings.checkpoint(r);
+      }
       last_checkpoint_ = std::chrono::steady_clock::now();
     }
     if (s_.settings.stop && s_.settings.stop->load()) {
