@@ -13,4 +13,5 @@ $SUDO apt-get install -y -qq --no-install-recommends \
   libtinygltf-dev nlohmann-json3-dev libstb-dev \
   libembree-dev libcli11-dev libgtest-dev libbenchmark-dev \
   clang libclang-rt-14-dev \
+  libopenmpi-dev openmpi-bin \
   python3 python3-numpy python3-matplotlib >/dev/null

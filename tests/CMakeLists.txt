@@ -13,7 +13,7 @@ foreach(label unit convergence stress)
     target_link_libraries(test_${label} PRIVATE selmlt_core GTest::gtest GTest::gtest_main)
     target_compile_definitions(test_${label} PRIVATE
       SELMLT_SHARED_DIR="${SELMLT_SHARED_DIR}" SELMLT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-      SELMLT_BINARY="$<TARGET_FILE:selmlt>")
+      SELMLT_BINARY="$<TARGET_FILE:selmlt>" SELMLT_MPIEXEC="${SELMLT_MPIEXEC}")
     add_dependencies(test_${label} selmlt)
     gtest_discover_tests(test_${label} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
   endif()

@@ -131,6 +131,10 @@ struct RenderStats {
     std::vector<std::string> devices;   // that rendered, each "rank r (host): device" under MPI
     std::vector<std::string> failures;  // "device NAME: what went wrong", of this process
     bool writes_outputs = true;         // this process holds the job's leader
+    // The last merge of the members' films (at a checkpoint or the end): what one member
+    // sent and how long it took (the exchange with the others included).
+    size_t merge_bytes = 0;
+    double merge_seconds = 0;
   } job;
 };
 

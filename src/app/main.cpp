@@ -139,6 +139,8 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
   if (r.stats.job.members > 1) {
     attrs["selmlt:devices"] = std::to_string(r.stats.job.devices.size());
     attrs["selmlt:ranks"] = std::to_string(r.stats.job.ranks);
+    attrs["selmlt:merge_bytes"] = std::to_string(r.stats.job.merge_bytes);
+    attrs["selmlt:merge_seconds"] = std::to_string(r.stats.job.merge_seconds);
   }
   if (!r.stats.job.failures.empty()) {
     std::string f;
@@ -265,6 +267,10 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
   else
     std::fprintf(stderr, "render %.2f s, %ld spp, %.3f M paths/s%s\n", r.stats.render_seconds, r.stats.spp,
                  r.stats.paths_per_second / 1e6, r.stats.interrupted ? " (interrupted)" : "");
+  if (r.stats.job.members > 1)
+    std::fprintf(stderr, "job: %zu devices on %d rank%s; the films merged in %.3f s (%.1f MB sent per device)\n",
+                 r.stats.job.devices.size(), r.stats.job.ranks, r.stats.job.ranks == 1 ? "" : "s",
+                 r.stats.job.merge_seconds, double(r.stats.job.merge_bytes) / 1e6);
   if ((st.method == "mmlt" || st.method == "mis" || st.method == "selective") && r.stats.mmlt.chains > 0) {
     const RenderStats::Mmlt& m = r.stats.mmlt;
     std::fprintf(stderr,

@@ -590,6 +590,8 @@ class Selective {
   RenderResult Compose() {
     RenderResult r = s_.Result();  // the OMC film, normalised by its samples per pixel
     r.stats.selective.omc_spp = s_.spp_done;
+    const auto t_merge = std::chrono::steady_clock::now();
+    const size_t bytes0 = s_.team.BytesSent();
     MergeImages(s_.team, double(s_.spp_done), {&r.direct, &r.indirect});
     r.mask = mask_;
     const int w = s_.film->width, h = s_.film->height;
@@ -613,6 +615,10 @@ class Selective {
     }
     MergeStats(s_.team, r.stats);
     r.stats.job.writes_outputs = !s_.team.Shared() || s_.team.Leader();
+    if (s_.team.Shared()) {
+      r.stats.job.merge_bytes = s_.team.BytesSent() - bytes0;
+      r.stats.job.merge_seconds = Seconds(t_merge);
+    }
     if (mask_.alpha.empty()) return r;  // interrupted before the mask: the OMC image as it is
     const bool binary = st_.composite == "binary";
     const bool with_mcmc = s_.stats.selective.decision != "omc";

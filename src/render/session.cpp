@@ -88,6 +88,8 @@ RenderResult RenderSession::JobResult() {
     MergeStats(team, r.stats);
     return r;
   }
+  const auto t0 = std::chrono::steady_clock::now();
+  const size_t bytes0 = team.BytesSent();
   const bool mmlt = settings.method == "mmlt" || settings.method == "mis";
   if (mmlt)
     MergeMmlt(team, r.stats.mmlt, size_t(settings.max_depth) + 2, r.stats.mmlt.mutations_per_pixel, &r.direct,
@@ -96,6 +98,8 @@ RenderResult RenderSession::JobResult() {
     MergeImages(team, double(r.stats.spp), {&r.direct, &r.indirect});
   MergeStats(team, r.stats);
   r.stats.job.writes_outputs = team.Leader();
+  r.stats.job.merge_bytes = team.BytesSent() - bytes0;
+  r.stats.job.merge_seconds = Seconds(t0);
   return r;
 }
 

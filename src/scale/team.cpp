@@ -199,7 +199,9 @@ int Team::Rank() const { return g_world.rank; }
 int Team::Ranks() const { return g_world.ranks; }
 
 void Team::SumAll(std::vector<double>& v) {
-  if (hub_) hub_->SumAll(v);
+  if (!hub_) return;
+  bytes_sent_ += v.size() * sizeof(double);
+  hub_->SumAll(v);
 }
 
 std::vector<double> Team::Gather(const std::vector<double>& mine) {

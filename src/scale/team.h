@@ -49,10 +49,13 @@ class Team {
   void Broadcast(std::vector<float>& values);
   // This member failed: it takes no part in later collectives.
   void Leave();
+  // Bytes this member has sent into collectives so far (each SumAll sends its values).
+  size_t BytesSent() const { return bytes_sent_; }
 
  private:
   std::shared_ptr<TeamHub> hub_;
   int local_ = 0;
+  size_t bytes_sent_ = 0;
 };
 
 // The processes of an MPI job, when selmlt was built with MPI and started by mpirun.

@@ -1,5 +1,7 @@
 #include "test_support.h"
 
+#include <OpenImageIO/imageio.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -46,14 +48,23 @@ std::string TempDir() {
   }
 }
 
-CliRun RunSelmlt(const std::string& args, const std::string& env) {
+CliRun RunSelmlt(const std::string& args, const std::string& env, const std::string& launcher) {
   std::string errfile = TempDir() + "/stderr.txt";
-  std::string cmd = (env.empty() ? "" : env + " ") + SelmltBinary() + " " + args + " >/dev/null 2>" + errfile;
+  std::string cmd = (env.empty() ? "" : env + " ") + (launcher.empty() ? "" : launcher + " ") + SelmltBinary() + " " +
+                    args + " >/dev/null 2>" + errfile;
   int st = std::system(cmd.c_str());
   std::ifstream f(errfile);
   std::stringstream ss;
   ss << f.rdbuf();
   return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, ss.str()};
+}
+
+std::string HeaderAttribute(const std::string& path, const std::string& name) {
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) return "";
+  std::string v = in->spec().get_string_attribute(name);
+  in->close();
+  return v;
 }
 
 }  // namespace selmlt::test

@@ -17,12 +17,15 @@ std::string SelmltBinary();
 std::string TempDir();
 
 // The selmlt executable run through the shell with `args` (stdout discarded), with
-// `env` ("NAME=value ...", may be empty) before it: its exit code and what it wrote
-// on stderr.
+// `env` ("NAME=value ...", may be empty) and `launcher` (e.g. "mpirun -np 2") before it:
+// its exit code and what it wrote on stderr.
 struct CliRun {
   int code;
   std::string err;
 };
-CliRun RunSelmlt(const std::string& args, const std::string& env = "");
+CliRun RunSelmlt(const std::string& args, const std::string& env = "", const std::string& launcher = "");
+
+// A string attribute of an image file's header ("" when the file or attribute is missing).
+std::string HeaderAttribute(const std::string& path, const std::string& name);
 
 }  // namespace selmlt::test

@@ -49,14 +49,6 @@ void ExpectNoImages(const std::string& dir, const std::string& context) {
   }
 }
 
-std::string HeaderAttribute(const std::string& path, const std::string& name) {
-  auto in = OIIO::ImageInput::open(path);
-  if (!in) return "";
-  std::string v = in->spec().get_string_attribute(name);
-  in->close();
-  return v;
-}
-
 // A render started in the background, signalled after `wait_s`, then waited for.
 struct Background {
   int code = -1;
@@ -173,8 +165,8 @@ TEST(Faults, SigintAndSigtermWriteTheImageSoFarWithItsSampleCount) {
     for (float v : img.data) sum += v;
     EXPECT_GT(sum, 0) << sig;
     EXPECT_NE(r.err.find("interrupted"), std::string::npos) << r.err;
-    EXPECT_EQ(HeaderAttribute(dir + "/i.exr", "selmlt:interrupted"), "yes") << sig;
-    long spp = std::atol(HeaderAttribute(dir + "/i.exr", "selmlt:spp").c_str());
+    EXPECT_EQ(test::HeaderAttribute(dir + "/i.exr", "selmlt:interrupted"), "yes") << sig;
+    long spp = std::atol(test::HeaderAttribute(dir + "/i.exr", "selmlt:spp").c_str());
     EXPECT_GT(spp, 0) << sig;
     // The image is the mean of those samples: its brightness matches a render of exactly
     // that many samples (within the noise of a few dozen samples per pixel).
@@ -206,9 +198,9 @@ TEST(Faults, CheckpointsAreWrittenWhileRenderingAndAreWholeFiles) {
     sum += v;
   }
   EXPECT_GT(sum, 0);
-  EXPECT_EQ(HeaderAttribute(dir + "/snapshot.exr", "selmlt:interrupted"), "no");
-  long snap_spp = std::atol(HeaderAttribute(dir + "/snapshot.exr", "selmlt:spp").c_str());
-  long final_spp = std::atol(HeaderAttribute(dir + "/c.exr", "selmlt:spp").c_str());
+  EXPECT_EQ(test::HeaderAttribute(dir + "/snapshot.exr", "selmlt:interrupted"), "no");
+  long snap_spp = std::atol(test::HeaderAttribute(dir + "/snapshot.exr", "selmlt:spp").c_str());
+  long final_spp = std::atol(test::HeaderAttribute(dir + "/c.exr", "selmlt:spp").c_str());
   EXPECT_GT(snap_spp, 0);
   EXPECT_GE(final_spp, snap_spp);
   // Written beside the target and renamed: no temporary file is left.
