@@ -129,6 +129,7 @@ struct RenderStats {
   struct Job {
     int members = 1, ranks = 1;
     std::vector<std::string> devices;   // that rendered, each "rank r (host): device" under MPI
+    std::vector<double> work_shares;    // each one's share of the samples (or mutations)
     std::vector<std::string> failures;  // "device NAME: what went wrong", of this process
     bool writes_outputs = true;         // this process holds the job's leader
     // The last merge of the members' films (at a checkpoint or the end): what one member

@@ -161,6 +161,13 @@ void MergeStats(Team& team, RenderStats& s) {
     s.device += (s.device.empty() ? "" : "; ") + names[size_t(i)];
   }
   s.device = std::to_string(s.job.devices.size()) + " devices: " + s.device;
+  // Each member's share of the job's work: samples (OMC; the selective method's OMC
+  // part), else mutations. Balanced by rate, a faster device has the larger share.
+  const size_t share_of = sum[0] > 0 ? 0 : sum[11] > 0 ? 11 : 7;
+  s.job.work_shares.clear();
+  for (int i = 0; i < team.Size(); ++i)
+    if (!names[size_t(i)].empty())
+      s.job.work_shares.push_back(sum[share_of] > 0 ? all[size_t(i) * k + share_of] / sum[share_of] : 0.0);
 }
 
 }  // namespace selmlt

@@ -13,9 +13,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <set>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <sys/wait.h>
 
 #include "scale/balance.h"
 #include "scale/streams.h"
@@ -152,7 +155,7 @@ TEST(ScaleTeam, AMemberThatLeavesDoesNotHoldTheOthersUp) {
 
 namespace {
 
-const char* kTwoDevices = "POCL_DEVICES='pthread pthread'";
+const char* kTwoDevices = "POCL_DEVICES=\"pthread pthread\"";
 
 std::string Cornell() { return test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf"; }
 
@@ -287,6 +290,42 @@ TEST(ScaleOut, MergedNormalisationEqualsOneDevicesWithinItsError) {
   EXPECT_LT(ed, es);
 }
 
+TEST(ScaleOut, AFasterDeviceTakesTheLargerShare) {
+  // PoCL's "basic" device runs one thread, "pthread" one per core: on a machine of two
+  // cores or more the second renders faster and, balanced by rate, takes more samples.
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two cores";
+  const std::string dir = test::TempDir();
+  Render d = RenderWith(dir, "d", "--spp 256 --no-progress --devices all", "POCL_DEVICES='basic pthread'");
+  ASSERT_EQ(d.run.code, 0) << d.run.err;
+  std::istringstream shares(test::HeaderAttribute(d.exr, "selmlt:work_shares"));
+  double basic = -1, pthread = -1;
+  shares >> basic >> pthread;
+  EXPECT_NEAR(basic + pthread, 1.0, 1e-3) << d.run.err;
+  EXPECT_GT(pthread, basic) << d.run.err;
+  EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:spp"), "256");
+}
+
+TEST(ScaleOut, CheckpointsAndInterruptionsAreTheJobs) {
+  const std::string dir = test::TempDir();
+  // Checkpoints under a time budget: the merged film, written by one device.
+  Render d = RenderWith(dir, "c", "--time 1.5 --checkpoint 0.3 --devices all", kTwoDevices);
+  ASSERT_EQ(d.run.code, 0) << d.run.err;
+  EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:devices"), "2");
+  EXPECT_GT(std::atol(test::HeaderAttribute(d.exr, "selmlt:spp").c_str()), 0);
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << e.path();
+  // SIGINT: both devices stop after their pass, the merged film so far is written.
+  const std::string exr = dir + "/i.exr";
+  const std::string cmd = std::string(kTwoDevices) + " " + test::SelmltBinary() + " render " + Cornell() + " -o " + exr +
+                          " --width 64 --height 64 --time 60 --no-progress --devices all 2>" + dir +
+                          "/i.txt & pid=$!; sleep 2; kill -INT $pid; wait $pid";
+  const int st = std::system(("bash -c '" + cmd + "'").c_str());
+  EXPECT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 130);
+  EXPECT_EQ(test::HeaderAttribute(exr, "selmlt:interrupted"), "yes");
+  EXPECT_EQ(test::HeaderAttribute(exr, "selmlt:devices"), "2");
+  EXPECT_GT(std::atol(test::HeaderAttribute(exr, "selmlt:spp").c_str()), 0);
+}
+
 TEST(ScaleOut, TheProgressLineCountsTheWholeJob) {
   const std::string dir = test::TempDir();
   Render d = RenderWith(dir, "d", "--spp 24 --devices all", kTwoDevices);
@@ -337,8 +376,10 @@ TEST(ScaleOutMpi, TwoRanksAgreeWithOneProcess) {
   if (Mpirun().empty()) GTEST_SKIP() << "selmlt was built without MPI";
   const std::string dir = test::TempDir();
   const std::string env = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1";
-  for (const char* method : {"pt", "mmlt"}) {
-    const std::string budget = std::string(method) == "pt" ? " --spp 32" : " --mutations-per-pixel 32";
+  for (const char* method : {"pt", "mmlt", "selective"}) {
+    const std::string budget = std::string(method) == "pt"     ? " --spp 32"
+                               : std::string(method) == "mmlt" ? " --mutations-per-pixel 32"
+                                                               : " --spp 32 --mutations-per-pixel 32";
     const std::string m = std::string("--method ") + method + budget + " --no-progress";
     Render d = RenderWith(dir, std::string(method) + "-mpi", m + " --seed 1", env, Mpirun() + " -np 2");
     Render s1 = RenderWith(dir, std::string(method) + "-s1", m + " --seed 2", "");
