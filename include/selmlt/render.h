@@ -136,6 +136,10 @@ struct RenderStats {
     // sent and how long it took (the exchange with the others included).
     size_t merge_bytes = 0;
     double merge_seconds = 0;
+    // The exchanges before each pass (passes in step): how many, and the time spent in
+    // them, waiting for the slowest member included (the longest of any member).
+    long exchanges = 0;
+    double exchange_seconds = 0;
   } job;
 };
 

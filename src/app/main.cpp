@@ -141,6 +141,8 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
     attrs["selmlt:ranks"] = std::to_string(r.stats.job.ranks);
     attrs["selmlt:merge_bytes"] = std::to_string(r.stats.job.merge_bytes);
     attrs["selmlt:merge_seconds"] = std::to_string(r.stats.job.merge_seconds);
+    attrs["selmlt:exchanges"] = std::to_string(r.stats.job.exchanges);
+    attrs["selmlt:exchange_seconds"] = std::to_string(r.stats.job.exchange_seconds);
     std::string shares;
     for (double w : r.stats.job.work_shares) shares += (shares.empty() ? "" : " ") + std::to_string(w);
     attrs["selmlt:work_shares"] = shares;
@@ -274,10 +276,11 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
     std::string shares;
     for (double w : r.stats.job.work_shares) shares += (shares.empty() ? "" : " ") + std::to_string(int(std::lround(100 * w))) + "%";
     std::fprintf(stderr,
-                 "job: %zu devices on %d rank%s, shares of the work %s; the films merged in %.3f s (%.1f MB sent per "
-                 "device)\n",
+                 "job: %zu devices on %d rank%s, shares of the work %s; %ld exchanges before passes took %.3f s; the "
+                 "films merged in %.3f s (%.1f MB sent per device)\n",
                  r.stats.job.devices.size(), r.stats.job.ranks, r.stats.job.ranks == 1 ? "" : "s", shares.c_str(),
-                 r.stats.job.merge_seconds, double(r.stats.job.merge_bytes) / 1e6);
+                 r.stats.job.exchanges, r.stats.job.exchange_seconds, r.stats.job.merge_seconds,
+                 double(r.stats.job.merge_bytes) / 1e6);
   }
   if ((st.method == "mmlt" || st.method == "mis" || st.method == "selective") && r.stats.mmlt.chains > 0) {
     const RenderStats::Mmlt& m = r.stats.mmlt;

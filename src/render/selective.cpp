@@ -468,7 +468,10 @@ class Selective {
       mine[kElapsed] = elapsed;
       mine[kCheckpoint] = st_.checkpoint && st_.checkpoint_seconds > 0 && Seconds(last_checkpoint) >= st_.checkpoint_seconds;
       mine[kShare] = share_;
+      const auto t_exchange = std::chrono::steady_clock::now();
       const std::vector<double> all = s_.team.Gather(mine);
+      s_.stats.job.exchange_seconds += Seconds(t_exchange);
+      ++s_.stats.job.exchanges;
       const double* lead = all.data() + size_t(s_.team.LeaderIndex()) * kN;
       double spp = 0, mcmc_work = 0, omc_sec = 0, mcmc_sec = 0;
       bool stop = false, any_chains = false;

@@ -220,7 +220,10 @@ void PassLoop::RunShared(const std::function<void(long, long)>& pass) {
     mine[kShownTarget] = plan_.shown_per_count * double(plan_.target);
     mine[kBudget] = plan_.budget_seconds;
     mine[kCheckpoint] = checkpoints && Seconds(last_checkpoint_) >= s_.settings.checkpoint_seconds ? 1.0 : 0.0;
+    const auto t_exchange = std::chrono::steady_clock::now();
     const std::vector<double> all = s_.team.Gather(mine);
+    s_.stats.job.exchange_seconds += Seconds(t_exchange);
+    ++s_.stats.job.exchanges;
     const int n = s_.team.Size();
     const double* lead = all.data() + size_t(s_.team.LeaderIndex()) * kN;
     double done = 0, shown = 0, target = lead[kTargetWork];

@@ -113,7 +113,9 @@ void MergeStats(Team& team, RenderStats& s) {
                                     mutations * m.large_acceptance, mutations * m.small_acceptance,
                                     // the bootstrap's b, pooled by paths (its error: of a mean of means)
                                     double(m.bootstrap_paths) * m.bootstrap_b,
-                                    std::pow(double(m.bootstrap_paths) * m.bootstrap_b_stderr, 2)};
+                                    std::pow(double(m.bootstrap_paths) * m.bootstrap_b_stderr, 2),
+                                    // largest:
+                                    double(s.job.exchanges), s.job.exchange_seconds};
   const size_t k = mine.size();
   const std::vector<double> all = team.Gather(mine);
   std::vector<double> sum(k, 0.0), max(k, 0.0);
@@ -149,6 +151,8 @@ void MergeStats(Team& team, RenderStats& s) {
   m.small_acceptance = sum[7] > 0 ? sum[24] / sum[7] : 0;
   m.bootstrap_b = sum[6] > 0 ? sum[25] / sum[6] : 0;
   m.bootstrap_b_stderr = sum[6] > 0 ? std::sqrt(sum[26]) / sum[6] : 0;
+  s.job.exchanges = long(max[27]);
+  s.job.exchange_seconds = max[28];
   std::string me = s.device;
   if (team.Ranks() > 1) me = "rank " + std::to_string(team.Rank()) + " (" + World().host + "): " + me;
   std::vector<std::string> names = GatherText(team, me);
