@@ -1,6 +1,7 @@
 #include <selmlt/render.h>
 
 #include "render/session.h"
+#include "scale/merge.h"
 #include "scale/team.h"
 
 #include <chrono>
@@ -58,7 +59,11 @@ RenderResult RenderMember(Scene& scene, const RenderSettings& settings, const Me
       if ((g.flags & SL_GB_DELTA_CAMERA_VERTEX) || (env && (g.flags & SL_GB_MISS))) ++session.stats.unreachable_pixels;
   }
   RenderResult r = method.render(session);
-  if (settings.method == "selective") return r;
+  if (settings.method == "selective") return r;  // merged by its own Compose()
+  if (!session.team.Shared()) {
+    MergeStats(session.team, r.stats);  // a job of one: only the job's fields
+    return r;
+  }
   const long unreachable = r.stats.unreachable_pixels;
   session.stats = r.stats;  // the driver's final statistics, for the merge
   RenderResult job = session.JobResult();

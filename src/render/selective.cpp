@@ -593,6 +593,8 @@ class Selective {
   RenderResult Compose() {
     RenderResult r = s_.Result();  // the OMC film, normalised by its samples per pixel
     r.stats.selective.omc_spp = s_.spp_done;
+    std::vector<double> meet = {0.0};  // meet first: the merge's time is its own
+    s_.team.SumAll(meet);
     const auto t_merge = std::chrono::steady_clock::now();
     const size_t bytes0 = s_.team.BytesSent();
     MergeImages(s_.team, double(s_.spp_done), {&r.direct, &r.indirect});

@@ -88,6 +88,9 @@ RenderResult RenderSession::JobResult() {
     MergeStats(team, r.stats);
     return r;
   }
+  // Meet first, so that the merge's time is its own, not the wait for the slowest member.
+  std::vector<double> meet = {0.0};
+  team.SumAll(meet);
   const auto t0 = std::chrono::steady_clock::now();
   const size_t bytes0 = team.BytesSent();
   const bool mmlt = settings.method == "mmlt" || settings.method == "mis";
