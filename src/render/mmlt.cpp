@@ -61,10 +61,25 @@ RenderResult RenderMmlt(RenderSession& s) {
   cfg.bootstrap_seconds = st.time_seconds > 0 ? kBootstrapShare * st.time_seconds : 0;
   cfg.kelemen_mis = st.method == "mis";
   MmltChains chains(s, cfg);
+  // In a job of several devices, MMLT runs if any device's bootstrap found light.
+  std::vector<double> any = {chains.Empty() ? 0.0 : 1.0};
+  s.team.SumAll(any);
   if (chains.Empty()) {
-    std::fprintf(stderr, "mmlt: no bootstrap path of %d..%d segments carries light: the image is black\n",
-                 cfg.min_length, cfg.max_length);
     s.stats.render_seconds = Seconds(t_start);
+    if (any[0] == 0) {
+      if (!s.team.Shared() || s.team.Leader())
+        std::fprintf(stderr, "mmlt: no bootstrap path of %d..%d segments carries light: the image is black\n",
+                     cfg.min_length, cfg.max_length);
+      return s.Result();
+    }
+    // In a job of several devices this one takes part in the others' passes with no work
+    // of its own (its bootstrap's samples still count in the pooled b).
+    PassPlan idle;
+    idle.work_per_count = 0;
+    idle.rate_unit = "mutations";
+    idle.unit = "mutations/px";
+    PassLoop loop(s, st.method.c_str(), idle);
+    loop.Run([](long, long) {});
     return s.Result();
   }
   s.mmlt_chains = s.stats.mmlt.chains;

@@ -8,6 +8,7 @@
 
 #include <selmlt/image.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -324,6 +325,32 @@ TEST(ScaleOut, CheckpointsAndInterruptionsAreTheJobs) {
   EXPECT_EQ(test::HeaderAttribute(exr, "selmlt:interrupted"), "yes");
   EXPECT_EQ(test::HeaderAttribute(exr, "selmlt:devices"), "2");
   EXPECT_GT(std::atol(test::HeaderAttribute(exr, "selmlt:spp").c_str()), 0);
+}
+
+TEST(ScaleOut, ADeviceWhoseBootstrapFoundNoLightTakesPartWithNoWork) {
+  // A bootstrap of two paths per length on the glass torus: with these seeds one device
+  // finds light and the other none (seed 1), or neither does (seed 2). Hash-numbered
+  // paths: the same outcome on every run.
+  const std::string dir = test::TempDir();
+  const std::string torus = test::SourceDir() + "/scenes/glass-torus/glass-torus.gltf";
+  const std::string args = "render " + torus + " --width 32 --height 32 --method mmlt --mmlt-light indirect "
+                           "--bootstrap 130 --chains 4 --mutations-per-pixel 4 --devices all --no-progress";
+  test::CliRun one = test::RunSelmlt(args + " --seed 1 -o " + dir + "/one.exr", kTwoDevices);
+  ASSERT_EQ(one.code, 0) << one.err;
+  std::istringstream shares(test::HeaderAttribute(dir + "/one.exr", "selmlt:work_shares"));
+  double a = -1, b = -1;
+  shares >> a >> b;
+  EXPECT_EQ(std::min(a, b), 0.0) << one.err;
+  EXPECT_EQ(std::max(a, b), 1.0) << one.err;
+  double sum = 0;
+  for (float v : ReadImage(dir + "/one.exr").data) sum += v;
+  EXPECT_GT(sum, 0) << one.err;
+  test::CliRun none = test::RunSelmlt(args + " --seed 2 -o " + dir + "/none.exr", kTwoDevices);
+  ASSERT_EQ(none.code, 0) << none.err;
+  const std::string black = "carries light: the image is black";
+  const size_t first = none.err.find(black);
+  EXPECT_NE(first, std::string::npos) << none.err;
+  EXPECT_EQ(none.err.find(black, first + 1), std::string::npos) << "said once, by the leader: " << none.err;
 }
 
 TEST(ScaleOut, TheProgressLineCountsTheWholeJob) {
