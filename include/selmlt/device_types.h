@@ -32,19 +32,20 @@ typedef int32_t sl_int;
 
 /* ---- geometry ---------------------------------------------------------------------- */
 
-/* Binary BVH node holding the boxes of both children, so one fetch tests two boxes.
- * A child with count > 0 is a leaf: `child` is its first triangle, `count` how many.
- * A child with count == 0 is an inner node: `child` is its node index. Node 0 is the
- * root; when the whole tree is one leaf, both children of the root are that leaf. */
+/* 4-wide BVH node: the boxes of up to four children, one float4 row per bound and axis
+ * (lane i = child i), so that one node fetch tests four boxes with float4 arithmetic that
+ * the compiler maps onto SIMD registers (PoCL does not vectorise a divergent traversal
+ * loop across work items, so the width has to come from within one ray).
+ * child[i] >= 0: an inner node, its index. child[i] < 0: a leaf, ~child[i] =
+ * (first triangle << 4) | (count - 1). SL_BVH_EMPTY: an unused slot (its box is empty).
+ * Node 0 is the root; when the whole tree is one leaf, the root holds that leaf alone. */
+#define SL_BVH_WIDTH 4
+#define SL_BVH_EMPTY (-2147483647 - 1)
+#define SL_BVH_LEAF_BITS 4 /* leaf count - 1 in the low bits: at most 16 triangles */
 typedef struct {
-  float lmin[3];
-  sl_int left;
-  float lmax[3];
-  sl_int left_count;
-  float rmin[3];
-  sl_int right;
-  float rmax[3];
-  sl_int right_count;
+  sl_float4 min_x, min_y, min_z;
+  sl_float4 max_x, max_y, max_z;
+  sl_int4 child;
 } BvhNode;
 
 /* Intersection data of one triangle, in BVH leaf order: v0 and two edges (Moller-

@@ -1,9 +1,11 @@
-/* Ray traversal of the binary BVH: closest hit for path vertices, any hit for shadow
- * rays. Triangles are tested with Moller-Trumbore, both faces. */
+/* Ray traversal of the 4-wide BVH (BvhNode): closest hit for path vertices, any hit for
+ * shadow rays. Triangles are tested with Moller-Trumbore, both faces. */
 #ifndef SL_TRAVERSE_H
 #define SL_TRAVERSE_H
 
-#define SL_STACK_SIZE 64
+/* Entries of the traversal stack; src/accel/bvh.cpp limits the tree's depth so that no
+ * ray needs more (Bvh::stack_need). */
+#define SL_STACK_SIZE 96
 
 typedef struct {
   float t;
@@ -50,26 +52,34 @@ inline bool alpha_passes(const SceneData* s, int tri, float b1, float b2) {
 }
 #endif
 
-/* Slab test; returns the entry distance or SL_INF when the box is missed. */
-inline float box_entry(const __global float* bmin, const __global float* bmax, float3 o, float3 inv_d, float tmax) {
-  float3 t0 = (farr3(bmin) - o) * inv_d;
-  float3 t1 = (farr3(bmax) - o) * inv_d;
-  float3 tn = fmin(t0, t1), tf = fmax(t0, t1);
-  float enter = fmax(fmax(tn.x, tn.y), fmax(tn.z, 0.0f));
-  float leave = fmin(fmin(tf.x, tf.y), fmin(tf.z, tmax));
-  return enter <= leave ? enter : SL_INF;
-}
-
 inline float3 safe_inverse(float3 d) {
   return (float3)(fabs(d.x) > 1e-20f ? 1.0f / d.x : copysign(1e20f, d.x),
                   fabs(d.y) > 1e-20f ? 1.0f / d.y : copysign(1e20f, d.y),
                   fabs(d.z) > 1e-20f ? 1.0f / d.z : copysign(1e20f, d.z));
 }
 
-/* Tests the triangles of one leaf, keeping the closest hit in *hit. */
-#define SL_LEAF_LOOP(FIRST, COUNT, ANY_HIT)                                                   \
+/* Slab test of a node's four boxes at once; lane i is child i's entry distance, or
+ * SL_INF when the ray misses that box within (0, tmax). The near plane of each axis is
+ * picked by the sign of the direction once per node (a select of whole rows) instead of
+ * a min and max per lane. Unused lanes are left to the caller (their child code). */
+inline float4 node_entry(const __global BvhNode* n, float3 o, float3 inv_d, float tmax) {
+  float4 nx = inv_d.x >= 0.0f ? n->min_x : n->max_x, fx = inv_d.x >= 0.0f ? n->max_x : n->min_x;
+  float4 ny = inv_d.y >= 0.0f ? n->min_y : n->max_y, fy = inv_d.y >= 0.0f ? n->max_y : n->min_y;
+  float4 nz = inv_d.z >= 0.0f ? n->min_z : n->max_z, fz = inv_d.z >= 0.0f ? n->max_z : n->min_z;
+  float4 tnx = (nx - o.x) * inv_d.x, tfx = (fx - o.x) * inv_d.x;
+  float4 tny = (ny - o.y) * inv_d.y, tfy = (fy - o.y) * inv_d.y;
+  float4 tnz = (nz - o.z) * inv_d.z, tfz = (fz - o.z) * inv_d.z;
+  float4 enter = fmax(fmax(tnx, tny), fmax(tnz, (float4)(0.0f)));
+  float4 leave = fmin(fmin(tfx, tfy), fmin(tfz, (float4)(tmax)));
+  return select((float4)(SL_INF), enter, enter <= leave);
+}
+
+/* Tests the triangles of one leaf (child code CODE < 0), keeping the closest hit. */
+#define SL_LEAF_LOOP(CODE, ANY_HIT)                                                           \
   {                                                                                           \
-    for (int i = (FIRST); i < (FIRST) + (COUNT); ++i) {                                       \
+    int first_ = (~(CODE)) >> SL_BVH_LEAF_BITS;                                               \
+    int end_ = first_ + ((~(CODE)) & ((1 << SL_BVH_LEAF_BITS) - 1)) + 1;                      \
+    for (int i = first_; i < end_; ++i) {                                                     \
       float t, b1, b2;                                                                        \
       if (intersect_triangle(&s->tris[i], o, d, hit->t, &t, &b1, &b2) && SL_ALPHA_OK(i)) {     \
         hit->t = t; hit->b1 = b1; hit->b2 = b2; hit->tri = i;                                 \
@@ -78,38 +88,72 @@ inline float3 safe_inverse(float3 d) {
     }                                                                                         \
   }
 
-/* Shared traversal loop. ANY_HIT stops at the first hit (shadow rays). */
+/* One lane of a node: a child the ray enters joins the list of those to visit. */
+#define SL_COLLECT(LANE)                                                                      \
+  if (te.LANE < SL_INF && n->child.LANE != SL_BVH_EMPTY) {                                    \
+    kt[k] = te.LANE;                                                                          \
+    kc[k] = n->child.LANE;                                                                    \
+    ++k;                                                                                      \
+  }
+
+/* Shared traversal loop. ANY_HIT stops at the first hit (shadow rays). A node's children
+ * that the ray enters are visited nearest first (closest hit: the nearest hit found
+ * early shortens tmax for the rest); the others wait on the stack with their entry
+ * distance, and an entry farther than the closest hit found since it was pushed is
+ * dropped when popped. Leaves go through the stack like inner nodes, so that they too are
+ * visited in order. Shadow rays take the children in node order: any hit will do. */
 #define SL_TRAVERSE_BODY(ANY_HIT)                                                             \
   float3 inv_d = safe_inverse(d);                                                             \
   int stack[SL_STACK_SIZE];                                                                   \
+  float stack_t[SL_STACK_SIZE];                                                               \
   int sp = 0;                                                                                 \
   int node = 0;                                                                               \
   for (;;) {                                                                                  \
-    const __global BvhNode* n = &s->nodes[node];                                              \
-    float tl = box_entry(n->lmin, n->lmax, o, inv_d, hit->t);                                 \
-    float tr = box_entry(n->rmin, n->rmax, o, inv_d, hit->t);                                 \
-    int next_l = -1, next_r = -1;                                                             \
-    if (tl < SL_INF) {                                                                        \
-      if (n->left_count > 0) SL_LEAF_LOOP(n->left, n->left_count, ANY_HIT)                    \
-      else next_l = n->left;                                                                  \
-    }                                                                                         \
-    if (tr < SL_INF) {                                                                        \
-      if (n->right_count > 0) SL_LEAF_LOOP(n->right, n->right_count, ANY_HIT)                 \
-      else next_r = n->right;                                                                 \
-    }                                                                                         \
-    if (next_l >= 0 && next_r >= 0) {                                                         \
-      /* Visit the nearer child first; the farther waits on the stack. */                     \
-      if (tr < tl) { int tmp = next_l; next_l = next_r; next_r = tmp; }                       \
-      if (sp < SL_STACK_SIZE) stack[sp++] = next_r;                                           \
-      node = next_l;                                                                          \
-    } else if (next_l >= 0) {                                                                 \
-      node = next_l;                                                                          \
-    } else if (next_r >= 0) {                                                                 \
-      node = next_r;                                                                          \
+    if (node >= 0) {                                                                          \
+      const __global BvhNode* n = &s->nodes[node];                                            \
+      float4 te = node_entry(n, o, inv_d, hit->t);                                            \
+      float kt[SL_BVH_WIDTH];                                                                 \
+      int kc[SL_BVH_WIDTH];                                                                   \
+      int k = 0;                                                                              \
+      SL_COLLECT(x) SL_COLLECT(y) SL_COLLECT(z) SL_COLLECT(w)                                  \
+      if (k > 0) {                                                                            \
+        if (!(ANY_HIT) && k > 1) {                                                            \
+          /* Insertion sort, farthest first: the nearest ends last, visited next. */          \
+          for (int a = 1; a < k; ++a) {                                                       \
+            float ta = kt[a];                                                                 \
+            int ca = kc[a];                                                                   \
+            int b = a - 1;                                                                    \
+            while (b >= 0 && kt[b] < ta) {                                                    \
+              kt[b + 1] = kt[b];                                                              \
+              kc[b + 1] = kc[b];                                                              \
+              --b;                                                                            \
+            }                                                                                 \
+            kt[b + 1] = ta;                                                                   \
+            kc[b + 1] = ca;                                                                   \
+          }                                                                                   \
+        }                                                                                     \
+        for (int a = 0; a < k - 1; ++a)                                                       \
+          if (sp < SL_STACK_SIZE) {                                                           \
+            stack[sp] = kc[a];                                                                \
+            stack_t[sp++] = kt[a];                                                            \
+          }                                                                                   \
+        node = kc[k - 1];                                                                     \
+        continue;                                                                             \
+      }                                                                                       \
     } else {                                                                                  \
-      if (sp == 0) break;                                                                     \
-      node = stack[--sp];                                                                     \
+      SL_LEAF_LOOP(node, ANY_HIT)                                                             \
     }                                                                                         \
+    /* Pop the next entry still nearer than the closest hit. */                               \
+    bool more = false;                                                                        \
+    while (sp > 0) {                                                                          \
+      --sp;                                                                                   \
+      if (stack_t[sp] < hit->t) {                                                             \
+        node = stack[sp];                                                                     \
+        more = true;                                                                          \
+        break;                                                                                \
+      }                                                                                       \
+    }                                                                                         \
+    if (!more) break;                                                                         \
   }
 
 #ifdef SL_FEATURE_ALPHA_MASK

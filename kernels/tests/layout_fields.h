@@ -3,8 +3,8 @@
 #ifndef SL_LAYOUT_FIELDS_H
 #define SL_LAYOUT_FIELDS_H
 #define SL_LAYOUT_FIELDS(X)                                                                    \
-  X(BvhNode, lmin) X(BvhNode, left) X(BvhNode, lmax) X(BvhNode, left_count) X(BvhNode, rmin)   \
-  X(BvhNode, right) X(BvhNode, rmax) X(BvhNode, right_count)                                   \
+  X(BvhNode, min_x) X(BvhNode, min_y) X(BvhNode, min_z) X(BvhNode, max_x) X(BvhNode, max_y)    \
+  X(BvhNode, max_z) X(BvhNode, child)                                                          \
   X(Triangle, v0) X(Triangle, e1) X(Triangle, e2)                                              \
   X(TriangleInfo, v) X(TriangleInfo, material) X(TriangleInfo, object) X(TriangleInfo, light)  \
   X(TriangleInfo, flags) X(TriangleInfo, area)                                                 \

@@ -13,9 +13,10 @@ namespace {
 // The tree as Embree's callbacks build it, in Embree's thread-local memory.
 struct BuildNode {
   bool leaf = false;
-  // inner
-  BuildNode* child[2] = {nullptr, nullptr};
-  RTCBounds bounds[2];
+  // inner: up to SL_BVH_WIDTH children
+  unsigned num_children = 0;
+  BuildNode* child[SL_BVH_WIDTH] = {};
+  RTCBounds bounds[SL_BVH_WIDTH];
   // leaf
   unsigned first = 0, count = 0;  // range in the leaf-id list
 };
@@ -31,12 +32,13 @@ void* CreateNode(RTCThreadLocalAllocator alloc, unsigned num_children, void*) {
 
 void SetChildren(void* node, void** children, unsigned n, void*) {
   auto* b = static_cast<BuildNode*>(node);
-  for (unsigned i = 0; i < n && i < 2; ++i) b->child[i] = static_cast<BuildNode*>(children[i]);
+  b->num_children = std::min(n, unsigned(SL_BVH_WIDTH));
+  for (unsigned i = 0; i < b->num_children; ++i) b->child[i] = static_cast<BuildNode*>(children[i]);
 }
 
 void SetBounds(void* node, const RTCBounds** bounds, unsigned n, void*) {
   auto* b = static_cast<BuildNode*>(node);
-  for (unsigned i = 0; i < n && i < 2; ++i) b->bounds[i] = *bounds[i];
+  for (unsigned i = 0; i < n && i < SL_BVH_WIDTH; ++i) b->bounds[i] = *bounds[i];
 }
 
 void* CreateLeaf(RTCThreadLocalAllocator alloc, const RTCBuildPrimitive* prims, size_t n, void*) {
@@ -67,51 +69,62 @@ RTCBounds LeafBounds(const LeafNode* leaf, const std::vector<Triangle>& tris) {
   return b;
 }
 
-void SetBox(float* mn, float* mx, const RTCBounds& b) {
-  mn[0] = b.lower_x;
-  mn[1] = b.lower_y;
-  mn[2] = b.lower_z;
-  mx[0] = b.upper_x;
-  mx[1] = b.upper_y;
-  mx[2] = b.upper_z;
+float& Lane(sl_float4& v, int i) { return i == 0 ? v.x : i == 1 ? v.y : i == 2 ? v.z : v.w; }
+int32_t& Lane(sl_int4& v, int i) { return i == 0 ? v.x : i == 1 ? v.y : i == 2 ? v.z : v.w; }
+
+// Lane i of node n: box b and encoded child.
+void SetLane(BvhNode& n, int i, const RTCBounds& b, int32_t child) {
+  Lane(n.min_x, i) = b.lower_x;
+  Lane(n.min_y, i) = b.lower_y;
+  Lane(n.min_z, i) = b.lower_z;
+  Lane(n.max_x, i) = b.upper_x;
+  Lane(n.max_y, i) = b.upper_y;
+  Lane(n.max_z, i) = b.upper_z;
+  Lane(n.child, i) = child;
+}
+
+// A node with every lane unused. The empty box (min > max) alone would not keep a ray
+// out, since the slab test of an inverted box still overlaps for rays along an axis; the
+// traversal skips SL_BVH_EMPTY lanes by their child code.
+BvhNode EmptyNode() {
+  BvhNode n{};
+  RTCBounds e{FLT_MAX, FLT_MAX, FLT_MAX, 0, -FLT_MAX, -FLT_MAX, -FLT_MAX, 0};
+  for (int i = 0; i < SL_BVH_WIDTH; ++i) SetLane(n, i, e, SL_BVH_EMPTY);
+  return n;
 }
 
 struct Flattener {
   Bvh& out;
   const std::vector<Triangle>& tris;
 
-  // Writes child `c` of flat node `slot`: a leaf gets its triangle range appended to
-  // the order, an inner node gets a new slot and is flattened recursively.
-  void Child(int slot, int side, const BuildNode* c, const RTCBounds& box, int depth) {
-    int index, count;
+  // The child code of `c`: a leaf gets its triangle range appended to the order, an
+  // inner node gets a new slot and is flattened recursively. `pending`: how many
+  // siblings the traversal may have on its stack above this child.
+  int32_t Child(const BuildNode* c, int depth, int pending) {
     if (c->leaf) {
       auto* leaf = static_cast<const LeafNode*>(c);
-      index = int(out.order.size());
-      count = int(leaf->count);
+      size_t first = out.order.size();
+      if (first >= (size_t(1) << (31 - SL_BVH_LEAF_BITS)))
+        throw std::runtime_error("BVH: too many triangles for the leaf encoding");
       for (unsigned i = 0; i < leaf->count; ++i) out.order.push_back(int(leaf->ids[i]));
       out.leaves++;
       out.depth = std::max(out.depth, depth + 1);
-    } else {
-      index = Inner(c, depth + 1);
-      count = 0;
+      out.stack_need = std::max(out.stack_need, pending);
+      return ~int32_t((first << SL_BVH_LEAF_BITS) | (leaf->count - 1));
     }
-    BvhNode& n = out.nodes[slot];
-    if (side == 0) {
-      SetBox(n.lmin, n.lmax, box);
-      n.left = index;
-      n.left_count = count;
-    } else {
-      SetBox(n.rmin, n.rmax, box);
-      n.right = index;
-      n.right_count = count;
-    }
+    return Inner(c, depth + 1, pending);
   }
 
-  int Inner(const BuildNode* b, int depth) {
+  int Inner(const BuildNode* b, int depth, int pending) {
     int slot = int(out.nodes.size());
-    out.nodes.push_back(BvhNode{});
+    out.nodes.push_back(EmptyNode());
     out.depth = std::max(out.depth, depth);
-    for (int side = 0; side < 2; ++side) Child(slot, side, b->child[side], b->bounds[side], depth);
+    // Visiting one child leaves at most the other num_children - 1 on the stack.
+    int below = pending + int(b->num_children) - 1;
+    for (unsigned i = 0; i < b->num_children; ++i) {
+      int32_t code = Child(b->child[i], depth, below);
+      SetLane(out.nodes[slot], int(i), b->bounds[i], code);  // out.nodes may have moved
+    }
     return slot;
   }
 };
@@ -144,8 +157,10 @@ Bvh BuildBvh(const std::vector<Triangle>& tris, int max_leaf_size) {
   args.byteSize = sizeof(args);
   args.buildFlags = RTC_BUILD_FLAG_NONE;
   args.buildQuality = RTC_BUILD_QUALITY_HIGH;
-  args.maxBranchingFactor = 2;
-  args.maxDepth = 48;  // the kernels' traversal stack holds 64 entries
+  args.maxBranchingFactor = SL_BVH_WIDTH;
+  // The kernels' traversal stack holds SL_STACK_SIZE (96) entries, and a ray pushes at
+  // most SL_BVH_WIDTH - 1 of them per level: 32 levels of 4 fit.
+  args.maxDepth = 32;
   args.sahBlockSize = 1;
   args.minLeafSize = 1;
   args.maxLeafSize = unsigned(max_leaf_size);
@@ -173,18 +188,12 @@ Bvh BuildBvh(const std::vector<Triangle>& tris, int max_leaf_size) {
   out.order.reserve(tris.size());
   Flattener f{out, tris};
   if (root->leaf) {
-    // A single leaf: the root's two children are the same leaf. Testing its triangles
-    // twice changes nothing (a hit must be strictly closer to replace the first), and
-    // the traversal needs no special case for an empty child.
-    out.nodes.push_back(BvhNode{});
-    f.Child(0, 0, root, LeafBounds(static_cast<LeafNode*>(root), tris), 0);
-    BvhNode& n = out.nodes[0];
-    std::copy(n.lmin, n.lmin + 3, n.rmin);
-    std::copy(n.lmax, n.lmax + 3, n.rmax);
-    n.right = n.left;
-    n.right_count = n.left_count;
+    // A single leaf: the root holds it in lane 0, the other lanes empty.
+    out.nodes.push_back(EmptyNode());
+    int32_t code = f.Child(root, 0, 0);
+    SetLane(out.nodes[0], 0, LeafBounds(static_cast<LeafNode*>(root), tris), code);
   } else {
-    f.Inner(root, 1);
+    f.Inner(root, 1, 0);
   }
   rtcReleaseBVH(bvh);
   rtcReleaseDevice(device);

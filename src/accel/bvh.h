@@ -1,5 +1,5 @@
 // BVH construction: Embree's rtcBuildBVH (SAH, high quality) builds the tree, which is
-// flattened into the two-children-per-node layout the kernels traverse (BvhNode).
+// flattened into the four-children-per-node layout the kernels traverse (BvhNode).
 #pragma once
 
 #include <selmlt/scene.h>
@@ -8,11 +8,15 @@
 
 namespace selmlt {
 
+// Entries of the kernels' traversal stack (SL_STACK_SIZE in kernels/scene/traverse.h).
+constexpr int kBvhStackSize = 96;
+
 struct Bvh {
   std::vector<BvhNode> nodes;  // node 0 is the root
   std::vector<int> order;      // order[i] = load-order index of the i-th triangle in BVH order
   int depth = 0;               // longest root-to-leaf path, in nodes
   int leaves = 0;
+  int stack_need = 0;          // most entries a traversal can have on its stack
 };
 
 // Builds over the scene's triangles (load order). max_leaf_size: triangles per leaf.

@@ -233,6 +233,9 @@ TEST(TraversalEdgeCases, SingleLeafAndRandomSoup) {
       soup.push_back(MakeTriangle(c + point(size), c + point(size), c + point(size)));
     }
     PreparedScene p = Soup(soup);
+    // The kernels' stack (SL_STACK_SIZE in kernels/scene/traverse.h) must hold every
+    // sibling a ray can leave pending on the deepest path.
+    EXPECT_LE(p.bvh.stack_need, kBvhStackSize);
     CompareWithEmbree(p, RandomRays(p.scene, 20000, 3u, 0.1f), "random soup");
   }
 }
