@@ -19,18 +19,23 @@ inline bool intersect_triangle(const __global Triangle* tri, float3 o, float3 d,
   float3 p = cross(d, e2);
   float det = dot(e1, p);
   if (det == 0.0f) return false;
-  float inv = 1.0f / det;
+  /* The tests are made on the numerators scaled by the sign of det (a multiplication by
+   * +-1, exact) against |det|, so the division is paid only for a hit. */
+  float sgn = det > 0.0f ? 1.0f : -1.0f, adet = fabs(det);
   float3 s = o - v0;
-  float b1 = dot(s, p) * inv;
-  if (b1 < 0.0f || b1 > 1.0f) return false;
+  float u = dot(s, p) * sgn;
+  if (u < 0.0f || u > adet) return false;
   float3 q = cross(s, e1);
-  float b2 = dot(d, q) * inv;
-  if (b2 < 0.0f || b1 + b2 > 1.0f) return false;
-  float t = dot(e2, q) * inv;
-  if (!(t > 0.0f && t < tmax)) return false;
+  float v = dot(d, q) * sgn;
+  if (v < 0.0f || u + v > adet) return false;
+  float tn = dot(e2, q) * sgn;
+  if (!(tn > 0.0f && tn < tmax * adet)) return false;
+  float inv = 1.0f / adet;
+  float t = tn * inv;
+  if (!(t < tmax)) return false; /* tmax * adet may round up */
   *t_out = t;
-  *b1_out = b1;
-  *b2_out = b2;
+  *b1_out = u * inv;
+  *b2_out = v * inv;
   return true;
 }
 
