@@ -33,6 +33,13 @@ RenderSession::RenderSession(Scene& sc, const RenderSettings& st, FilmLayers lay
   options = FeatureDefines(scene.features) + " -cl-mad-enable -cl-unsafe-math-optimizations";
   // Development knob: extra build options to try (e.g. -cl-unsafe-math-optimizations).
   if (const char* extra = std::getenv("SELMLT_CL_OPTIONS")) options += std::string(" ") + extra;
+  // Development knob for bench/work_group_size.sh: the work-group size of every launch.
+  if (const char* wg = std::getenv("SELMLT_WORK_GROUP_SIZE")) {
+    const long n = std::strtol(wg, nullptr, 10);
+    if (n < 1 || n > 1024 || (n & (n - 1)) != 0)
+      throw std::invalid_argument(std::string("SELMLT_WORK_GROUP_SIZE=") + wg + ": a power of two from 1 to 1024");
+    work_group_size = size_t(n);
+  }
   stats.device = dc.info.Describe();
   stats.bvh_nodes = int(bvh.nodes.size());
   stats.bvh_depth = bvh.depth;
