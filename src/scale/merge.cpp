@@ -1,5 +1,7 @@
 #include "scale/merge.h"
 
+#include <selmlt/device_types.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -8,8 +10,8 @@ namespace selmlt {
 
 namespace {
 
-// The direct layer holds paths of up to this many segments (SL_DIRECT_MAX_LENGTH).
-constexpr size_t kDirectMaxLength = 2;
+// The direct layer holds paths of up to this many segments, as the kernels split them.
+constexpr size_t kDirectMaxLength = SL_DIRECT_MAX_LENGTH;
 
 // Every member's text (up to kChars bytes each), through a gather of doubles.
 constexpr size_t kChars = 200;
@@ -159,8 +161,8 @@ void MergeStats(Team& team, RenderStats& s) {
   s.job.devices.clear();
   s.device.clear();
   for (int i = 0; i < team.Size(); ++i) {
-    const bool present = all[size_t(i) * k + 0] > 0 || all[size_t(i) * k + 13] > 0 || !names[size_t(i)].empty();
-    if (!present) continue;  // left the job: reported by the one that ran it
+    // A member that left sends nothing (an empty name): its own process reports it.
+    if (names[size_t(i)].empty()) continue;
     s.job.devices.push_back(names[size_t(i)]);
     s.device += (s.device.empty() ? "" : "; ") + names[size_t(i)];
   }

@@ -215,6 +215,12 @@ Render RenderWith(const std::string& dir, const std::string& name, const std::st
 // distance between s1 and s2), not more; the means agree within a few of their errors.
 void ExpectWithinNoise(const std::string& d, const std::string& s1, const std::string& s2, double slack,
                        const std::string& what) {
+  // Merged films hold only finite, non-negative values (every layer, not just the image).
+  for (const char* layer : {"", "direct", "indirect"}) {
+    const Image im = ReadImage(d, layer);
+    ASSERT_FALSE(im.data.empty()) << what << " " << layer;
+    for (float v : im.data) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f) << what << " layer '" << layer << "': " << v;
+  }
   const std::vector<double> bd = Blocks(d), b1 = Blocks(s1), b2 = Blocks(s2);
   ASSERT_EQ(bd.size(), b1.size());
   const double noise = MeanSquaredDifference(b1, b2);  // 2 x one render's block variance
