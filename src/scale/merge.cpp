@@ -138,7 +138,7 @@ void MergeStats(Team& team, RenderStats& s) {
   m.nonfinite_chain_values = size_t(sum[9]);
   m.device_bytes = size_t(sum[10]);
   s.selective.omc_spp = long(sum[11]);
-  m.mutations_per_chain = long(sum[12]);
+  m.mutations_per_chain = long(max[12]);  // per chain: the most any device ran
   s.render_seconds = max[13];
   s.setup_seconds = max[14];
   s.program_seconds = max[15];
