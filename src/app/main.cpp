@@ -463,7 +463,7 @@ int RunCommand(int argc, char** argv) {
       ->capture_default_str();
   render->add_option("--bootstrap", st.bootstrap,
                      "MMLT: independent paths that estimate the normalisation and seed the chains (default 100 per "
-                     "chain, at least 100,000)")
+                     "chain, at least 100,000, at most the render's mutations, at least 256 per path length)")
       ->check(CLI::Range(1L, 1L << 30));
   render->add_option("--importance", importance,
                      "MMLT: per-pixel importance image (first channel, values in (0, 1], the render's size); the "

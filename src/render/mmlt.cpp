@@ -14,8 +14,12 @@ namespace selmlt {
 
 namespace {
 
-// Under a time budget the bootstrap runs for this share of it.
+// Under a time budget the bootstrap runs for this share of it, and a bootstrap of the
+// default size stops short of it after the larger share.
 constexpr double kBootstrapShare = 0.05;
+constexpr double kBootstrapMaxShare = 0.2;
+// Mutations per pixel without --mutations-per-pixel or --time.
+constexpr double kDefaultMpp = 16.0;
 
 }  // namespace
 
@@ -59,6 +63,10 @@ RenderResult RenderMmlt(RenderSession& s) {
   cfg.chains = st.chains;
   cfg.bootstrap = st.bootstrap;
   cfg.bootstrap_seconds = st.time_seconds > 0 ? kBootstrapShare * st.time_seconds : 0;
+  cfg.bootstrap_max_seconds = st.time_seconds > 0 ? kBootstrapMaxShare * st.time_seconds : 0;
+  if (st.time_seconds <= 0 || st.mutations_per_pixel > 0)
+    cfg.expected_mutations = long(std::min(1e15, (st.mutations_per_pixel > 0 ? st.mutations_per_pixel : kDefaultMpp) *
+                                                     double(pixels)));
   cfg.kelemen_mis = st.method == "mis";
   MmltChains chains(s, cfg);
   // In a job of several devices, MMLT runs if any device's bootstrap found light.
@@ -96,7 +104,7 @@ RenderResult RenderMmlt(RenderSession& s) {
   if (st.time_seconds > 0) {
     plan.budget_seconds = std::max(0.01, st.time_seconds - bootstrap_seconds);
   } else {
-    double mpp = st.mutations_per_pixel > 0 ? st.mutations_per_pixel : 16.0;
+    double mpp = st.mutations_per_pixel > 0 ? st.mutations_per_pixel : kDefaultMpp;
     plan.target = std::max<long>(1, std::lround(std::ceil(mpp * double(pixels) / effective)));
   }
   if (st.mutations_per_pixel > 0 && st.time_seconds > 0)

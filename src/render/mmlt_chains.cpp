@@ -19,6 +19,10 @@ namespace {
 constexpr long kBootstrapLaunch = 1 << 16;
 constexpr long kBootstrapCap = 1L << 24;  // bounds host memory under a time budget
 constexpr long kDefaultBootstrap = 100000;
+// The fewest default bootstrap paths per path length, however small the render: b_n from
+// fewer would often miss a length that carries a few percent of the light (a length with
+// no light in its bootstrap gets no chain, and its light is missing from the image).
+constexpr long kMinBootstrapPerLength = 256;
 constexpr long kChainsPerComputeUnit = 1024;
 
 cl::Buffer ReadOnlyCopy(DeviceContext& dc, const std::vector<float>& v, const char* what) {
@@ -66,15 +70,26 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   // a mirror) can stay there for thousands of mutations, so the share of chains that
   // start on such paths must already be close to their share of b; with 12 bootstrap
   // paths per chain the glints of CornellBox-Sphere's mirror ball got no chain in most
-  // renders (measured: 0.4 x their brightness, the walls 1.15 x).
+  // renders (measured: 0.4 x their brightness, the walls 1.15 x). A render with fewer
+  // mutations than that gets a bootstrap of its own size (MmltConfig): a 16x16 preview
+  // then starts in a fraction of a second instead of after 200,000 paths, and its
+  // chains' start states are as good as its few mutations can use.
   const long per_round = (kBootstrapLaunch / num_lengths) * num_lengths;
-  const long want_boot = cfg_.bootstrap > 0 ? cfg_.bootstrap : std::max<long>(kDefaultBootstrap, 100L * num_chains_wanted);
-  const long min_boot = (std::max<long>(want_boot, num_lengths) + num_lengths - 1) / num_lengths * num_lengths;
+  const auto whole_lengths = [&](long n) { return (std::max<long>(n, num_lengths) + num_lengths - 1) / num_lengths * num_lengths; };
+  const bool default_size = cfg_.bootstrap <= 0;
+  const long floor_boot = whole_lengths(kMinBootstrapPerLength * num_lengths);
+  long want_boot = default_size ? std::max<long>(kDefaultBootstrap, 100L * num_chains_wanted) : cfg_.bootstrap;
+  if (default_size && cfg_.expected_mutations > 0) want_boot = std::min(want_boot, cfg_.expected_mutations);
+  want_boot = whole_lengths(default_size ? std::max(want_boot, floor_boot) : want_boot);
+  // Paths always run; a default-size bootstrap under a time budget needs only the floor
+  // and goes on to want_boot while bootstrap_max_seconds last.
+  const bool time_bound = default_size && cfg_.bootstrap_max_seconds > 0;
+  const long min_boot = time_bound ? std::min(want_boot, floor_boot) : want_boot;
   // This member's bootstrap paths and chains are numbered from its stream base
   // (scale/streams.h), so that no two devices of a job replay the same path.
   const uint64_t base = s.streams.base;
   const long cap = long(std::min<uint64_t>(uint64_t(kBootstrapCap), s.streams.size));
-  const long max_boot = std::max(min_boot, (cap / per_round) * per_round);
+  const long max_boot = std::max(want_boot, (cap / per_round) * per_round);
   if (uint64_t(max_boot) > s.streams.size)
     throw std::invalid_argument("--bootstrap " + std::to_string(max_boot) + " is more than one device's share of "
                                 "the path indices (" + std::to_string(s.streams.size) + ")");
@@ -93,9 +108,17 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
     const size_t local = s.work_group_size;
     auto t_boot = std::chrono::steady_clock::now();
     const bool timed = cfg_.bootstrap_seconds > 0;
-    for (long first = 0; first < max_boot; first += per_round) {
-      if (first >= min_boot && !(timed && Seconds(t_boot) < cfg_.bootstrap_seconds)) break;
-      long count = std::min(per_round, (timed ? max_boot : min_boot) - first);
+    for (long first = 0; first < max_boot;) {
+      const double t = Seconds(t_boot);
+      const bool required = first < min_boot;
+      const bool sized = first < want_boot && !(time_bound && t >= cfg_.bootstrap_max_seconds);
+      const bool extended = timed && t < cfg_.bootstrap_seconds;
+      if (!required && !sized && !extended) break;
+      // Rounds end at min_boot and want_boot; beyond min_boot a timed bootstrap's rounds
+      // double (from the floor), so that it overshoots its time by at most one round.
+      long end = required ? min_boot : sized ? want_boot : max_boot;
+      if (time_bound || timed) end = std::min(end, first + std::max(first, floor_boot));
+      const long count = std::min(per_round, end - first);
       k.setArg(a, cl_uint(base + uint64_t(first)));
       k.setArg(a + 1, cl_uint(count));
       boot.resize(first + count);
@@ -105,6 +128,7 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
       } catch (const cl::Error& e) {
         throw ClFailure("reading the MMLT bootstrap", e);
       }
+      first += count;
     }
   }
   const long nboot = long(boot.size());

@@ -33,8 +33,15 @@ struct MmltConfig {
   // Where the chains of odd index splat, if set: two independent half-images.
   cl::Buffer odd_splat_direct, odd_splat_indirect;
   long chains = 0;                          // population wanted; 0 = 1024 per compute unit
-  long bootstrap = 0;                       // at least this many paths; 0 = 100 per chain (>= 100,000)
+  long bootstrap = 0;                       // at least this many paths; 0 = the default size (below)
   double bootstrap_seconds = 0;             // then go on for this long (bounded by a cap)
+  // The default size is 100 paths per chain, at least 100,000. Two bounds keep a small
+  // render from paying for a large one's bootstrap (which costs about as much as as many
+  // mutations): with a mutation budget, at most expected_mutations paths (a bootstrap no
+  // larger than the render); under a time budget, rounds stop once bootstrap_max_seconds
+  // have passed. Neither goes below 256 paths per length.
+  long expected_mutations = 0;              // the render's mutations, when known (0: unknown)
+  double bootstrap_max_seconds = 0;         // 0: no time bound
   bool kelemen_mis = false;                 // Kelemen et al.'s combination with the large steps
   // Refine b_n by the chains' large steps (else the bootstrap's b_n stays). The chains
   // were placed in proportion to the bootstrap's estimates, and they move between parts

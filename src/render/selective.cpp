@@ -270,6 +270,10 @@ class Selective {
     cfg.chains = st_.chains;
     cfg.bootstrap = st_.bootstrap;
     cfg.bootstrap_seconds = time_left > 0 ? kBootstrapShare * st_.mcmc_share * time_left : 0;
+    cfg.bootstrap_max_seconds = cfg.bootstrap_seconds;
+    if (st_.time_seconds <= 0)
+      cfg.expected_mutations = long(std::min(1e15, (st_.mutations_per_pixel > 0 ? st_.mutations_per_pixel
+                                                                                 : double(SppTarget())) * double(pixels_)));
     // The chains' share of each region must stay the bootstrap's (mmlt_chains.h).
     cfg.refine_b = false;
     chains_ = std::make_unique<MmltChains>(s_, cfg);

@@ -72,6 +72,35 @@ TEST(Cli, EveryMethodWritesLayersThatSumToTheImage) {
   EXPECT_FALSE(fs::exists(dir + "/x.exr"));
 }
 
+// The default bootstrap fits the render (src/render/mmlt_chains.cpp): 100 paths per chain
+// (at least 100,000) for a large render, no more than the render's mutations for a small
+// one, never fewer than 256 per path length; --bootstrap N is taken as given. Lengths
+// 1..8 (--max-depth 7), so counts are rounded up to multiples of 8.
+TEST(Cli, MmltBootstrapFitsTheRender) {
+  std::string dir = test::TempDir();
+  const std::string box = CornellBox();
+  struct Case {
+    const char* args;
+    const char* paths;
+  };
+  for (const Case& c : {Case{"--width 16 --height 16 --mutations-per-pixel 1", "bootstrap of 2048 paths"},
+                        Case{"--width 64 --height 64 --mutations-per-pixel 4", "bootstrap of 16384 paths"},
+                        Case{"--width 64 --height 64 --mutations-per-pixel 64 --chains 1024", "bootstrap of 102400 paths"},
+                        Case{"--width 16 --height 16 --mutations-per-pixel 1 --bootstrap 3000", "bootstrap of 3000 paths"}}) {
+    CliRun r = Selmlt("render " + box + " -o " + dir + "/m.exr --method mmlt --max-depth 7 --no-progress " + c.args);
+    ASSERT_EQ(r.code, 0) << c.args << ": " << r.err;
+    EXPECT_NE(r.err.find(c.paths), std::string::npos) << c.args << ": want " << c.paths << " in: " << r.err;
+  }
+  // The selective method sizes its bootstrap by its own budget the same way: 32x32 pixels
+  // x 4 mutations = 4096 paths, over lengths 3..8 (the direct ones are left to the OMC
+  // method): 4098, the next multiple of 6. (At 8 spp the Cornell box's mask is about
+  // half hard, so MMLT runs.)
+  CliRun r = Selmlt("render " + box + " -o " + dir + "/s.exr --method selective --max-depth 7 --no-progress "
+                    "--width 32 --height 32 --spp 8 --mask-spp 4 --mutations-per-pixel 4");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("bootstrap of 4098 paths"), std::string::npos) << r.err;
+}
+
 // MMLT's options, its statistics line, and its refusals: an importance image of the wrong
 // size or with values outside (0, 1], options of MMLT given to another method, --spp.
 TEST(Cli, MmltOptionsStatisticsAndImportance) {
