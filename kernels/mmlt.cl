@@ -57,7 +57,7 @@ inline void mmlt_splat(__global float4* film, int pixel, float3 c, float weight)
   if (is_valid_radiance(v)) splat_add(film, pixel, v);
 }
 
-/* Chain c's state and the start of its coordinates (stride per stream). */
+/* Chain c's state and its first coordinate (stride per stream; ch->coord_step apart). */
 inline __global PssCoord* mmlt_chain(__global MmltChain* chains, __global PssCoord* coords, int c, MmltChain* ch,
                                      int* stride) {
   *ch = chains[c];
@@ -81,10 +81,10 @@ __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global P
       PssCoord pc;
       pc.value = pc.backup = sl_hash_uniform(key, stream, dim);
       pc.last_mod = pc.backup_mod = 0;
-      x[stream * stride + dim] = pc;
+      x[(stream * stride + dim) * ch.coord_step] = pc;
     }
   SampleSource ss;
-  pss_source_init(&ss, x, stride, ch.key, 0, 0, 0, 0, 0, 0.0f);
+  pss_source_init(&ss, x, stride, ch.coord_step, ch.key, 0, 0, 0, 0, 0, 0.0f);
   PathContribution pc = mmlt_path_contribution(&s, &ss, ch.length);
   ch.current = (float4)(pc.c, mmlt_target(&s, pc, ch.length, importance));
   ch.pixel = pc.pixel;
@@ -136,7 +136,8 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
     uint ckey = pss_proposal_key(ch.key, proposal);
     int large = sl_hash_uniform(ckey, SL_PSS_CONTROL, 0) < large_step;
     SampleSource ss;
-    pss_source_init(&ss, x, stride, ch.key, it, proposal, ch.last_large, ch.last_large_proposal, large, sigma);
+    pss_source_init(&ss, x, stride, ch.coord_step, ch.key, it, proposal, ch.last_large, ch.last_large_proposal, large,
+                    sigma);
     PathContribution y = mmlt_path_contribution(&s, &ss, ch.length);
     float fy = mmlt_target(&s, y, ch.length, importance);
     float a = fx > 0.0f ? fmin(1.0f, fy / fx) : 1.0f;
@@ -182,7 +183,7 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
 
 #if defined(SL_SOURCE_ARRAY)
 /* The path that chain c's coordinate values make, fed through the plain array source:
- * u holds the values at the chains' coord_offsets (PssCoord.value, nothing else);
+ * u holds the values where the coordinates are (PssCoord.value, nothing else);
  * out[c] = (contribution, pixel). */
 __kernel void mmlt_replay(SL_SCENE_PARAMS, __global const float* u, __global const MmltChain* chains, int num_chains,
                           __global float4* out) {
@@ -192,6 +193,7 @@ __kernel void mmlt_replay(SL_SCENE_PARAMS, __global const float* u, __global con
   SampleSource ss;
   ss.u = u + chains[c].coord_offset;
   ss.stride = sl_pss_stride(chains[c].length);
+  ss.step = chains[c].coord_step;
   PathContribution pc = mmlt_path_contribution(&s, &ss, chains[c].length);
   out[c] = (float4)(pc.c, (float)pc.pixel);
 }

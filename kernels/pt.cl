@@ -25,6 +25,7 @@ __kernel void pt_trace_one(SL_SCENE_PARAMS, __global const float* u, int stride,
 #if defined(SL_SOURCE_ARRAY)
   ss.u = u;
   ss.stride = stride;
+  ss.step = 1;
 #else
   sample_source_init(&ss, seed, (uint)(py * s.cam->width + px), sample);
 #endif

@@ -261,7 +261,11 @@ typedef struct {
 
 /* Layout of a chain's coordinates: SL_NUM_STREAMS streams of `stride` coordinates each,
  * stride = 4 length + 6 for a chain of paths with `length` segments (sampling/dims.h:
- * the camera stream, the longest, reads up to dimension 4 length + 1). */
+ * the camera stream, the longest, reads up to dimension 4 length + 1). Coordinate i of a
+ * chain is PssCoord coord_offset + i x coord_step: step 1 keeps a chain's coordinates
+ * together (one chain's reads share cache lines); step n interleaves the n chains of one
+ * length (coordinate i of neighbouring work items side by side: what a GPU's coalesced
+ * loads want). src/render/mmlt_chains.cpp chooses; bench/RESULTS.md has the measurement. */
 SL_INLINE sl_int sl_pss_stride(sl_int length) { return 4 * length + 6; }
 
 /* Paths of up to this many segments are direct light (an emitter seen, or camera ->
@@ -276,6 +280,7 @@ typedef struct {
   sl_int pixel;            /* pixel of the current state */
   sl_int length;           /* path segments of every state of this chain (its depth) */
   sl_int coord_offset;     /* first PssCoord of this chain */
+  sl_int coord_step;       /* PssCoords from one of its coordinates to the next (below) */
   float large_sum;         /* sum of the targets of its large-step proposals: independent */
   float large_sum2;        /*   samples, so they refine b (and their squares its error) */
   sl_uint key;             /* seed of this chain's mutation numbers */
@@ -290,7 +295,7 @@ typedef struct {
   sl_uint rejection_run;   /* rejections in a row now */
   sl_uint max_rejection_run;
   sl_uint bootstrap_index; /* the bootstrap path the chain started from (replayed) */
-  sl_uint pad[3];
+  sl_uint pad[2];
 } MmltChain;
 
 #endif

@@ -33,8 +33,9 @@
 #define SL_PSS_STEP 16    /* 16..23: the small steps composed in one read */
 
 typedef struct {
-  __global PssCoord* x; /* this chain's coordinates: x[stream * stride + dim] */
+  __global PssCoord* x; /* this chain's coordinates: x[(stream * stride + dim) * step] */
   int stride;
+  int step;             /* MmltChain.coord_step */
   uint iteration;       /* the clock: accepted mutations + 1 while proposing (0 = replay) */
   uint last_large;      /* the clock at the chain's last accepted large step */
   int large;            /* this iteration is a large step */
@@ -47,10 +48,12 @@ inline uint pss_proposal_key(uint chain_key, uint proposal) { return sl_path_key
 
 /* `proposal` numbers the proposals of the chain (1, 2, ...), `large_proposal` the one
  * that made its last accepted large step. */
-inline void pss_source_init(SampleSource* s, __global PssCoord* x, int stride, uint chain_key, uint iteration,
-                            uint proposal, uint last_large, uint large_proposal, int large, float sigma) {
+inline void pss_source_init(SampleSource* s, __global PssCoord* x, int stride, int step, uint chain_key,
+                            uint iteration, uint proposal, uint last_large, uint large_proposal, int large,
+                            float sigma) {
   s->x = x;
   s->stride = stride;
+  s->step = step;
   s->iteration = iteration;
   s->last_large = last_large;
   s->large = large;
@@ -87,7 +90,7 @@ inline float pss_small_steps(uint key, int index, uint n, float s_max) {
 inline float sample_1d(SampleSource* s, int stream, int dim) {
   if (dim >= s->stride) return 0.5f; /* beyond the chain's length: never read by its paths */
   int index = stream * s->stride + dim;
-  __global PssCoord* c = &s->x[index];
+  __global PssCoord* c = &s->x[index * s->step];
   uint lm = c->last_mod;
   if (lm == s->iteration) return c->value;
   float v = c->value;
@@ -113,7 +116,7 @@ inline float sample_1d(SampleSource* s, int stream, int dim) {
 inline void pss_restore(SampleSource* s) {
   int n = SL_NUM_STREAMS * s->stride;
   for (int i = 0; i < n; ++i) {
-    __global PssCoord* c = &s->x[i];
+    __global PssCoord* c = &s->x[i * s->step];
     if (c->last_mod == s->iteration) {
       c->value = c->backup;
       c->last_mod = c->backup_mod;

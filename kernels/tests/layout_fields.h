@@ -28,7 +28,7 @@
   X(GBufferTexel, object) X(GBufferTexel, material) X(GBufferTexel, depth)                     \
   X(GBufferTexel, flags) X(GBufferTexel, normal)                                              \
   X(PssCoord, value) X(PssCoord, last_mod) X(PssCoord, backup) X(PssCoord, backup_mod)         \
-  X(MmltChain, current) X(MmltChain, pixel) X(MmltChain, length) X(MmltChain, coord_offset)    \
+  X(MmltChain, current) X(MmltChain, pixel) X(MmltChain, length) X(MmltChain, coord_offset) X(MmltChain, coord_step)    \
   X(MmltChain, large_sum) X(MmltChain, large_sum2) X(MmltChain, key) X(MmltChain, iteration) X(MmltChain, last_large) X(MmltChain, last_large_proposal) \
   X(MmltChain, pending) X(MmltChain, large_proposed) X(MmltChain, large_accepted)              \
   X(MmltChain, small_proposed) X(MmltChain, small_accepted) X(MmltChain, rejection_run)        \

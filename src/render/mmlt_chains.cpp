@@ -25,6 +25,17 @@ constexpr long kDefaultBootstrap = 100000;
 constexpr long kMinBootstrapPerLength = 256;
 constexpr long kChainsPerComputeUnit = 1024;
 
+// The chains' coordinate layout (MmltChain.coord_step): each chain's together (the
+// default: faster on PoCL's CPU device, bench/RESULTS.md "MMLT chain state layout") or
+// interleaved across the chains of a length; SELMLT_MMLT_COORDS=chain|interleaved, a
+// developer knob for measuring it (bench/gpu.sh runs both).
+bool InterleavedCoordinates() {
+  const char* v = std::getenv("SELMLT_MMLT_COORDS");
+  if (!v || !*v || std::string(v) == "chain") return false;
+  if (std::string(v) == "interleaved") return true;
+  throw std::invalid_argument(std::string("SELMLT_MMLT_COORDS=") + v + ": 'chain' or 'interleaved'");
+}
+
 cl::Buffer ReadOnlyCopy(DeviceContext& dc, const std::vector<float>& v, const char* what) {
   return AllocateBuffer(dc, CL_MEM_READ_ONLY, v.size() * sizeof(float), what, v.data());
 }
@@ -168,10 +179,11 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   // ones (at 2048 chains and 64 lengths they took a quarter of it).
   ms.chains_per_length.assign(max_length + 1, 0);
   duty_.assign(max_length + 1, 0.0f);
+  const bool interleave = InterleavedCoordinates();
+  long coord_offset = 0;
   if (b > 0) {
     std::mt19937_64 rng(0x9e3779b97f4a7c15ull ^ st.seed);
     std::uniform_real_distribution<double> uni(0.0, 1.0);
-    long coord_offset = 0;
     for (int n = min_length; n <= max_length; ++n) {
       const LengthEstimate& e = est_[n];
       if (!(e.sum > 0)) continue;
@@ -206,14 +218,19 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
         ch.bootstrap_index = sl_uint(base + uint64_t(last_nonzero));
         chains_.push_back(ch);
       }
-      for (size_t c = chains_.size() - count; c < chains_.size(); ++c) {
+      // This length's chains take one block of coordinates, each chain's together or
+      // the chains interleaved (MmltChain.coord_step, include/selmlt/device_types.h).
+      const long per_chain = SL_NUM_STREAMS * sl_pss_stride(n);
+      for (long j = 0; j < count; ++j) {
+        const size_t c = chains_.size() - size_t(count) + size_t(j);
         MmltChain& ch = chains_[c];
         ch.length = n;
-        ch.coord_offset = sl_int(coord_offset);
+        ch.coord_offset = sl_int(coord_offset + (interleave ? j : j * per_chain));
+        ch.coord_step = sl_int(interleave ? count : 1);
         ch.key = sl_path_key(st.seed, sl_uint(base + uint64_t(c)), 0xc4a1c4a1u);
-        coord_offset += SL_NUM_STREAMS * sl_pss_stride(n);
-        if (coord_offset > 0x7fffffffL) throw std::invalid_argument("too many MMLT chains for one coordinate buffer");
       }
+      coord_offset += count * per_chain;
+      if (coord_offset > 0x7fffffffL) throw std::invalid_argument("too many MMLT chains for one coordinate buffer");
     }
   }
   ms.chains = long(chains_.size());
@@ -221,7 +238,7 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
     bootstrap_seconds_ = Seconds(t_start) - (s.stats.program_seconds - program_before);
     return;
   }
-  const long total_coords = chains_.back().coord_offset + SL_NUM_STREAMS * sl_pss_stride(chains_.back().length);
+  const long total_coords = coord_offset;
   const std::string chains_what = std::to_string(chains_.size()) + " MMLT chains";
   chain_buf_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, chains_.size() * sizeof(MmltChain), "the states of " + chains_what,
                               chains_.data());

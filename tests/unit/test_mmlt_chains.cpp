@@ -4,7 +4,9 @@
 //    the coordinate values a chain holds, fed through the plain array source, rebuild
 //    exactly the path the chain believes it is at: nothing in the path code draws a
 //    number from anywhere but the sample source, and rejection leaves no trace;
-//  - every chain's state stays finite and non-negative.
+//  - every chain's state stays finite and non-negative;
+//  - the two coordinate layouts (a chain's coordinates together, or the chains of a length
+//    interleaved: MmltChain.coord_step) run exactly the same chains.
 #include <gtest/gtest.h>
 
 #include <selmlt/scene.h>
@@ -30,7 +32,8 @@ struct ChainRun {
   std::vector<sl_float4> replayed;  // (contribution, pixel) rebuilt from the coordinates
 };
 
-ChainRun RunChains(const std::string& path, int max_depth, int per_length, unsigned mutations, float large_step) {
+ChainRun RunChains(const std::string& path, int max_depth, int per_length, unsigned mutations, float large_step,
+                   bool interleave) {
   LoadOptions lo;
   lo.width = 48;
   lo.height = 48;
@@ -76,13 +79,18 @@ ChainRun RunChains(const std::string& path, int max_depth, int per_length, unsig
       if (!(run.bootstrap[i] > 0)) continue;
       MmltChain ch{};
       ch.length = n;
-      ch.coord_offset = offset;
       ch.bootstrap_index = i;
       ch.key = sl_path_key(seed, unsigned(chains.size()), 99);
-      offset += SL_NUM_STREAMS * sl_pss_stride(n);
       chains.push_back(ch);
       ++taken;
     }
+    const int per_chain = SL_NUM_STREAMS * sl_pss_stride(n);
+    for (int j = 0; j < taken; ++j) {
+      MmltChain& ch = chains[chains.size() - taken + j];
+      ch.coord_offset = offset + (interleave ? j : j * per_chain);
+      ch.coord_step = interleave ? taken : 1;
+    }
+    offset += taken * per_chain;
   }
   const int num = int(chains.size());
   cl::Buffer cb(dc.context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, chains.size() * sizeof(MmltChain), chains.data());
@@ -138,8 +146,8 @@ ChainRun RunChains(const std::string& path, int max_depth, int per_length, unsig
 
 bool Close(float a, float b) { return std::fabs(a - b) <= 1e-4f * std::max(std::fabs(a), std::fabs(b)) + 1e-12f; }
 
-void CheckReplay(const std::string& path, int max_depth) {
-  ChainRun r = RunChains(path, max_depth, 24, 400, 0.3f);
+void CheckReplay(const std::string& path, int max_depth, bool interleave) {
+  ChainRun r = RunChains(path, max_depth, 24, 400, 0.3f, interleave);
   const size_t num = r.started.size();
   ASSERT_GT(num, size_t(6 * max_depth)) << path << ": too few bootstrap paths carry light";
   // The start state is the bootstrap path: same target. Different programs may round
@@ -185,9 +193,28 @@ void CheckReplay(const std::string& path, int max_depth) {
 }  // namespace
 
 TEST(MmltChains, StatesReplayThroughTheArraySourceCornellBoxSphere) {
-  CheckReplay(test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf", 8);
+  CheckReplay(test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf", 8, false);
 }
 
 TEST(MmltChains, StatesReplayThroughTheArraySourceGlassTorus) {
-  CheckReplay(test::SourceDir() + "/scenes/glass-torus/glass-torus.gltf", 6);
+  CheckReplay(test::SourceDir() + "/scenes/glass-torus/glass-torus.gltf", 6, false);
+}
+
+// The interleaved layout: the replay holds there too, and every chain ends in exactly the
+// state it reaches with its coordinates together (same numbers, same arithmetic; only
+// where the coordinates live differs).
+TEST(MmltChains, InterleavedCoordinatesRunTheSameChains) {
+  const std::string path = test::SourceDir() + "/scenes/glass-torus/glass-torus.gltf";
+  CheckReplay(path, 6, true);
+  ChainRun together = RunChains(path, 6, 24, 200, 0.3f, false), interleaved = RunChains(path, 6, 24, 200, 0.3f, true);
+  ASSERT_EQ(together.mutated.size(), interleaved.mutated.size());
+  ASSERT_GT(together.mutated.size(), size_t(24));
+  size_t same = 0;
+  for (size_t c = 0; c < together.mutated.size(); ++c) {
+    const MmltChain &a = together.mutated[c], &b = interleaved.mutated[c];
+    same += a.pixel == b.pixel && a.current.x == b.current.x && a.current.y == b.current.y &&
+            a.current.z == b.current.z && a.current.w == b.current.w && a.iteration == b.iteration &&
+            a.small_accepted == b.small_accepted && a.large_accepted == b.large_accepted;
+  }
+  EXPECT_EQ(same, together.mutated.size());
 }
