@@ -36,12 +36,19 @@ typedef int32_t sl_int;
  * (lane i = child i), so that one node fetch tests four boxes with float4 arithmetic that
  * the compiler maps onto SIMD registers (PoCL does not vectorise a divergent traversal
  * loop across work items, so the width has to come from within one ray).
- * child[i] >= 0: an inner node, its index. child[i] < 0: a leaf, ~child[i] =
- * (first triangle << 4) | (count - 1). SL_BVH_EMPTY: an unused slot (its box is empty).
- * Node 0 is the root; when the whole tree is one leaf, the root holds that leaf alone. */
+ *
+ * The node buffer is a sequence of 16-byte units: the inner nodes (7 units each, the root
+ * at offset 0), then the leaf blocks. child[i] >= 0: an inner node at unit offset
+ * child[i]. child[i] < 0: a leaf whose block starts at unit ~child[i]: a header unit
+ * (int4: first triangle in BVH order, count, 0, 0), then per group of four triangles
+ * SL_BVH_LEAF_GROUP_UNITS units, v0.x v0.y v0.z e1.x .. e2.z as float4 rows across the
+ * group's triangles (structure of arrays: four triangles tested with float4 arithmetic);
+ * lanes past the count hold a zero triangle, which no ray hits (det = 0).
+ * SL_BVH_EMPTY: an unused slot (its box is empty). When the whole tree is one leaf, the
+ * root holds that leaf alone. src/accel/bvh.cpp writes the buffer. */
 #define SL_BVH_WIDTH 4
 #define SL_BVH_EMPTY (-2147483647 - 1)
-#define SL_BVH_LEAF_BITS 4 /* leaf count - 1 in the low bits: at most 16 triangles */
+#define SL_BVH_LEAF_GROUP_UNITS 9
 typedef struct {
   sl_float4 min_x, min_y, min_z;
   sl_float4 max_x, max_y, max_z;

@@ -13,30 +13,36 @@ typedef struct {
   int tri;      /* -1: no hit */
 } Hit;
 
-inline bool intersect_triangle(const __global Triangle* tri, float3 o, float3 d, float tmax, float* t_out,
-                               float* b1_out, float* b2_out) {
-  float3 v0 = f4to3(tri->v0), e1 = f4to3(tri->e1), e2 = f4to3(tri->e2);
-  float3 p = cross(d, e2);
-  float det = dot(e1, p);
-  if (det == 0.0f) return false;
-  /* The tests are made on the numerators scaled by the sign of det (a multiplication by
-   * +-1, exact) against |det|, so the division is paid only for a hit. */
-  float sgn = det > 0.0f ? 1.0f : -1.0f, adet = fabs(det);
-  float3 s = o - v0;
-  float u = dot(s, p) * sgn;
-  if (u < 0.0f || u > adet) return false;
-  float3 q = cross(s, e1);
-  float v = dot(d, q) * sgn;
-  if (v < 0.0f || u + v > adet) return false;
-  float tn = dot(e2, q) * sgn;
-  if (!(tn > 0.0f && tn < tmax * adet)) return false;
-  float inv = 1.0f / adet;
-  float t = tn * inv;
-  if (!(t < tmax)) return false; /* tmax * adet may round up */
+/* Moller-Trumbore on the four triangles of a leaf group at once: g points at the group's
+ * nine rows (v0.x .. e2.z, lane j = triangle j; see BvhNode). Returns the lanes whose
+ * triangle is hit at 0 < t < tmax as a mask (-1), with t and the barycentrics of v1 and
+ * v2. Both faces count. The tests are made on the numerators scaled by the sign of det
+ * (a multiplication by +-1, exact) against |det|, so that the division is paid only when
+ * some lane hits; lane by lane this is the arithmetic of a one-triangle test. */
+inline int4 intersect_group(const __global float4* g, float3 o, float3 d, float tmax, float4* t_out,
+                            float4* b1_out, float4* b2_out) {
+  float4 v0x = g[0], v0y = g[1], v0z = g[2];
+  float4 e1x = g[3], e1y = g[4], e1z = g[5];
+  float4 e2x = g[6], e2y = g[7], e2z = g[8];
+  /* p = d x e2, det = e1 . p */
+  float4 px = d.y * e2z - d.z * e2y, py = d.z * e2x - d.x * e2z, pz = d.x * e2y - d.y * e2x;
+  float4 det = e1x * px + e1y * py + e1z * pz;
+  float4 sgn = select((float4)(-1.0f), (float4)(1.0f), det > 0.0f), adet = fabs(det);
+  float4 sx = o.x - v0x, sy = o.y - v0y, sz = o.z - v0z;
+  float4 u = (sx * px + sy * py + sz * pz) * sgn;
+  /* q = s x e1 */
+  float4 qx = sy * e1z - sz * e1y, qy = sz * e1x - sx * e1z, qz = sx * e1y - sy * e1x;
+  float4 v = (d.x * qx + d.y * qy + d.z * qz) * sgn;
+  float4 tn = (e2x * qx + e2y * qy + e2z * qz) * sgn;
+  /* det = 0 (also the zero triangles of padding lanes) fails tn < tmax * adet = 0. */
+  int4 ok = (u >= 0.0f) & (u <= adet) & (v >= 0.0f) & (u + v <= adet) & (tn > 0.0f) & (tn < tmax * adet);
+  if (!any(ok)) return ok;
+  float4 inv = 1.0f / adet;
+  float4 t = tn * inv;
   *t_out = t;
   *b1_out = u * inv;
   *b2_out = v * inv;
-  return true;
+  return ok & (t < tmax); /* tmax * adet may round up */
 }
 
 #ifdef SL_FEATURE_ALPHA_MASK
@@ -79,16 +85,31 @@ inline float4 node_entry(const __global BvhNode* n, float3 o, float3 inv_d, floa
   return select((float4)(SL_INF), enter, enter <= leave);
 }
 
-/* Tests the triangles of one leaf (child code CODE < 0), keeping the closest hit. */
+/* One lane of a group's answer: a hit nearer than the closest so far (lanes are taken in
+ * order, so of equal distances the first triangle wins, as in a one-by-one loop). */
+#define SL_LANE(M, T, B1, B2, I, ANY_HIT)                                                    \
+  if ((M) && (T) < hit->t && SL_ALPHA_OK(I, B1, B2)) {                                        \
+    hit->t = (T); hit->b1 = (B1); hit->b2 = (B2); hit->tri = (I);                             \
+    if (ANY_HIT) return true;                                                                 \
+  }
+
+/* Tests the triangles of one leaf (child code CODE < 0), four at a time, keeping the
+ * closest hit; ANY_HIT returns at the first. */
 #define SL_LEAF_LOOP(CODE, ANY_HIT)                                                           \
   {                                                                                           \
-    int first_ = (~(CODE)) >> SL_BVH_LEAF_BITS;                                               \
-    int end_ = first_ + ((~(CODE)) & ((1 << SL_BVH_LEAF_BITS) - 1)) + 1;                      \
-    for (int i = first_; i < end_; ++i) {                                                     \
-      float t, b1, b2;                                                                        \
-      if (intersect_triangle(&s->tris[i], o, d, hit->t, &t, &b1, &b2) && SL_ALPHA_OK(i)) {     \
-        hit->t = t; hit->b1 = b1; hit->b2 = b2; hit->tri = i;                                 \
-        if (ANY_HIT) return true;                                                             \
+    const __global float4* blk_ = units + ~(CODE);                                            \
+    int4 hdr_ = as_int4(blk_[0]);                                                             \
+    for (int g_ = 0; g_ < hdr_.y; g_ += 4) {                                                  \
+      float4 t_, u_, v_;                                                                      \
+      int4 m_ = intersect_group(blk_ + 1 + (g_ >> 2) * SL_BVH_LEAF_GROUP_UNITS, o, d, hit->t,  \
+                                &t_, &u_, &v_);                                               \
+      if (any(m_)) {                                                                          \
+        if ((ANY_HIT) && !SL_HAS_ALPHA) return true;                                          \
+        int i_ = hdr_.x + g_;                                                                 \
+        SL_LANE(m_.x, t_.x, u_.x, v_.x, i_, ANY_HIT)                                          \
+        SL_LANE(m_.y, t_.y, u_.y, v_.y, i_ + 1, ANY_HIT)                                      \
+        SL_LANE(m_.z, t_.z, u_.z, v_.z, i_ + 2, ANY_HIT)                                      \
+        SL_LANE(m_.w, t_.w, u_.w, v_.w, i_ + 3, ANY_HIT)                                      \
       }                                                                                       \
     }                                                                                         \
   }
@@ -108,6 +129,7 @@ inline float4 node_entry(const __global BvhNode* n, float3 o, float3 inv_d, floa
  * dropped when popped. Leaves go through the stack like inner nodes, so that they too are
  * visited in order. Shadow rays take the children in node order: any hit will do. */
 #define SL_TRAVERSE_BODY(ANY_HIT)                                                             \
+  const __global float4* units = (const __global float4*)s->nodes;                           \
   float3 inv_d = safe_inverse(d);                                                             \
   int stack[SL_STACK_SIZE];                                                                   \
   float stack_t[SL_STACK_SIZE];                                                               \
@@ -115,7 +137,7 @@ inline float4 node_entry(const __global BvhNode* n, float3 o, float3 inv_d, floa
   int node = 0;                                                                               \
   for (;;) {                                                                                  \
     if (node >= 0) {                                                                          \
-      const __global BvhNode* n = &s->nodes[node];                                            \
+      const __global BvhNode* n = (const __global BvhNode*)(units + node);                    \
       float4 te = node_entry(n, o, inv_d, hit->t);                                            \
       float kt[SL_BVH_WIDTH];                                                                 \
       int kc[SL_BVH_WIDTH];                                                                   \
@@ -162,9 +184,11 @@ inline float4 node_entry(const __global BvhNode* n, float3 o, float3 inv_d, floa
   }
 
 #ifdef SL_FEATURE_ALPHA_MASK
-#define SL_ALPHA_OK(i) alpha_passes(s, i, b1, b2)
+#define SL_ALPHA_OK(i, b1, b2) alpha_passes(s, i, b1, b2)
+#define SL_HAS_ALPHA 1
 #else
-#define SL_ALPHA_OK(i) true
+#define SL_ALPHA_OK(i, b1, b2) true
+#define SL_HAS_ALPHA 0
 #endif
 
 /* Closest hit along o + t d, 0 < t < tmax. hit->tri = -1 when nothing is hit. */

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cfloat>
+#include <climits>
+#include <cstring>
 #include <stdexcept>
 
 namespace selmlt {
@@ -69,6 +71,10 @@ RTCBounds LeafBounds(const LeafNode* leaf, const std::vector<Triangle>& tris) {
   return b;
 }
 
+// Units (16 bytes) per inner node in the node buffer.
+constexpr int kNodeUnits = int(sizeof(BvhNode) / sizeof(sl_float4));
+static_assert(sizeof(BvhNode) % sizeof(sl_float4) == 0, "BvhNode is a whole number of units");
+
 float& Lane(sl_float4& v, int i) { return i == 0 ? v.x : i == 1 ? v.y : i == 2 ? v.z : v.w; }
 int32_t& Lane(sl_int4& v, int i) { return i == 0 ? v.x : i == 1 ? v.y : i == 2 ? v.z : v.w; }
 
@@ -93,39 +99,89 @@ BvhNode EmptyNode() {
   return n;
 }
 
+// Appends a leaf's block to `units` (see BvhNode in device_types.h): one header unit
+// (int4: first triangle in BVH order, count, 0, 0), then per group of four triangles nine
+// units, the v0.x .. e2.z of the group's triangles as float4 rows (lane j = triangle 4g+j),
+// so that the kernels test four triangles with float4 arithmetic and no transposition.
+// Lanes past the count hold the zero triangle: det = 0 there, which the test rejects.
+void AppendLeaf(std::vector<sl_float4>& units, unsigned first, const unsigned* ids, unsigned count,
+                const std::vector<Triangle>& tris) {
+  sl_int4 header{int32_t(first), int32_t(count), 0, 0};
+  sl_float4 h;
+  std::memcpy(&h, &header, sizeof h);
+  units.push_back(h);
+  for (unsigned g = 0; g < count; g += 4) {
+    sl_float4 rows[9] = {};
+    for (unsigned j = 0; j < 4 && g + j < count; ++j) {
+      const Triangle& t = tris[ids[g + j]];
+      const sl_float4* src[3] = {&t.v0, &t.e1, &t.e2};
+      for (int v = 0; v < 3; ++v) {
+        Lane(rows[3 * v + 0], int(j)) = src[v]->x;
+        Lane(rows[3 * v + 1], int(j)) = src[v]->y;
+        Lane(rows[3 * v + 2], int(j)) = src[v]->z;
+      }
+    }
+    units.insert(units.end(), rows, rows + 9);
+  }
+}
+
 struct Flattener {
   Bvh& out;
   const std::vector<Triangle>& tris;
+  std::vector<BvhNode> inner;    // inner nodes; child codes provisional (see Finish)
+  std::vector<sl_float4> leafs;  // leaf blocks
 
-  // The child code of `c`: a leaf gets its triangle range appended to the order, an
-  // inner node gets a new slot and is flattened recursively. `pending`: how many
-  // siblings the traversal may have on its stack above this child.
+  // The provisional child code of `c`: an inner node's index in `inner`, or ~(offset of
+  // its block in `leafs`) for a leaf, whose triangle range is appended to the order.
+  // `pending`: how many siblings the traversal may have on its stack above this child.
   int32_t Child(const BuildNode* c, int depth, int pending) {
     if (c->leaf) {
       auto* leaf = static_cast<const LeafNode*>(c);
       size_t first = out.order.size();
-      if (first >= (size_t(1) << (31 - SL_BVH_LEAF_BITS)))
-        throw std::runtime_error("BVH: too many triangles for the leaf encoding");
+      size_t offset = leafs.size();
+      AppendLeaf(leafs, unsigned(first), leaf->ids, leaf->count, tris);
       for (unsigned i = 0; i < leaf->count; ++i) out.order.push_back(int(leaf->ids[i]));
       out.leaves++;
       out.depth = std::max(out.depth, depth + 1);
       out.stack_need = std::max(out.stack_need, pending);
-      return ~int32_t((first << SL_BVH_LEAF_BITS) | (leaf->count - 1));
+      return ~int32_t(offset);
     }
     return Inner(c, depth + 1, pending);
   }
 
   int Inner(const BuildNode* b, int depth, int pending) {
-    int slot = int(out.nodes.size());
-    out.nodes.push_back(EmptyNode());
+    int slot = int(inner.size());
+    inner.push_back(EmptyNode());
     out.depth = std::max(out.depth, depth);
     // Visiting one child leaves at most the other num_children - 1 on the stack.
     int below = pending + int(b->num_children) - 1;
     for (unsigned i = 0; i < b->num_children; ++i) {
       int32_t code = Child(b->child[i], depth, below);
-      SetLane(out.nodes[slot], int(i), b->bounds[i], code);  // out.nodes may have moved
+      SetLane(inner[slot], int(i), b->bounds[i], code);  // inner may have moved
     }
     return slot;
+  }
+
+  // Lays out the buffer: the inner nodes (unit offset kNodeUnits x index), then the leaf
+  // blocks, and rewrites the child codes as unit offsets.
+  void Finish() {
+    // Child codes are unit offsets (a leaf's as ~offset): the buffer must stay below 2^31 units.
+    if (inner.size() * kNodeUnits + leafs.size() >= size_t(INT32_MAX))
+      throw std::runtime_error("BVH: too many triangles for the node buffer");
+    const int32_t leaf_base = int32_t(inner.size()) * kNodeUnits;
+    std::vector<sl_float4> units(static_cast<size_t>(leaf_base));
+    for (BvhNode& n : inner) {
+      for (int i = 0; i < SL_BVH_WIDTH; ++i) {
+        int32_t& c = Lane(n.child, i);
+        if (c == SL_BVH_EMPTY) continue;
+        c = c >= 0 ? c * kNodeUnits : ~(leaf_base + ~c);
+      }
+    }
+    std::memcpy(units.data(), inner.data(), inner.size() * sizeof(BvhNode));
+    units.insert(units.end(), leafs.begin(), leafs.end());
+    out.inner_nodes = int(inner.size());
+    out.nodes.assign((units.size() + kNodeUnits - 1) / kNodeUnits, BvhNode{});
+    std::memcpy(out.nodes.data(), units.data(), units.size() * sizeof(sl_float4));
   }
 };
 
@@ -186,15 +242,16 @@ Bvh BuildBvh(const std::vector<Triangle>& tris, int max_leaf_size) {
 
   Bvh out;
   out.order.reserve(tris.size());
-  Flattener f{out, tris};
+  Flattener f{out, tris, {}, {}};
   if (root->leaf) {
     // A single leaf: the root holds it in lane 0, the other lanes empty.
-    out.nodes.push_back(EmptyNode());
+    f.inner.push_back(EmptyNode());
     int32_t code = f.Child(root, 0, 0);
-    SetLane(out.nodes[0], 0, LeafBounds(static_cast<LeafNode*>(root), tris), code);
+    SetLane(f.inner[0], 0, LeafBounds(static_cast<LeafNode*>(root), tris), code);
   } else {
     f.Inner(root, 1, 0);
   }
+  f.Finish();
   rtcReleaseBVH(bvh);
   rtcReleaseDevice(device);
   if (out.order.size() != tris.size()) throw std::runtime_error("BVH lost triangles");

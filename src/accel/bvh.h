@@ -12,7 +12,11 @@ namespace selmlt {
 constexpr int kBvhStackSize = 96;
 
 struct Bvh {
-  std::vector<BvhNode> nodes;  // node 0 is the root
+  // The node buffer the kernels read, in BvhNode-sized slots: the inner nodes (root
+  // first), then the leaf blocks; child codes are offsets in 16-byte units (see BvhNode
+  // in device_types.h). Uploaded as it is.
+  std::vector<BvhNode> nodes;
+  int inner_nodes = 0;         // inner nodes at the start of `nodes`
   std::vector<int> order;      // order[i] = load-order index of the i-th triangle in BVH order
   int depth = 0;               // longest root-to-leaf path, in nodes
   int leaves = 0;

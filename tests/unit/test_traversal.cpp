@@ -216,7 +216,7 @@ TEST(TraversalEdgeCases, SingleLeafAndRandomSoup) {
   auto point = [&](float s) { return V3{s * (u(rng) - 0.5f), s * (u(rng) - 0.5f), s * (u(rng) - 0.5f)}; };
   {
     PreparedScene p = Soup({MakeTriangle({-1, -1, 0}, {1, -1, 0}, {0, 1, 0})});
-    ASSERT_EQ(p.bvh.nodes.size(), 1u);
+    ASSERT_EQ(p.bvh.inner_nodes, 1);
     CompareWithEmbree(p, RandomRays(p.scene, 5000, 1u, 0.5f), "one triangle");
   }
   {
