@@ -217,7 +217,11 @@ Bvh BuildBvh(const std::vector<Triangle>& tris, int max_leaf_size) {
   // The kernels' traversal stack holds SL_STACK_SIZE (96) entries, and a ray pushes at
   // most SL_BVH_WIDTH - 1 of them per level: 32 levels of 4 fit.
   args.maxDepth = 32;
-  args.sahBlockSize = 1;
+  // The kernels test a leaf's triangles four at a time (one float4 group): a leaf of one
+  // to four triangles costs one intersection in the SAH, as in Embree's own BVH4 over
+  // Triangle4 leaves. Costing each triangle (block size 1) made leaves of 1.5 triangles
+  // on average, so the groups ran mostly empty and the trees were deeper.
+  args.sahBlockSize = 4;
   args.minLeafSize = 1;
   args.maxLeafSize = unsigned(max_leaf_size);
   args.traversalCost = 1.0f;
