@@ -240,5 +240,132 @@ TEST(TraversalEdgeCases, SingleLeafAndRandomSoup) {
   }
 }
 
+
+// Closest hit by testing every triangle (Moller-Trumbore in double precision): the
+// reference for the box-rounding test below, which must not depend on any BVH.
+HitRecord BruteForce(const Scene& s, const sl_float4& org, const sl_float4& dir) {
+  HitRecord best;
+  double tbest = org.w;
+  const double o[3] = {org.x, org.y, org.z}, d[3] = {dir.x, dir.y, dir.z};
+  auto cross = [](const double* a, const double* b, double* c) {
+    c[0] = a[1] * b[2] - a[2] * b[1];
+    c[1] = a[2] * b[0] - a[0] * b[2];
+    c[2] = a[0] * b[1] - a[1] * b[0];
+  };
+  auto dot = [](const double* a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; };
+  for (size_t i = 0; i < s.triangles.size(); ++i) {
+    const Triangle& t = s.triangles[i];
+    const double v0[3] = {t.v0.x, t.v0.y, t.v0.z}, e1[3] = {t.e1.x, t.e1.y, t.e1.z}, e2[3] = {t.e2.x, t.e2.y, t.e2.z};
+    double p[3], q[3], sv[3] = {o[0] - v0[0], o[1] - v0[1], o[2] - v0[2]};
+    cross(d, e2, p);
+    double det = dot(e1, p);
+    if (det == 0) continue;
+    double u = dot(sv, p) / det;
+    if (u < 0 || u > 1) continue;
+    cross(sv, e1, q);
+    double v = dot(d, q) / det;
+    if (v < 0 || u + v > 1) continue;
+    double tt = dot(e2, q) / det;
+    if (tt > 0 && tt < tbest) {
+      tbest = tt;
+      best.t = float(tt);
+      best.tri = int(i);
+      best.b1 = float(u);
+      best.b2 = float(v);
+    }
+  }
+  return best;
+}
+
+// Child boxes must contain their triangles after whatever the layout does to them
+// (rounding, quantisation): a box rounded inward by even one step loses the hits near its
+// faces. Triangles of many sizes and orientations, some in axis planes (flat boxes, whose
+// faces the triangles lie on), and rays aimed at points just inside a corner of a
+// triangle (barycentric 1e-3 from two edges: closer to the box face than any box step of
+// 1/255 of a node's extent, so a box that is too small cuts it off, yet clear of edge
+// ties). Every ray must hit at or
+// before its target, at the distance a brute-force test of every triangle gives, and be
+// occluded just past the target.
+TEST(TraversalEdgeCases, BoxesContainTheirTrianglesBruteForce) {
+  std::mt19937 rng(2024);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  auto point = [&](float s) { return V3{s * (u(rng) - 0.5f), s * (u(rng) - 0.5f), s * (u(rng) - 0.5f)}; };
+  std::vector<Triangle> soup;
+  for (int i = 0; i < 3000; ++i) {
+    V3 c = point(20) + V3{3.1f, -1.3f, 0.7f};  // off the origin: coordinates on no coarse grid
+    float size = std::pow(10.f, -1.f + 1.5f * u(rng));
+    V3 a = c + point(size), b = c + point(size), e = c + point(size);
+    if (i % 3 == 0) {  // in the plane x = c.x, y = c.y or z = c.z
+      int axis = (i / 3) % 3;
+      float* pa[3] = {&a.x, &a.y, &a.z}, *pb[3] = {&b.x, &b.y, &b.z}, *pe[3] = {&e.x, &e.y, &e.z};
+      *pb[axis] = *pe[axis] = *pa[axis];
+    }
+    soup.push_back(MakeTriangle(a, b, e));
+  }
+  PreparedScene p = Soup(soup);
+  Rays rays;
+  std::vector<float> target_t;
+  const float w = 1e-3f;
+  for (int i = 0; i < 20000; ++i) {
+    const Triangle& t = p.scene.triangles[size_t(u(rng) * p.scene.triangles.size()) % p.scene.triangles.size()];
+    int corner = i % 3;
+    float b1 = corner == 1 ? 1 - 2 * w : w, b2 = corner == 2 ? 1 - 2 * w : w;
+    if (corner == 0) b1 = b2 = w;
+    V3 q = ToV3(t.v0) + ToV3(t.e1) * b1 + ToV3(t.e2) * b2;
+    // From a distance in proportion to the triangle, so that the aim is true to far better
+    // than the margin w (float rounding of the direction and the coordinates).
+    float size = std::sqrt(Length(Cross(ToV3(t.e1), ToV3(t.e2))));
+    V3 o = q + UniformSphere(rng) * (size * (0.2f + 5.f * u(rng)));
+    V3 dir = Normalize(q - o);
+    float dist = Length(q - o);
+    rays.Add(o, dir, std::numeric_limits<float>::infinity());
+    target_t.push_back(dist);
+  }
+  ClTracer cl(Device(), p);
+  cl.SetRays(rays);
+  cl.RunClosest();
+  std::vector<HitRecord> ours = cl.ReadClosest();
+  Rays shadow = rays;
+  for (size_t i = 0; i < shadow.size(); ++i) shadow.org[i].w = target_t[i] * 1.001f;
+  cl.SetRays(shadow);
+  cl.RunOccluded();
+  std::vector<int> occ = cl.ReadOccluded();
+  // The same triangle at the same distance as brute force (up to float against double
+  // rounding); a different answer only on an edge tie, or between triangles within 1e-5
+  // of each other in t. Occlusion as brute force says, except on such ties or where the
+  // hit is within 1e-5 of tmax.
+  int failures = 0, ties = 0, aimed_hits = 0;
+  auto near_edge = [](const HitRecord& h) { return h.hit() && h.EdgeDistance() < kEdge; };
+  V3 lo, hi;
+  SceneBox(p.scene, &lo, &hi, 0.f);
+  TCompare tclose{1e-6f * Length(hi - lo)};  // t next to the origin carries the coordinates' rounding
+  for (size_t i = 0; i < rays.size(); ++i) {
+    HitRecord ref = BruteForce(p.scene, rays.org[i], rays.dir[i]);
+    const HitRecord& k = ours[i];
+    bool tie = near_edge(k) || near_edge(ref);
+    bool ok = k.hit() == ref.hit();
+    if (ok && k.hit()) {
+      ok = tclose(k.t, ref.t, k.tri == ref.tri ? kTRel : kTieTRel);
+    }
+    bool ref_occ = ref.hit() && ref.t < shadow.org[i].w;
+    if (ok && bool(occ[i]) != ref_occ) ok = false, tie = tie || tclose(ref.t, shadow.org[i].w, kTieTRel);
+    if (!ok && tie) {
+      ++ties;
+      continue;
+    }
+    aimed_hits += k.hit() && std::fabs(k.t - target_t[i]) <= 1e-3f * target_t[i];
+    if (!ok && ++failures <= 10)
+      ADD_FAILURE() << "ray " << i << " aimed at t " << target_t[i] << ": ours tri " << k.tri << " t " << k.t
+                    << ", brute force tri " << ref.tri << " t " << ref.t << "; occluded " << occ[i]
+                    << ", brute force " << ref_occ;
+  }
+  EXPECT_LE(ties, std::max(kMinTies, int(kTieFraction * rays.size())));
+  // Most rays reach the corner they were aimed at (or the test would say little).
+  EXPECT_GT(aimed_hits, int(rays.size() / 2));
+  std::printf("[          ] box rounding: %zu tris, %zu rays, %d at their target, %d ties\n",
+              p.scene.triangles.size(), rays.size(), aimed_hits, ties);
+  EXPECT_EQ(failures, 0);
+}
+
 }  // namespace
 }  // namespace selmlt
