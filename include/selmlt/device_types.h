@@ -37,7 +37,7 @@ typedef int32_t sl_int;
  * the compiler maps onto SIMD registers (PoCL does not vectorise a divergent traversal
  * loop across work items, so the width has to come from within one ray).
  *
- * The node buffer is a sequence of 16-byte units: the inner nodes (4 units each, the root
+ * The node buffer is a sequence of 16-byte units: the inner nodes (7 units each, the root
  * at offset 0), then the leaf blocks. child[i] >= 0: an inner node at unit offset
  * child[i]. child[i] < 0: a leaf whose block starts at unit ~child[i]: a header unit
  * (int4: first triangle in BVH order, count, 0, 0), then per group of four triangles
@@ -49,16 +49,9 @@ typedef int32_t sl_int;
 #define SL_BVH_WIDTH 4
 #define SL_BVH_EMPTY (-2147483647 - 1)
 #define SL_BVH_LEAF_GROUP_UNITS 9
-/* Quantised boxes: per axis a (origin, scale), the scale a power of two; child i's bound
- * on that axis is origin + q * scale, q the byte i of lo_* (lower) or hi_* (upper). The
- * build rounds lower bounds down and upper bounds up, checking each against the float
- * that the kernels decode, so the decoded box always contains the child. 64 bytes, one
- * cache line, against 112 for float boxes. */
 typedef struct {
-  float org_x, org_y, org_z, scale_x;
-  sl_uint lo_x, lo_y, lo_z, hi_x;
-  sl_uint hi_y, hi_z;
-  float scale_y, scale_z;
+  sl_float4 min_x, min_y, min_z;
+  sl_float4 max_x, max_y, max_z;
   sl_int4 child;
 } BvhNode;
 

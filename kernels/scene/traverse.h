@@ -69,25 +69,14 @@ inline float3 safe_inverse(float3 d) {
                   fabs(d.z) > 1e-20f ? 1.0f / d.z : copysign(1e20f, d.z));
 }
 
-/* Child bounds of a quantised node on one axis (BvhNode): org + q * scale per lane, the
- * very floats the build checked against the children's boxes. */
-inline float4 decode_bounds(uint q, float org, float scale) {
-  return (float4)(org) + convert_float4(as_uchar4(q)) * scale;
-}
-
 /* Slab test of a node's four boxes at once; lane i is child i's entry distance, or
  * SL_INF when the ray misses that box within (0, tmax). The near plane of each axis is
- * picked by the sign of the direction once per node (a select of whole rows, before they
- * are decoded) instead of a min and max per lane. Unused lanes are left to the caller
- * (their child code). */
+ * picked by the sign of the direction once per node (a select of whole rows) instead of
+ * a min and max per lane. Unused lanes are left to the caller (their child code). */
 inline float4 node_entry(const __global BvhNode* n, float3 o, float3 inv_d, float tmax) {
-  bool sx = inv_d.x >= 0.0f, sy = inv_d.y >= 0.0f, sz = inv_d.z >= 0.0f;
-  float4 nx = decode_bounds(sx ? n->lo_x : n->hi_x, n->org_x, n->scale_x);
-  float4 fx = decode_bounds(sx ? n->hi_x : n->lo_x, n->org_x, n->scale_x);
-  float4 ny = decode_bounds(sy ? n->lo_y : n->hi_y, n->org_y, n->scale_y);
-  float4 fy = decode_bounds(sy ? n->hi_y : n->lo_y, n->org_y, n->scale_y);
-  float4 nz = decode_bounds(sz ? n->lo_z : n->hi_z, n->org_z, n->scale_z);
-  float4 fz = decode_bounds(sz ? n->hi_z : n->lo_z, n->org_z, n->scale_z);
+  float4 nx = inv_d.x >= 0.0f ? n->min_x : n->max_x, fx = inv_d.x >= 0.0f ? n->max_x : n->min_x;
+  float4 ny = inv_d.y >= 0.0f ? n->min_y : n->max_y, fy = inv_d.y >= 0.0f ? n->max_y : n->min_y;
+  float4 nz = inv_d.z >= 0.0f ? n->min_z : n->max_z, fz = inv_d.z >= 0.0f ? n->max_z : n->min_z;
   float4 tnx = (nx - o.x) * inv_d.x, tfx = (fx - o.x) * inv_d.x;
   float4 tny = (ny - o.y) * inv_d.y, tfy = (fy - o.y) * inv_d.y;
   float4 tnz = (nz - o.z) * inv_d.z, tfz = (fz - o.z) * inv_d.z;

@@ -3,9 +3,8 @@
 #ifndef SL_LAYOUT_FIELDS_H
 #define SL_LAYOUT_FIELDS_H
 #define SL_LAYOUT_FIELDS(X)                                                                    \
-  X(BvhNode, org_x) X(BvhNode, org_y) X(BvhNode, org_z) X(BvhNode, scale_x) X(BvhNode, lo_x)  \
-  X(BvhNode, lo_y) X(BvhNode, lo_z) X(BvhNode, hi_x) X(BvhNode, hi_y) X(BvhNode, hi_z)        \
-  X(BvhNode, scale_y) X(BvhNode, scale_z) X(BvhNode, child)                                   \
+  X(BvhNode, min_x) X(BvhNode, min_y) X(BvhNode, min_z) X(BvhNode, max_x) X(BvhNode, max_y)    \
+  X(BvhNode, max_z) X(BvhNode, child)                                                          \
   X(Triangle, v0) X(Triangle, e1) X(Triangle, e2)                                              \
   X(TriangleInfo, v) X(TriangleInfo, material) X(TriangleInfo, object) X(TriangleInfo, light)  \
   X(TriangleInfo, flags) X(TriangleInfo, area)                                                 \

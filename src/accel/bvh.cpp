@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cfloat>
 #include <climits>
-#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -79,66 +78,25 @@ static_assert(sizeof(BvhNode) % sizeof(sl_float4) == 0, "BvhNode is a whole numb
 float& Lane(sl_float4& v, int i) { return i == 0 ? v.x : i == 1 ? v.y : i == 2 ? v.z : v.w; }
 int32_t& Lane(sl_int4& v, int i) { return i == 0 ? v.x : i == 1 ? v.y : i == 2 ? v.z : v.w; }
 
-// Quantisation of child boxes (BvhNode): the kernels decode a bound as the float
-// org + q * scale. scale is a power of two and q < 256, so q * scale is exact and the one
-// rounding is that of the sum (an FMA gives the same result); Decode repeats it bit for
-// bit, and the bytes are chosen against it, not against the real-number grid.
-float Decode(float org, float scale, int q) { return org + float(q) * scale; }
-
-// The smallest power of two s (not below 2^-100: q * s stays a normal float) with
-// org + 255 s >= hi as decoded.
-float AxisScale(float org, float hi) {
-  int e = 0;
-  std::frexp((hi - org) / 255.0f, &e);  // (hi - org) / 255 <= 2^e
-  float s = std::ldexp(1.0f, std::max(e, -100));
-  while (Decode(org, s, 255) < hi) s *= 2.0f;
-  return s;
+// Lane i of node n: box b and encoded child.
+void SetLane(BvhNode& n, int i, const RTCBounds& b, int32_t child) {
+  Lane(n.min_x, i) = b.lower_x;
+  Lane(n.min_y, i) = b.lower_y;
+  Lane(n.min_z, i) = b.lower_z;
+  Lane(n.max_x, i) = b.upper_x;
+  Lane(n.max_y, i) = b.upper_y;
+  Lane(n.max_z, i) = b.upper_z;
+  Lane(n.child, i) = child;
 }
 
-// The largest q with a decoded value <= lo, and the smallest with one >= hi: rounded
-// outward, so that a ray entering the child's true box enters the decoded one (the slab
-// test is monotonic in the planes).
-int QuantLower(float org, float s, float lo) {
-  int q = std::clamp(int(std::floor((double(lo) - org) / s)), 0, 255);
-  while (q > 0 && Decode(org, s, q) > lo) --q;
-  while (q < 255 && Decode(org, s, q + 1) <= lo) ++q;
-  if (Decode(org, s, q) > lo) throw std::logic_error("BVH quantisation: lower bound");
-  return q;
-}
-int QuantUpper(float org, float s, float hi) {
-  int q = std::clamp(int(std::ceil((double(hi) - org) / s)), 0, 255);
-  while (q < 255 && Decode(org, s, q) < hi) ++q;
-  while (q > 0 && Decode(org, s, q - 1) >= hi) --q;
-  if (Decode(org, s, q) < hi) throw std::logic_error("BVH quantisation: upper bound");
-  return q;
-}
-
-// A node over the boxes b[0 .. n): per axis the origin is the lowest lower bound and the
-// scale fits the highest upper bound in 255 steps; unused lanes decode to the origin
-// (SL_BVH_EMPTY keeps rays out of them, not their box).
-BvhNode MakeNode(const RTCBounds* b, int n) {
-  BvhNode node{};
-  float lo[3] = {FLT_MAX, FLT_MAX, FLT_MAX}, hi[3] = {-FLT_MAX, -FLT_MAX, -FLT_MAX};
-  for (int i = 0; i < n; ++i) {
-    const float l[3] = {b[i].lower_x, b[i].lower_y, b[i].lower_z}, h[3] = {b[i].upper_x, b[i].upper_y, b[i].upper_z};
-    for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], l[a]), hi[a] = std::max(hi[a], h[a]);
-  }
-  float* org[3] = {&node.org_x, &node.org_y, &node.org_z};
-  float* scale[3] = {&node.scale_x, &node.scale_y, &node.scale_z};
-  sl_uint* qlo[3] = {&node.lo_x, &node.lo_y, &node.lo_z};
-  sl_uint* qhi[3] = {&node.hi_x, &node.hi_y, &node.hi_z};
-  for (int a = 0; a < 3; ++a) {
-    *org[a] = lo[a];
-    *scale[a] = AxisScale(lo[a], hi[a]);
-    *qlo[a] = *qhi[a] = 0;
-    for (int i = 0; i < n; ++i) {
-      const float l[3] = {b[i].lower_x, b[i].lower_y, b[i].lower_z}, h[3] = {b[i].upper_x, b[i].upper_y, b[i].upper_z};
-      *qlo[a] |= sl_uint(QuantLower(lo[a], *scale[a], l[a])) << (8 * i);  // byte i: lane i (little-endian,
-      *qhi[a] |= sl_uint(QuantUpper(lo[a], *scale[a], h[a])) << (8 * i);  // read as uchar4 by the kernels)
-    }
-  }
-  node.child = {SL_BVH_EMPTY, SL_BVH_EMPTY, SL_BVH_EMPTY, SL_BVH_EMPTY};
-  return node;
+// A node with every lane unused. The empty box (min > max) alone would not keep a ray
+// out, since the slab test of an inverted box still overlaps for rays along an axis; the
+// traversal skips SL_BVH_EMPTY lanes by their child code.
+BvhNode EmptyNode() {
+  BvhNode n{};
+  RTCBounds e{FLT_MAX, FLT_MAX, FLT_MAX, 0, -FLT_MAX, -FLT_MAX, -FLT_MAX, 0};
+  for (int i = 0; i < SL_BVH_WIDTH; ++i) SetLane(n, i, e, SL_BVH_EMPTY);
+  return n;
 }
 
 // Appends a leaf's block to `units` (see BvhNode in device_types.h): one header unit
@@ -193,13 +151,13 @@ struct Flattener {
 
   int Inner(const BuildNode* b, int depth, int pending) {
     int slot = int(inner.size());
-    inner.push_back(MakeNode(b->bounds, int(b->num_children)));
+    inner.push_back(EmptyNode());
     out.depth = std::max(out.depth, depth);
     // Visiting one child leaves at most the other num_children - 1 on the stack.
     int below = pending + int(b->num_children) - 1;
     for (unsigned i = 0; i < b->num_children; ++i) {
       int32_t code = Child(b->child[i], depth, below);
-      Lane(inner[slot].child, int(i)) = code;  // inner may have moved
+      SetLane(inner[slot], int(i), b->bounds[i], code);  // inner may have moved
     }
     return slot;
   }
@@ -291,9 +249,9 @@ Bvh BuildBvh(const std::vector<Triangle>& tris, int max_leaf_size) {
   Flattener f{out, tris, {}, {}};
   if (root->leaf) {
     // A single leaf: the root holds it in lane 0, the other lanes empty.
-    RTCBounds box = LeafBounds(static_cast<LeafNode*>(root), tris);
-    f.inner.push_back(MakeNode(&box, 1));
-    f.inner[0].child.x = f.Child(root, 0, 0);
+    f.inner.push_back(EmptyNode());
+    int32_t code = f.Child(root, 0, 0);
+    SetLane(f.inner[0], 0, LeafBounds(static_cast<LeafNode*>(root), tris), code);
   } else {
     f.Inner(root, 1, 0);
   }
