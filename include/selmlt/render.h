@@ -82,7 +82,7 @@ struct RenderStats {
   // RenderSettings::pass_seconds (GPU display watchdogs reset a device after ~2 s).
   long launches = 0;
   double longest_launch_seconds = 0;
-  int bvh_nodes = 0, bvh_depth = 0;
+  int bvh_nodes = 0, bvh_depth = 0;  // inner nodes of the 4-wide BVH, its depth
   // Light tracing only: pixels whose first hit is a delta surface (mirror, smooth glass),
   // or that see the environment, which no light path can reach; they stay black
   // (G-buffer flags SL_GB_DELTA_CAMERA_VERTEX, SL_GB_MISS).

@@ -41,7 +41,7 @@ RenderSession::RenderSession(Scene& sc, const RenderSettings& st, FilmLayers lay
     work_group_size = size_t(n);
   }
   stats.device = dc.info.Describe();
-  stats.bvh_nodes = int(bvh.nodes.size());
+  stats.bvh_nodes = bvh.inner_nodes;  // bvh.nodes also holds the leaves' triangle blocks
   stats.bvh_depth = bvh.depth;
   stats.setup_seconds = Seconds(t0);
 }
