@@ -1,10 +1,16 @@
-// Path tracing: one camera path per pixel sample (kernels/pt.cl).
+// Path tracing: one camera path per pixel sample (kernels/pt.cl), or with
+// SELMLT_KERNELS=wavefront the same paths by stage kernels (src/render/wavefront_pt.cpp).
 #include "render/session.h"
+#include "render/wavefront.h"
 
 namespace selmlt {
 
 RenderResult RenderPathTracing(RenderSession& s) {
-  RunSamplePasses(s, "pt");
+  const KernelDesign design = KernelDesignFromEnvironment();
+  if (design == KernelDesign::kMegakernel)
+    RunSamplePasses(s, "pt");
+  else
+    RunWavefrontPathTracing(s, design);
   return s.Result();
 }
 

@@ -1,0 +1,118 @@
+/* Path states of the wavefront renderers in global memory (kernels/wavefront/pt.cl).
+ *
+ * A megakernel keeps a path's state in registers for the whole path; a wavefront renderer
+ * runs each stage of every path (extend, shade, shadow) as its own kernel, so the state
+ * crosses kernels through memory. A state is SL_WF_SLOTS float4 slots per path, and the
+ * program is built with one of two layouts (issue 7 asks which is faster, measured in
+ * bench/wavefront.sh):
+ *   array of structures (default): slot f of path i at i * SL_WF_SLOTS + f, a path's
+ *     fields side by side (one cache line or two per path);
+ *   structure of arrays (SL_WF_SOA): slot f of path i at f * capacity + i, each field
+ *     one array, so neighbouring work items read neighbouring addresses (coalesced on a
+ *     GPU, one vector load per field for a vectorised CPU work-group).
+ * Fields are grouped in float4s in both layouts: a float4 is what one load moves, and
+ * splitting them into scalar arrays would only multiply the loads.
+ *
+ * Integer fields travel in the w lanes as bit patterns (as_float / as_int): only loads
+ * and stores ever touch them, which keep the bits. */
+#ifndef SL_WF_PATH_STATE_H
+#define SL_WF_PATH_STATE_H
+
+#include "integrators/camera_path.h"
+
+inline size_t wf_slot(uint path, int field, uint slots, uint capacity) {
+#ifdef SL_WF_SOA
+  return (size_t)field * capacity + path;
+#else
+  return (size_t)path * slots + (size_t)field;
+#endif
+}
+
+/* ---- camera paths (PT) ---------------------------------------------------------------
+ * What the path tracer (light_strategy 0) reads of CameraPath between vertices; the MIS
+ * fields of the light strategy are not kept. The radiance gathered so far and the last
+ * hit ride along. */
+#define SL_WF_CAM_RAY_O 0   /* o, w: pixel */
+#define SL_WF_CAM_RAY_D 1   /* d, w: sample index */
+#define SL_WF_CAM_BETA 2    /* beta, w: eta_scale */
+#define SL_WF_CAM_PREV 3    /* prev_p, w: fwd_w */
+#define SL_WF_CAM_SIGMA 4   /* sigma, w: k | prev_delta << 16 */
+#define SL_WF_CAM_DIRECT 5  /* radiance tagged direct so far */
+#define SL_WF_CAM_INDIRECT 6
+#define SL_WF_CAM_HIT 7     /* t, b1, b2, w: triangle (-1: missed) */
+#define SL_WF_CAM_SLOTS 8
+
+#define SL_WF_CAM(f) st[wf_slot(path, (f), SL_WF_CAM_SLOTS, capacity)]
+
+inline void wf_store_camera_path(__global float4* st, uint path, uint capacity, const CameraPath* p) {
+  SL_WF_CAM(SL_WF_CAM_RAY_O).xyz = p->o;
+  SL_WF_CAM(SL_WF_CAM_RAY_D).xyz = p->d;
+  SL_WF_CAM(SL_WF_CAM_BETA) = (float4)(p->beta, p->eta_scale);
+  SL_WF_CAM(SL_WF_CAM_PREV) = (float4)(p->prev_p, p->fwd_w);
+  SL_WF_CAM(SL_WF_CAM_SIGMA) = (float4)(p->sigma, as_float(p->k | (p->prev_delta ? 1 << 16 : 0)));
+}
+
+inline void wf_load_camera_path(__global const float4* st, uint path, uint capacity, CameraPath* p) {
+  float4 o = SL_WF_CAM(SL_WF_CAM_RAY_O), d = SL_WF_CAM(SL_WF_CAM_RAY_D), b = SL_WF_CAM(SL_WF_CAM_BETA);
+  float4 pp = SL_WF_CAM(SL_WF_CAM_PREV), sg = SL_WF_CAM(SL_WF_CAM_SIGMA);
+  p->o = o.xyz;
+  p->d = d.xyz;
+  p->beta = b.xyz;
+  p->eta_scale = b.w;
+  p->prev_p = pp.xyz;
+  p->fwd_w = pp.w;
+  p->sigma = sg.xyz;
+  int kd = as_int(sg.w);
+  p->k = kd & 0xffff;
+  p->prev_delta = (kd >> 16) & 1;
+  /* Not read by the path tracer's steps; set so that nothing is left undefined. */
+  p->prev_ng = (float3)(0.0f);
+  p->mis_a = p->cos_prev = p->dist2 = 1.0f;
+  p->prev_wo = (float3)(0.0f);
+}
+
+inline void wf_load_radiance(__global const float4* st, uint path, uint capacity, SplitRadiance* r) {
+  r->direct = SL_WF_CAM(SL_WF_CAM_DIRECT).xyz;
+  r->indirect = SL_WF_CAM(SL_WF_CAM_INDIRECT).xyz;
+}
+
+inline void wf_store_radiance(__global float4* st, uint path, uint capacity, const SplitRadiance* r) {
+  SL_WF_CAM(SL_WF_CAM_DIRECT) = (float4)(r->direct, 0.0f);
+  SL_WF_CAM(SL_WF_CAM_INDIRECT) = (float4)(r->indirect, 0.0f);
+}
+
+/* ---- pending shadow rays (NeeQuery), one per path ----------------------------------- */
+#define SL_WF_NEE_P 0  /* p, w: finite | direct << 1 */
+#define SL_WF_NEE_NG 1
+#define SL_WF_NEE_Q 2
+#define SL_WF_NEE_C 3
+#define SL_WF_NEE_SLOTS 4
+
+#define SL_WF_NEE(f) nee[wf_slot(path, (f), SL_WF_NEE_SLOTS, capacity)]
+
+inline void wf_store_nee(__global float4* nee, uint path, uint capacity, const NeeQuery* q, bool direct) {
+  SL_WF_NEE(SL_WF_NEE_P) = (float4)(q->p, as_float(q->finite | (direct ? 2 : 0)));
+  SL_WF_NEE(SL_WF_NEE_NG).xyz = q->ng;
+  SL_WF_NEE(SL_WF_NEE_Q).xyz = q->q;
+  SL_WF_NEE(SL_WF_NEE_C).xyz = q->c;
+}
+
+inline bool wf_load_nee(__global const float4* nee, uint path, uint capacity, NeeQuery* q) {
+  float4 p = SL_WF_NEE(SL_WF_NEE_P);
+  int flags = as_int(p.w);
+  q->p = p.xyz;
+  q->ng = SL_WF_NEE(SL_WF_NEE_NG).xyz;
+  q->q = SL_WF_NEE(SL_WF_NEE_Q).xyz;
+  q->c = SL_WF_NEE(SL_WF_NEE_C).xyz;
+  q->finite = flags & 1;
+  return (flags & 2) != 0;
+}
+
+/* Appends `path` to a queue: compaction by an atomic counter, so that the next stage's
+ * launch covers only the paths still alive. The order within a queue does not matter
+ * to the image: every path's numbers come from its own (pixel, sample) key. */
+inline void wf_push(__global uint* queue, volatile __global uint* count, uint path) {
+  queue[atomic_inc(count)] = path;
+}
+
+#endif

@@ -1,0 +1,130 @@
+/* Wavefront path tracing (SELMLT_KERNELS=wavefront; src/render/wavefront_pt.cpp): the
+ * megakernel's path tracer (integrators/camera_path.h) cut into one kernel per stage, in
+ * the manner of Laine, Karras and Aila, "Megakernels considered harmful" (HPG 2013):
+ *
+ *   wf_pt_generate  a wave of (pixel, sample) paths, their camera rays -> extend queue
+ *   wf_pt_extend    closest hit of every queued ray
+ *   wf_pt_shade     emission, next-event estimate (-> shadow queue), BSDF sample and
+ *                   Russian roulette (-> the next extend queue)
+ *   wf_pt_shadow    the shadow rays; visible estimates added to their path's radiance
+ *   wf_pt_finish    each pixel's paths of the wave added to the film
+ *
+ * The host runs extend, shade and shadow until the extend queue is empty. Each stage is a
+ * short kernel whose work items all do the same thing, which is what a GPU wants (no work
+ * item idles in a long path's divergent tail); the price is the state's round trip
+ * through memory (wavefront/path_state.h) and a launch per stage and bounce.
+ *
+ * The steps are the megakernel's own functions, in the same order, with the same
+ * sample-source dimensions (the hash source keyed by pixel and sample): at one seed each
+ * path is the megakernel's path, and the film gets the same sums. The wave's paths of one
+ * pixel are summed in sample order, as render_pixel_samples sums them. */
+#include "common/prelude.h"
+#include "wavefront/path_state.h"
+
+/* Path i of the wave is sample first_sample + i / chunk of pixel first_pixel + i % chunk. */
+__kernel void wf_pt_generate(SL_SCENE_PARAMS, __global float4* st, __global uint* queue, uint seed, uint first_pixel,
+                             uint chunk, uint first_sample, uint n, uint capacity) {
+  uint path = get_global_id(0);
+  if (path >= n) return;
+  SL_SCENE_INIT(s);
+  int pixel = (int)(first_pixel + path % chunk);
+  uint sample = first_sample + path / chunk;
+  int w = s.cam->width;
+  SampleSource ss;
+  sample_source_init(&ss, seed, (uint)pixel, sample);
+  CameraPath p;
+  camera_path_start(&s, pixel_sample_position(&ss, pixel % w, pixel / w), &p);
+  wf_store_camera_path(st, path, capacity, &p);
+  SL_WF_CAM(SL_WF_CAM_RAY_O).w = as_float(pixel);
+  SL_WF_CAM(SL_WF_CAM_RAY_D).w = as_float(sample);
+  SplitRadiance r;
+  r.direct = r.indirect = (float3)(0.0f);
+  wf_store_radiance(st, path, capacity, &r);
+  queue[path] = path;
+}
+
+__kernel void wf_pt_extend(SL_SCENE_PARAMS, __global float4* st, __global const uint* queue, uint n, uint capacity) {
+  uint j = get_global_id(0);
+  if (j >= n) return;
+  SL_SCENE_INIT(s);
+  uint path = queue[j];
+  float3 o = SL_WF_CAM(SL_WF_CAM_RAY_O).xyz, d = SL_WF_CAM(SL_WF_CAM_RAY_D).xyz;
+  Hit h;
+  intersect_closest(&s, o, d, SL_INF, &h);
+  SL_WF_CAM(SL_WF_CAM_HIT) = (float4)(h.t, h.b1, h.b2, as_float(h.tri));
+}
+
+/* One vertex of every queued path: the loop body of camera_path_trace up to the shadow
+ * ray, and the BSDF sample that continues it. counts[0]: paths pushed to `next`,
+ * counts[1]: shadow rays pushed to `shadow_queue`. */
+__kernel void wf_pt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4* nee, __global const uint* queue,
+                          uint n, __global uint* next, __global uint* shadow_queue, volatile __global uint* counts,
+                          uint seed, uint capacity) {
+  uint j = get_global_id(0);
+  if (j >= n) return;
+  SL_SCENE_INIT(s);
+  uint path = queue[j];
+  CameraPath p;
+  wf_load_camera_path(st, path, capacity, &p);
+  SplitRadiance r;
+  wf_load_radiance(st, path, capacity, &r);
+  float4 hv = SL_WF_CAM(SL_WF_CAM_HIT);
+  Hit h;
+  h.t = hv.x;
+  h.b1 = hv.y;
+  h.b2 = hv.z;
+  h.tri = as_int(hv.w);
+  const PathSelect all = path_select_all();
+  if (h.tri < 0) {
+    camera_path_escaped(&s, &p, 0, all, &r);
+    wf_store_radiance(st, path, capacity, &r);
+    return;
+  }
+  SurfaceHit sh;
+  float3 wo, wo_l;
+  bool scatters = camera_path_arrive(&s, &p, &h, &sh, &wo, &wo_l, 0, all, &r);
+  wf_store_radiance(st, path, capacity, &r);
+  if (!scatters) return;
+  SampleSource ss;
+  sample_source_init(&ss, seed, (uint)as_int(SL_WF_CAM(SL_WF_CAM_RAY_O).w), as_uint(SL_WF_CAM(SL_WF_CAM_RAY_D).w));
+  NeeQuery q;
+  /* An estimate that add_split would drop anyway needs no shadow ray. */
+  if (camera_path_nee(&s, &ss, &p, &sh, wo, wo_l, 0, all, &q) && is_valid_radiance(q.c)) {
+    wf_store_nee(nee, path, capacity, &q, p.k == 0);
+    wf_push(shadow_queue, counts + 1, path);
+  }
+  if (!camera_path_scatter(&s, &ss, &p, &h, &sh, wo, wo_l, 0, all)) return;
+  wf_store_camera_path(st, path, capacity, &p); /* leaves the pixel and sample lanes */
+  wf_push(next, counts, path);
+}
+
+__kernel void wf_pt_shadow(SL_SCENE_PARAMS, __global float4* st, __global const float4* nee,
+                           __global const uint* shadow_queue, uint n, uint capacity) {
+  uint j = get_global_id(0);
+  if (j >= n) return;
+  SL_SCENE_INIT(s);
+  uint path = shadow_queue[j];
+  NeeQuery q;
+  bool direct = wf_load_nee(nee, path, capacity, &q);
+  if (!nee_unoccluded(&s, &q)) return;
+  SplitRadiance r;
+  wf_load_radiance(st, path, capacity, &r);
+  add_split(&r, q.c, direct);
+  wf_store_radiance(st, path, capacity, &r);
+}
+
+/* Pixel first_pixel + i of the wave: its `samples` paths (i, i + chunk, ...) summed in
+ * sample order and added to the film, direct.w counting them. */
+__kernel void wf_pt_finish(__global const float4* st, __global float4* film_direct, __global float4* film_indirect,
+                           uint first_pixel, uint chunk, uint samples, uint capacity) {
+  uint i = get_global_id(0);
+  if (i >= chunk) return;
+  float3 sd = (float3)(0.0f), si = (float3)(0.0f);
+  for (uint k = 0; k < samples; ++k) {
+    uint path = i + k * chunk;
+    sd += SL_WF_CAM(SL_WF_CAM_DIRECT).xyz;
+    si += SL_WF_CAM(SL_WF_CAM_INDIRECT).xyz;
+  }
+  film_direct[first_pixel + i] += (float4)(sd, (float)samples);
+  film_indirect[first_pixel + i] += (float4)(si, 0.0f);
+}
