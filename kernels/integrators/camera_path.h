@@ -11,6 +11,7 @@
 
 #include "integrators/mis.h"
 #include "integrators/path_select.h"
+#include "integrators/shadow_query.h"
 #include "lights/emission.h"
 
 typedef struct {
@@ -165,24 +166,10 @@ inline bool camera_path_arrive(const SceneData* s, CameraPath* p, const Hit* h, 
   return true;
 }
 
-/* A next-event estimate waiting for its shadow ray: contribution c counts when the
- * segment from p (geometric normal ng) to the light point q is free, or for a distant
- * light (finite = 0) the ray from p along q. */
-typedef struct {
-  float3 c;
-  float3 p, ng, q;
-  int finite;
-#ifdef SL_MIS_PROBE
-  int light;
-  float2 b;
-  float w;
-#endif
-} NeeQuery;
-
 /* Next-event estimation at the vertex sh (the explicit strategy): true when it makes a
- * contribution, pending the shadow ray nee_unoccluded() traces. */
+ * contribution, pending its shadow ray (shadow_query.h). */
 inline bool camera_path_nee(const SceneData* s, SampleSource* ss, const CameraPath* p, const SurfaceHit* sh,
-                            float3 wo, float3 wo_l, const int light_strategy, PathSelect sel, NeeQuery* q) {
+                            float3 wo, float3 wo_l, const int light_strategy, PathSelect sel, ShadowQuery* q) {
   const int k = p->k;
   if (!(s->g->num_lights > 0 && path_select_takes(sel, k + 2, SL_STRATEGY_EXPLICIT))) return false;
   int li = light_select(s, sample_1d(ss, SL_STREAM_CONNECT, connect_dim(k, SL_DIM_NEE_SELECT)));
@@ -212,19 +199,14 @@ inline bool camera_path_nee(const SceneData* s, SampleSource* ss, const CameraPa
   q->ng = sh->ng;
   q->finite = ls.dist < SL_INF;
   q->q = q->finite ? ls.p : ls.wi;
+  q->direct = k == 0;
+  q->pixel = -1;
 #ifdef SL_MIS_PROBE
   q->light = li;
   q->b = ls.b;
   q->w = w;
 #endif
   return true;
-}
-
-/* The shadow ray of a next-event estimate. */
-inline bool nee_unoccluded(const SceneData* s, const NeeQuery* q) {
-  const float eps = s->g->ray_epsilon;
-  return q->finite ? segment_unoccluded(s, q->p, q->ng, q->q, eps)
-                   : !occluded(s, offset_ray_origin(q->p, q->ng, q->q, eps), q->q, SL_INF);
 }
 
 /* Continues the path from the vertex sh by sampling the BSDF, with Russian roulette: true
@@ -298,9 +280,9 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, flo
     if (record && nrec < max_record) record[nrec++] = (float4)(sh.p, (float)h.tri);
     if (!scatters) break;
 
-    NeeQuery q;
-    if (camera_path_nee(s, ss, p, &sh, wo, wo_l, light_strategy, sel, &q) && nee_unoccluded(s, &q)) {
-      add_split(&r, q.c, p->k == 0);
+    ShadowQuery q;
+    if (camera_path_nee(s, ss, p, &sh, wo, wo_l, light_strategy, sel, &q) && shadow_query_unoccluded(s, &q)) {
+      add_split(&r, q.c, q.direct);
 #ifdef SL_MIS_PROBE
       if (s->lights[q.light].type == SL_LIGHT_TRIANGLE) {
         SL_PV_SET(p->k, mis_probe_vertex(h.tri, h.b1, h.b2, false));

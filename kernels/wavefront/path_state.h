@@ -19,6 +19,7 @@
 #define SL_WF_PATH_STATE_H
 
 #include "integrators/camera_path.h"
+#include "integrators/light_path.h"
 
 inline size_t wf_slot(uint path, int field, uint slots, uint capacity) {
 #ifdef SL_WF_SOA
@@ -81,31 +82,83 @@ inline void wf_store_radiance(__global float4* st, uint path, uint capacity, con
   SL_WF_CAM(SL_WF_CAM_INDIRECT) = (float4)(r->indirect, 0.0f);
 }
 
-/* ---- pending shadow rays (NeeQuery), one per path ----------------------------------- */
-#define SL_WF_NEE_P 0  /* p, w: finite | direct << 1 */
-#define SL_WF_NEE_NG 1
-#define SL_WF_NEE_Q 2
-#define SL_WF_NEE_C 3
-#define SL_WF_NEE_SLOTS 4
+/* ---- light paths (LT) -----------------------------------------------------------------
+ * What light tracing (no camera strategies) reads of LightPath between vertices. */
+#define SL_WF_LIGHT_RAY_O 0      /* o, w: path index (the sample source's "pixel") */
+#define SL_WF_LIGHT_RAY_D 1      /* d, w: sample index */
+#define SL_WF_LIGHT_BETA 2       /* beta, w: m */
+#define SL_WF_LIGHT_THROUGHPUT 3
+#define SL_WF_LIGHT_SIGMA 4
+#define SL_WF_LIGHT_PREV 5       /* prev_p */
+#define SL_WF_LIGHT_HIT 6        /* as SL_WF_CAM_HIT */
+#define SL_WF_LIGHT_SLOTS 7
 
-#define SL_WF_NEE(f) nee[wf_slot(path, (f), SL_WF_NEE_SLOTS, capacity)]
+#define SL_WF_LIGHT(f) st[wf_slot(path, (f), SL_WF_LIGHT_SLOTS, capacity)]
 
-inline void wf_store_nee(__global float4* nee, uint path, uint capacity, const NeeQuery* q, bool direct) {
-  SL_WF_NEE(SL_WF_NEE_P) = (float4)(q->p, as_float(q->finite | (direct ? 2 : 0)));
-  SL_WF_NEE(SL_WF_NEE_NG).xyz = q->ng;
-  SL_WF_NEE(SL_WF_NEE_Q).xyz = q->q;
-  SL_WF_NEE(SL_WF_NEE_C).xyz = q->c;
+inline void wf_store_light_path(__global float4* st, uint path, uint capacity, const LightPath* p) {
+  SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).xyz = p->o;
+  SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).xyz = p->d;
+  SL_WF_LIGHT(SL_WF_LIGHT_BETA) = (float4)(p->beta, as_float(p->m));
+  SL_WF_LIGHT(SL_WF_LIGHT_THROUGHPUT).xyz = p->throughput;
+  SL_WF_LIGHT(SL_WF_LIGHT_SIGMA).xyz = p->sigma;
+  SL_WF_LIGHT(SL_WF_LIGHT_PREV).xyz = p->prev_p;
 }
 
-inline bool wf_load_nee(__global const float4* nee, uint path, uint capacity, NeeQuery* q) {
-  float4 p = SL_WF_NEE(SL_WF_NEE_P);
+inline void wf_load_light_path(__global const float4* st, uint path, uint capacity, LightPath* p) {
+  float4 b = SL_WF_LIGHT(SL_WF_LIGHT_BETA);
+  p->o = SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).xyz;
+  p->d = SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).xyz;
+  p->beta = b.xyz;
+  p->m = as_int(b.w);
+  p->throughput = SL_WF_LIGHT(SL_WF_LIGHT_THROUGHPUT).xyz;
+  p->sigma = SL_WF_LIGHT(SL_WF_LIGHT_SIGMA).xyz;
+  p->prev_p = SL_WF_LIGHT(SL_WF_LIGHT_PREV).xyz;
+  /* Not read by light tracing's steps; set so that nothing is left undefined. */
+  p->prev_ng = (float3)(0.0f);
+  p->mis_b = p->cos_prev = p->dist2 = 1.0f;
+  p->r0_over_f0 = 0.0f;
+  p->y1_delta = p->prev_delta = 0;
+  p->prev_wo = (float3)(0.0f);
+}
+
+inline void wf_store_hit(__global float4* slot, const Hit* h) { *slot = (float4)(h->t, h->b1, h->b2, as_float(h->tri)); }
+
+inline Hit wf_load_hit(__global const float4* slot) {
+  float4 v = *slot;
+  Hit h;
+  h.t = v.x;
+  h.b1 = v.y;
+  h.b2 = v.z;
+  h.tri = as_int(v.w);
+  return h;
+}
+
+/* ---- pending shadow rays (integrators/shadow_query.h), one per path ---------------- */
+#define SL_WF_SHADOW_P 0  /* p, w: finite | direct << 1 */
+#define SL_WF_SHADOW_NG 1 /* ng, w: pixel */
+#define SL_WF_SHADOW_Q 2
+#define SL_WF_SHADOW_C 3
+#define SL_WF_SHADOW_SLOTS 4
+
+#define SL_WF_SHADOW(f) sq[wf_slot(path, (f), SL_WF_SHADOW_SLOTS, capacity)]
+
+inline void wf_store_shadow(__global float4* sq, uint path, uint capacity, const ShadowQuery* q) {
+  SL_WF_SHADOW(SL_WF_SHADOW_P) = (float4)(q->p, as_float(q->finite | (q->direct ? 2 : 0)));
+  SL_WF_SHADOW(SL_WF_SHADOW_NG) = (float4)(q->ng, as_float(q->pixel));
+  SL_WF_SHADOW(SL_WF_SHADOW_Q).xyz = q->q;
+  SL_WF_SHADOW(SL_WF_SHADOW_C).xyz = q->c;
+}
+
+inline void wf_load_shadow(__global const float4* sq, uint path, uint capacity, ShadowQuery* q) {
+  float4 p = SL_WF_SHADOW(SL_WF_SHADOW_P), ng = SL_WF_SHADOW(SL_WF_SHADOW_NG);
   int flags = as_int(p.w);
   q->p = p.xyz;
-  q->ng = SL_WF_NEE(SL_WF_NEE_NG).xyz;
-  q->q = SL_WF_NEE(SL_WF_NEE_Q).xyz;
-  q->c = SL_WF_NEE(SL_WF_NEE_C).xyz;
+  q->ng = ng.xyz;
+  q->pixel = as_int(ng.w);
+  q->q = SL_WF_SHADOW(SL_WF_SHADOW_Q).xyz;
+  q->c = SL_WF_SHADOW(SL_WF_SHADOW_C).xyz;
   q->finite = flags & 1;
-  return (flags & 2) != 0;
+  q->direct = (flags >> 1) & 1;
 }
 
 /* Appends `path` to a queue: compaction by an atomic counter, so that the next stage's

@@ -1,4 +1,4 @@
-/* Wavefront path tracing (SELMLT_KERNELS=wavefront; src/render/wavefront_pt.cpp): the
+/* Wavefront path tracing (SELMLT_KERNELS=wavefront; src/render/wavefront.cpp): the
  * megakernel's path tracer (integrators/camera_path.h) cut into one kernel per stage, in
  * the manner of Laine, Karras and Aila, "Megakernels considered harmful" (HPG 2013):
  *
@@ -9,7 +9,8 @@
  *   wf_pt_shadow    the shadow rays; visible estimates added to their path's radiance
  *   wf_pt_finish    each pixel's paths of the wave added to the film
  *
- * The host runs extend, shade and shadow until the extend queue is empty. Each stage is a
+ * The host runs extend, shade and shadow until the extend queue is empty (the argument
+ * lists are those of kernels/wavefront/lt.cl, so one host driver runs both). Each stage is a
  * short kernel whose work items all do the same thing, which is what a GPU wants (no work
  * item idles in a long path's divergent tail); the price is the state's round trip
  * through memory (wavefront/path_state.h) and a launch per stage and bounce.
@@ -21,11 +22,17 @@
 #include "common/prelude.h"
 #include "wavefront/path_state.h"
 
+#if defined(SL_SOURCE_ARRAY) || defined(SL_SOURCE_PSS)
+#error "the wavefront kernels key each path's numbers by (pixel, sample): build them with SL_SOURCE_HASH"
+#endif
+
 /* Path i of the wave is sample first_sample + i / chunk of pixel first_pixel + i % chunk. */
-__kernel void wf_pt_generate(SL_SCENE_PARAMS, __global float4* st, __global uint* queue, uint seed, uint first_pixel,
+__kernel void wf_pt_generate(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global uint* queue,
+                             __global uint* shadow_queue, volatile __global uint* counts, uint seed, uint first_pixel,
                              uint chunk, uint first_sample, uint n, uint capacity) {
   uint path = get_global_id(0);
   if (path >= n) return;
+  if (path == 0) counts[0] = n; /* every path starts: the queue is the identity */
   SL_SCENE_INIT(s);
   int pixel = (int)(first_pixel + path % chunk);
   uint sample = first_sample + path / chunk;
@@ -51,13 +58,13 @@ __kernel void wf_pt_extend(SL_SCENE_PARAMS, __global float4* st, __global const 
   float3 o = SL_WF_CAM(SL_WF_CAM_RAY_O).xyz, d = SL_WF_CAM(SL_WF_CAM_RAY_D).xyz;
   Hit h;
   intersect_closest(&s, o, d, SL_INF, &h);
-  SL_WF_CAM(SL_WF_CAM_HIT) = (float4)(h.t, h.b1, h.b2, as_float(h.tri));
+  wf_store_hit(&SL_WF_CAM(SL_WF_CAM_HIT), &h);
 }
 
 /* One vertex of every queued path: the loop body of camera_path_trace up to the shadow
  * ray, and the BSDF sample that continues it. counts[0]: paths pushed to `next`,
  * counts[1]: shadow rays pushed to `shadow_queue`. */
-__kernel void wf_pt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4* nee, __global const uint* queue,
+__kernel void wf_pt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global const uint* queue,
                           uint n, __global uint* next, __global uint* shadow_queue, volatile __global uint* counts,
                           uint seed, uint capacity) {
   uint j = get_global_id(0);
@@ -68,12 +75,7 @@ __kernel void wf_pt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4*
   wf_load_camera_path(st, path, capacity, &p);
   SplitRadiance r;
   wf_load_radiance(st, path, capacity, &r);
-  float4 hv = SL_WF_CAM(SL_WF_CAM_HIT);
-  Hit h;
-  h.t = hv.x;
-  h.b1 = hv.y;
-  h.b2 = hv.z;
-  h.tri = as_int(hv.w);
+  Hit h = wf_load_hit(&SL_WF_CAM(SL_WF_CAM_HIT));
   const PathSelect all = path_select_all();
   if (h.tri < 0) {
     camera_path_escaped(&s, &p, 0, all, &r);
@@ -87,10 +89,10 @@ __kernel void wf_pt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4*
   if (!scatters) return;
   SampleSource ss;
   sample_source_init(&ss, seed, (uint)as_int(SL_WF_CAM(SL_WF_CAM_RAY_O).w), as_uint(SL_WF_CAM(SL_WF_CAM_RAY_D).w));
-  NeeQuery q;
+  ShadowQuery q;
   /* An estimate that add_split would drop anyway needs no shadow ray. */
   if (camera_path_nee(&s, &ss, &p, &sh, wo, wo_l, 0, all, &q) && is_valid_radiance(q.c)) {
-    wf_store_nee(nee, path, capacity, &q, p.k == 0);
+    wf_store_shadow(shadows, path, capacity, &q);
     wf_push(shadow_queue, counts + 1, path);
   }
   if (!camera_path_scatter(&s, &ss, &p, &h, &sh, wo, wo_l, 0, all)) return;
@@ -98,18 +100,19 @@ __kernel void wf_pt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4*
   wf_push(next, counts, path);
 }
 
-__kernel void wf_pt_shadow(SL_SCENE_PARAMS, __global float4* st, __global const float4* nee,
-                           __global const uint* shadow_queue, uint n, uint capacity) {
+__kernel void wf_pt_shadow(SL_SCENE_PARAMS, __global float4* st, __global const float4* shadows,
+                           __global const uint* shadow_queue, uint n, uint capacity, __global float4* film_direct,
+                           __global float4* film_indirect) {
   uint j = get_global_id(0);
   if (j >= n) return;
   SL_SCENE_INIT(s);
   uint path = shadow_queue[j];
-  NeeQuery q;
-  bool direct = wf_load_nee(nee, path, capacity, &q);
-  if (!nee_unoccluded(&s, &q)) return;
+  ShadowQuery q;
+  wf_load_shadow(shadows, path, capacity, &q);
+  if (!shadow_query_unoccluded(&s, &q)) return;
   SplitRadiance r;
   wf_load_radiance(st, path, capacity, &r);
-  add_split(&r, q.c, direct);
+  add_split(&r, q.c, q.direct);
   wf_store_radiance(st, path, capacity, &r);
 }
 

@@ -1,12 +1,18 @@
-// Light tracing: one light path per pixel sample, splatted (kernels/lt.cl). Pixels whose
-// camera vertex is a delta surface, or that see the environment, cannot be reached; the
-// G-buffer marks them and the render stats count them.
+// Light tracing: one light path per pixel sample, splatted (kernels/lt.cl; with
+// SELMLT_KERNELS=wavefront the same paths by stage kernels, src/render/wavefront.cpp).
+// Pixels whose camera vertex is a delta surface, or that see the environment, cannot be
+// reached; the G-buffer marks them and the render stats count them.
 #include "render/session.h"
+#include "render/wavefront.h"
 
 namespace selmlt {
 
 RenderResult RenderLightTracing(RenderSession& s) {
-  RunSamplePasses(s, "lt");
+  const KernelDesign design = KernelDesignFromEnvironment();
+  if (design == KernelDesign::kMegakernel)
+    RunSamplePasses(s, "lt");
+  else
+    RunWavefront(s, "lt", design);
   return s.Result();
 }
 

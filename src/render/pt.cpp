@@ -1,5 +1,5 @@
 // Path tracing: one camera path per pixel sample (kernels/pt.cl), or with
-// SELMLT_KERNELS=wavefront the same paths by stage kernels (src/render/wavefront_pt.cpp).
+// SELMLT_KERNELS=wavefront the same paths by stage kernels (src/render/wavefront.cpp).
 #include "render/session.h"
 #include "render/wavefront.h"
 
@@ -10,7 +10,7 @@ RenderResult RenderPathTracing(RenderSession& s) {
   if (design == KernelDesign::kMegakernel)
     RunSamplePasses(s, "pt");
   else
-    RunWavefrontPathTracing(s, design);
+    RunWavefront(s, "pt", design);
   return s.Result();
 }
 

@@ -18,8 +18,8 @@ enum class KernelDesign {
 // "wavefront-soa". Throws std::invalid_argument (one line) for anything else.
 KernelDesign KernelDesignFromEnvironment();
 
-// Path tracing by the wavefront kernels (kernels/wavefront/pt.cl) in passes against the
-// budget: the same estimator, sample for sample, as the pt megakernel.
-void RunWavefrontPathTracing(RenderSession& session, KernelDesign design);
+// `method` (pt or lt) by the wavefront kernels (kernels/wavefront/METHOD.cl) in passes
+// against the budget: the same estimator, sample for sample, as the method's megakernel.
+void RunWavefront(RenderSession& session, const std::string& method, KernelDesign design);
 
 }  // namespace selmlt

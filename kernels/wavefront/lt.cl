@@ -1,0 +1,95 @@
+/* Wavefront light tracing (SELMLT_KERNELS=wavefront; src/render/wavefront.cpp): the
+ * megakernel's light paths (integrators/light_path.h, no camera strategies) cut into the
+ * stages of kernels/wavefront/pt.cl, with the same argument lists:
+ *
+ *   wf_lt_generate  a wave of (path index, sample) light paths: emission sampled, the
+ *                   emitter's own camera connection (-> shadow queue), the first ray
+ *                   (-> extend queue)
+ *   wf_lt_extend    closest hit of every queued ray
+ *   wf_lt_shade     the vertex's camera connection (-> shadow queue), adjoint BSDF sample
+ *                   and Russian roulette (-> the next extend queue)
+ *   wf_lt_shadow    the shadow rays to the camera; visible connections splatted
+ *
+ * Splats land anywhere and are added atomically, in the megakernel as here, so the film's
+ * sums differ from the megakernel's only in the order of those float additions. */
+#include "common/prelude.h"
+#include "wavefront/path_state.h"
+
+#if defined(SL_SOURCE_ARRAY) || defined(SL_SOURCE_PSS)
+#error "the wavefront kernels key each path's numbers by (path, sample): build them with SL_SOURCE_HASH"
+#endif
+
+/* Path i of the wave is sample first_sample + i / chunk of path index first_pixel + i % chunk
+ * (lt_render's work item and sample). counts: [0] extend queue, [1] shadow queue. */
+__kernel void wf_lt_generate(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global uint* queue,
+                             __global uint* shadow_queue, volatile __global uint* counts, uint seed, uint first_pixel,
+                             uint chunk, uint first_sample, uint n, uint capacity) {
+  uint path = get_global_id(0);
+  if (path >= n) return;
+  SL_SCENE_INIT(s);
+  uint index = first_pixel + path % chunk, sample = first_sample + path / chunk;
+  SampleSource ss;
+  sample_source_init(&ss, seed, index, sample);
+  LightPath p;
+  if (!light_path_start(&s, &ss, &p)) return;
+  const PathSelect all = path_select_all();
+  ShadowQuery q;
+  if (light_path_connect_emitter(&s, &p, 0, all, &q) && is_valid_radiance(q.c) && !is_black(q.c)) {
+    wf_store_shadow(shadows, path, capacity, &q);
+    wf_push(shadow_queue, counts + 1, path);
+  }
+  wf_store_light_path(st, path, capacity, &p);
+  SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).w = as_float(index);
+  SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).w = as_float(sample);
+  wf_push(queue, counts, path);
+}
+
+__kernel void wf_lt_extend(SL_SCENE_PARAMS, __global float4* st, __global const uint* queue, uint n, uint capacity) {
+  uint j = get_global_id(0);
+  if (j >= n) return;
+  SL_SCENE_INIT(s);
+  uint path = queue[j];
+  Hit h;
+  /* A miss leaves the scene: the path ends (tri = -1). */
+  intersect_closest(&s, SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).xyz, SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).xyz, SL_INF, &h);
+  wf_store_hit(&SL_WF_LIGHT(SL_WF_LIGHT_HIT), &h);
+}
+
+__kernel void wf_lt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global const uint* queue,
+                          uint n, __global uint* next, __global uint* shadow_queue, volatile __global uint* counts,
+                          uint seed, uint capacity) {
+  uint j = get_global_id(0);
+  if (j >= n) return;
+  SL_SCENE_INIT(s);
+  uint path = queue[j];
+  Hit h = wf_load_hit(&SL_WF_LIGHT(SL_WF_LIGHT_HIT));
+  if (h.tri < 0) return;
+  LightPath p;
+  wf_load_light_path(st, path, capacity, &p);
+  SurfaceHit sh;
+  float3 wo, wo_l;
+  if (!light_path_arrive(&s, &p, &h, &sh, &wo, &wo_l, 0)) return;
+  const PathSelect all = path_select_all();
+  ShadowQuery q;
+  if (light_path_connect(&s, &p, &sh, wo, wo_l, 0, all, &q) && is_valid_radiance(q.c) && !is_black(q.c)) {
+    wf_store_shadow(shadows, path, capacity, &q);
+    wf_push(shadow_queue, counts + 1, path);
+  }
+  SampleSource ss;
+  sample_source_init(&ss, seed, as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).w), as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).w));
+  if (!light_path_scatter(&s, &ss, &p, &h, &sh, wo, wo_l, 0, all)) return;
+  wf_store_light_path(st, path, capacity, &p); /* leaves the index and sample lanes */
+  wf_push(next, counts, path);
+}
+
+__kernel void wf_lt_shadow(SL_SCENE_PARAMS, __global float4* st, __global const float4* shadows,
+                           __global const uint* shadow_queue, uint n, uint capacity, __global float4* splat_direct,
+                           __global float4* splat_indirect) {
+  uint j = get_global_id(0);
+  if (j >= n) return;
+  SL_SCENE_INIT(s);
+  uint path = shadow_queue[j];
+  ShadowQuery q;
+  wf_load_shadow(shadows, path, capacity, &q);
+  if (shadow_query_unoccluded(&s, &q)) splat_split(splat_direct, splat_indirect, 0, q.pixel, q.c, q.direct);
+}

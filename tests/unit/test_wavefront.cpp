@@ -1,0 +1,137 @@
+// The wavefront kernels (SELMLT_KERNELS, src/render/wavefront.h) against the megakernels.
+// Both run the same path steps (integrators/camera_path.h) on the same sample-source
+// dimensions, so at one seed every path is the same path: the images agree pixel by
+// pixel to float rounding (measured: at most 2e-7 relative; the sums are only grouped
+// differently), not merely in distribution. A wavefront that lost a contribution, a
+// bounce, a shadow ray or a sample would miss by far more than the 1e-5 allowed here.
+#include <gtest/gtest.h>
+
+#include <selmlt/render.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <string>
+
+#include "checked_render.h"
+#include "cl/program.h"
+#include "test_support.h"
+
+using namespace selmlt;
+
+namespace {
+
+// Sets an environment variable for one scope (the knobs are read at render time).
+struct ScopedEnv {
+  ScopedEnv(const char* name, const std::string& value) : name_(name) {
+    const char* old = std::getenv(name);
+    had_ = old != nullptr;
+    if (had_) old_ = old;
+    setenv(name, value.c_str(), 1);
+  }
+  ~ScopedEnv() {
+    if (had_)
+      setenv(name_, old_.c_str(), 1);
+    else
+      unsetenv(name_);
+  }
+  const char* name_;
+  bool had_ = false;
+  std::string old_;
+};
+
+std::string ScenePath(const std::string& rel) { return test::SourceDir() + "/scenes/" + rel; }
+
+RenderResult RenderWith(const std::string& design, const std::string& scene, const std::string& method, int size,
+                        long spp, uint32_t seed, const std::string& wave_paths = "") {
+  ScopedEnv kernels("SELMLT_KERNELS", design);
+  ScopedEnv waves("SELMLT_WAVEFRONT_PATHS", wave_paths.empty() ? std::string("262144") : wave_paths);
+  RenderSettings st;
+  st.method = method;
+  st.spp = spp;
+  st.seed = seed;
+  st.progress = false;
+  return test::CheckedRender(scene, size, st);  // also: no NaN, Inf or negative value anywhere
+}
+
+// Pixel by pixel, both layers: |a - b| <= 1e-5 max(|a|, |b|) + 1e-7. Returns the largest
+// relative difference seen, for the log.
+double ExpectSameImage(const RenderResult& a, const RenderResult& b, const std::string& what) {
+  double worst = 0;
+  size_t bad = 0, nonzero = 0;
+  for (int layer = 0; layer < 2; ++layer) {
+    const Image& x = layer == 0 ? a.direct : a.indirect;
+    const Image& y = layer == 0 ? b.direct : b.indirect;
+    EXPECT_EQ(x.data.size(), y.data.size());
+    for (size_t i = 0; i < std::min(x.data.size(), y.data.size()); ++i) {
+      const double u = x.data[i], v = y.data[i], m = std::max(std::fabs(u), std::fabs(v));
+      nonzero += m > 0;
+      if (std::fabs(u - v) > 1e-5 * m + 1e-7) ++bad;
+      if (m > 0) worst = std::max(worst, std::fabs(u - v) / m);
+    }
+  }
+  EXPECT_EQ(bad, 0u) << what << ": pixels apart by more than float rounding (largest relative difference " << worst
+                     << ")";
+  // A comparison of two black images would prove nothing.
+  EXPECT_GT(nonzero, a.direct.data.size() / 2) << what;
+  EXPECT_EQ(a.stats.spp, b.stats.spp) << what;
+  std::printf("%s: largest relative difference %.3g\n", what.c_str(), worst);
+  return worst;
+}
+
+}  // namespace
+
+TEST(Wavefront, ProgramsBuildInEveryVariant) {
+  setenv("SELMLT_CACHE_DIR", test::TempDir().c_str(), 1);
+  DeviceContext dc(ChooseDevice(""));
+  const std::string all =
+      "-DSL_FEATURE_TEXTURES -DSL_FEATURE_NORMAL_MAPS -DSL_FEATURE_TRANSMISSION -DSL_FEATURE_VOLUME "
+      "-DSL_FEATURE_CLEARCOAT -DSL_FEATURE_PUNCTUAL_LIGHTS -DSL_FEATURE_ALPHA_MASK -DSL_FEATURE_ENVIRONMENT "
+      "-DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL";
+  for (const char* file : {"wavefront/pt.cl"})
+    for (const std::string& features : {std::string(""), all})
+      for (const char* layout : {"", " -DSL_WF_SOA"})
+        EXPECT_NO_THROW(BuildProgram(dc, file, features + " -DSL_SOURCE_HASH" + layout)) << file << features << layout;
+  unsetenv("SELMLT_CACHE_DIR");
+}
+
+TEST(Wavefront, BadKnobIsRefusedInOneLine) {
+  test::CliRun r = test::RunSelmlt("render " + ScenePath("cornell-box/cornell-box.gltf") + " -o " + test::TempDir() +
+                                       "/x.exr --spp 1 --width 8 --height 8 --no-progress",
+                                   "SELMLT_KERNELS=wavefronts");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("SELMLT_KERNELS=wavefronts: megakernel, wavefront, wavefront-aos or wavefront-soa"),
+            std::string::npos)
+      << r.err;
+  r = test::RunSelmlt("render " + ScenePath("cornell-box/cornell-box.gltf") + " -o " + test::TempDir() +
+                          "/x.exr --spp 1 --width 8 --height 8 --no-progress",
+                      "SELMLT_KERNELS=wavefront SELMLT_WAVEFRONT_PATHS=3");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("SELMLT_WAVEFRONT_PATHS=3"), std::string::npos) << r.err;
+}
+
+// Cornell box (diffuse and glossy), the glass torus (refraction, delta lobes) and the
+// water pool (absorbing volume): both layouts, one wave holding every sample.
+TEST(Wavefront, PathTracingMatchesTheMegakernelAtOneSeed) {
+  for (const char* scene : {"cornell-box/cornell-box.gltf", "glass-torus/glass-torus.gltf", "water-pool/water-pool.gltf"}) {
+    RenderResult mega = RenderWith("megakernel", ScenePath(scene), "pt", 48, 6, 11);
+    for (const char* design : {"wavefront-aos", "wavefront-soa"})
+      ExpectSameImage(mega, RenderWith(design, ScenePath(scene), "pt", 48, 6, 11), std::string(scene) + " pt " + design);
+  }
+}
+
+// Waves smaller than the image: pixel ranges of one sample each, the last one partial.
+TEST(Wavefront, PathTracingInManyWavesMatchesToo) {
+  const std::string scene = ScenePath("glass-torus/glass-torus.gltf");
+  RenderResult mega = RenderWith("megakernel", scene, "pt", 40, 3, 4);
+  ExpectSameImage(mega, RenderWith("wavefront", scene, "pt", 40, 3, 4, "1000"), "glass torus pt, waves of 1000 paths");
+}
+
+// The layouts differ only in where a field lies: the same numbers, bit for bit.
+TEST(Wavefront, LayoutsGiveIdenticalImages) {
+  const std::string scene = ScenePath("glass-torus/glass-torus.gltf");
+  RenderResult aos = RenderWith("wavefront-aos", scene, "pt", 32, 2, 9);
+  RenderResult soa = RenderWith("wavefront-soa", scene, "pt", 32, 2, 9);
+  EXPECT_EQ(aos.direct.data, soa.direct.data);
+  EXPECT_EQ(aos.indirect.data, soa.indirect.data);
+}
