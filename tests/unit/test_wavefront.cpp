@@ -54,9 +54,9 @@ RenderResult RenderWith(const std::string& design, const std::string& scene, con
   return test::CheckedRender(scene, size, st);  // also: no NaN, Inf or negative value anywhere
 }
 
-// Pixel by pixel, both layers: |a - b| <= 1e-5 max(|a|, |b|) + 1e-7. Returns the largest
+// Pixel by pixel, both layers: |a - b| <= tol max(|a|, |b|) + 1e-7. Returns the largest
 // relative difference seen, for the log.
-double ExpectSameImage(const RenderResult& a, const RenderResult& b, const std::string& what) {
+double ExpectSameImage(const RenderResult& a, const RenderResult& b, const std::string& what, double tol = 1e-5) {
   double worst = 0;
   size_t bad = 0, nonzero = 0;
   for (int layer = 0; layer < 2; ++layer) {
@@ -66,7 +66,7 @@ double ExpectSameImage(const RenderResult& a, const RenderResult& b, const std::
     for (size_t i = 0; i < std::min(x.data.size(), y.data.size()); ++i) {
       const double u = x.data[i], v = y.data[i], m = std::max(std::fabs(u), std::fabs(v));
       nonzero += m > 0;
-      if (std::fabs(u - v) > 1e-5 * m + 1e-7) ++bad;
+      if (std::fabs(u - v) > tol * m + 1e-7) ++bad;
       if (m > 0) worst = std::max(worst, std::fabs(u - v) / m);
     }
   }
@@ -88,10 +88,11 @@ TEST(Wavefront, ProgramsBuildInEveryVariant) {
       "-DSL_FEATURE_TEXTURES -DSL_FEATURE_NORMAL_MAPS -DSL_FEATURE_TRANSMISSION -DSL_FEATURE_VOLUME "
       "-DSL_FEATURE_CLEARCOAT -DSL_FEATURE_PUNCTUAL_LIGHTS -DSL_FEATURE_ALPHA_MASK -DSL_FEATURE_ENVIRONMENT "
       "-DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL";
-  for (const char* file : {"wavefront/pt.cl"})
-    for (const std::string& features : {std::string(""), all})
-      for (const char* layout : {"", " -DSL_WF_SOA"})
-        EXPECT_NO_THROW(BuildProgram(dc, file, features + " -DSL_SOURCE_HASH" + layout)) << file << features << layout;
+  // The layout is independent of the features: the leanest variant in one, the fullest in
+  // the other (the renders below build the scenes' own variants in both).
+  for (const char* file : {"wavefront/pt.cl", "wavefront/lt.cl"})
+    for (const std::string& opts : {std::string("-DSL_SOURCE_HASH"), all + " -DSL_SOURCE_HASH -DSL_WF_SOA"})
+      EXPECT_NO_THROW(BuildProgram(dc, file, opts)) << file << " " << opts;
   unsetenv("SELMLT_CACHE_DIR");
 }
 
@@ -125,6 +126,33 @@ TEST(Wavefront, PathTracingInManyWavesMatchesToo) {
   const std::string scene = ScenePath("glass-torus/glass-torus.gltf");
   RenderResult mega = RenderWith("megakernel", scene, "pt", 40, 3, 4);
   ExpectSameImage(mega, RenderWith("wavefront", scene, "pt", 40, 3, 4, "1000"), "glass torus pt, waves of 1000 paths");
+}
+
+// Light tracing splats with atomic float adds in both designs, in an order that changes
+// from run to run: the sums then differ in their last bits (measured: 1e-6 relative at
+// most between two megakernel runs), hence 1e-4 here, still far below what one lost
+// connection (a whole path's contribution to its pixel) would change.
+TEST(Wavefront, LightTracingMatchesTheMegakernelAtOneSeed) {
+  for (const char* scene : {"cornell-box/cornell-box.gltf", "glass-torus/glass-torus.gltf"}) {
+    RenderResult mega = RenderWith("megakernel", ScenePath(scene), "lt", 48, 6, 11);
+    for (const char* design : {"wavefront-aos", "wavefront-soa"})
+      ExpectSameImage(mega, RenderWith(design, ScenePath(scene), "lt", 48, 6, 11), std::string(scene) + " lt " + design,
+                      1e-4);
+  }
+  RenderResult mega = RenderWith("megakernel", ScenePath("glass-torus/glass-torus.gltf"), "lt", 40, 8, 4);
+  ExpectSameImage(mega, RenderWith("wavefront", ScenePath("glass-torus/glass-torus.gltf"), "lt", 40, 8, 4, "1000"),
+                  "glass torus lt, waves of 1000 paths", 1e-4);
+}
+
+// A different seed is a different image: the comparisons above can fail.
+TEST(Wavefront, AnotherSeedIsFarApart) {
+  const std::string scene = ScenePath("cornell-box/cornell-box.gltf");
+  RenderResult a = RenderWith("megakernel", scene, "pt", 32, 2, 1);
+  RenderResult b = RenderWith("wavefront", scene, "pt", 32, 2, 2);
+  size_t apart = 0;
+  for (size_t i = 0; i < a.indirect.data.size(); ++i)
+    apart += std::fabs(a.indirect.data[i] - b.indirect.data[i]) > 1e-3 * std::fabs(a.indirect.data[i]) + 1e-7;
+  EXPECT_GT(apart, a.indirect.data.size() / 2);
 }
 
 // The layouts differ only in where a field lies: the same numbers, bit for bit.
