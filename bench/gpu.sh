@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The throughput and error benchmarks on an OpenCL GPU: bench_rays (--csv), pt_throughput.sh,
-# cost_growth.py, compile_time.sh and time_vs_error.py, each writing the CSV it writes on
+# wavefront.sh (megakernel against wavefront), cost_growth.py, compile_time.sh and time_vs_error.py, each writing the CSV it writes on
 # the CPU, all into one folder with the device recorded (device.txt, and a device column
 # in the CSVs that have one).
 #
@@ -13,7 +13,7 @@
 #   --quick        tiny sizes: a smoke test of a few minutes
 #   --build DIR    build folder (default build)
 #   --out DIR      results (default bench/results/gpu)
-#   --only LIST    comma-separated subset of rays,pt,cost,compile,error (default all)
+#   --only LIST    comma-separated subset of rays,pt,wavefront,cost,compile,error (default all)
 #   --shared DIR   the shared folder (default $SELMLT_SHARED_DIR or ../shared)
 #   env TVE_ARGS   extra arguments for time_vs_error.py (default on a full run:
 #                  --methods pt,ibpt,mmlt --budgets 5,10,30: the two shared scenes with
@@ -26,7 +26,7 @@ out=$root/bench/results/gpu
 spec=${SELMLT_DEVICE:-}
 allow_cpu=0
 quick=0
-only=rays,pt,cost,compile,error
+only=rays,pt,wavefront,cost,compile,error
 shared=${SELMLT_SHARED_DIR:-$root/../shared}
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -126,6 +126,18 @@ if want pt; then
     SPP=1 REPS=1 "$root/bench/pt_throughput.sh" "$build" "$out/pt_throughput.csv"
   else
     "$root/bench/pt_throughput.sh" "$build" "$out/pt_throughput.csv"
+  fi
+fi
+
+# ---- megakernel against wavefront, AoS against SoA: wavefront.sh ------------------------
+# On a GPU the wavefront's waves of 2^18 paths are the ones to read; the 16384-path waves
+# (sized for a CPU's caches) leave most of a large GPU idle in the tail of each wave.
+if want wavefront; then
+  step "wavefront.sh"
+  if [ "$quick" = 1 ]; then
+    ROUNDS=1 RES=64 "$root/bench/wavefront.sh" "$build" "$out/wavefront"
+  else
+    ROUNDS=5 "$root/bench/wavefront.sh" "$build" "$out/wavefront"
   fi
 fi
 

@@ -20,66 +20,83 @@
 #endif
 
 /* Path i of the wave is sample first_sample + i / chunk of path index first_pixel + i % chunk
- * (lt_render's work item and sample). counts: [0] extend queue, [1] shadow queue. */
-__kernel void wf_lt_generate(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global uint* queue,
-                             __global uint* shadow_queue, volatile __global uint* counts, uint seed, uint first_pixel,
-                             uint chunk, uint first_sample, uint n, uint capacity) {
-  uint path = get_global_id(0);
-  if (path >= n) return;
-  SL_SCENE_INIT(s);
-  uint index = first_pixel + path % chunk, sample = first_sample + path / chunk;
+ * (lt_render's work item and sample). Returns what to queue (SL_WF_PUSH_*). */
+inline int wf_lt_start_path(const SceneData* s, __global float4* st, __global float4* shadows, uint path, uint seed,
+                            uint index, uint sample, uint capacity) {
   SampleSource ss;
   sample_source_init(&ss, seed, index, sample);
   LightPath p;
-  if (!light_path_start(&s, &ss, &p)) return;
-  const PathSelect all = path_select_all();
+  if (!light_path_start(s, &ss, &p)) return 0;
+  int push = SL_WF_PUSH_NEXT;
   ShadowQuery q;
-  if (light_path_connect_emitter(&s, &p, 0, all, &q) && is_valid_radiance(q.c) && !is_black(q.c)) {
+  if (light_path_connect_emitter(s, &p, 0, path_select_all(), &q) && is_valid_radiance(q.c) && !is_black(q.c)) {
     wf_store_shadow(shadows, path, capacity, &q);
-    wf_push(shadow_queue, counts + 1, path);
+    push |= SL_WF_PUSH_SHADOW;
   }
   wf_store_light_path(st, path, capacity, &p);
   SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).w = as_float(index);
   SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).w = as_float(sample);
-  wf_push(queue, counts, path);
+  return push;
+}
+
+/* counts: [0] extend queue, [1] shadow queue. */
+__kernel void wf_lt_generate(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global uint* queue,
+                             __global uint* shadow_queue, volatile __global uint* counts, uint seed, uint first_pixel,
+                             uint chunk, uint first_sample, uint n, uint capacity) {
+  __local uint group[4];
+  uint path = get_global_id(0);
+  int push = 0;
+  if (path < n) {
+    SL_SCENE_INIT(s);
+    push = wf_lt_start_path(&s, st, shadows, path, seed, first_pixel + path % chunk, first_sample + path / chunk,
+                            capacity);
+  }
+  wf_push_group(queue, shadow_queue, counts, path, push, group);
 }
 
 __kernel void wf_lt_extend(SL_SCENE_PARAMS, __global float4* st, __global const uint* queue, uint n, uint capacity) {
-  uint j = get_global_id(0);
-  if (j >= n) return;
   SL_SCENE_INIT(s);
-  uint path = queue[j];
-  Hit h;
-  /* A miss leaves the scene: the path ends (tri = -1). */
-  intersect_closest(&s, SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).xyz, SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).xyz, SL_INF, &h);
-  wf_store_hit(&SL_WF_LIGHT(SL_WF_LIGHT_HIT), &h);
+  wf_extend(&s, st, queue, n, capacity);
+}
+
+/* One vertex of queued path `path`. Returns what to queue (SL_WF_PUSH_*). */
+inline int wf_lt_shade_path(const SceneData* s, __global float4* st, __global float4* shadows, uint path, uint seed,
+                            uint capacity) {
+  Hit h = wf_load_hit(&SL_WF_LIGHT(SL_WF_LIGHT_HIT));
+  if (h.tri < 0) return 0;
+  LightPath p;
+  wf_load_light_path(st, path, capacity, &p);
+  SurfaceHit sh;
+  float3 wo, wo_l;
+  if (!light_path_arrive(s, &p, &h, &sh, &wo, &wo_l, 0)) return 0;
+  const PathSelect all = path_select_all();
+  int push = 0;
+  ShadowQuery q;
+  if (light_path_connect(s, &p, &sh, wo, wo_l, 0, all, &q) && is_valid_radiance(q.c) && !is_black(q.c)) {
+    wf_store_shadow(shadows, path, capacity, &q);
+    push |= SL_WF_PUSH_SHADOW;
+  }
+  SampleSource ss;
+  sample_source_init(&ss, seed, as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).w), as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).w));
+  if (light_path_scatter(s, &ss, &p, &h, &sh, wo, wo_l, 0, all)) {
+    wf_store_light_path(st, path, capacity, &p); /* leaves the index and sample lanes */
+    push |= SL_WF_PUSH_NEXT;
+  }
+  return push;
 }
 
 __kernel void wf_lt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global const uint* queue,
                           uint n, __global uint* next, __global uint* shadow_queue, volatile __global uint* counts,
                           uint seed, uint capacity) {
+  __local uint group[4];
   uint j = get_global_id(0);
-  if (j >= n) return;
-  SL_SCENE_INIT(s);
-  uint path = queue[j];
-  Hit h = wf_load_hit(&SL_WF_LIGHT(SL_WF_LIGHT_HIT));
-  if (h.tri < 0) return;
-  LightPath p;
-  wf_load_light_path(st, path, capacity, &p);
-  SurfaceHit sh;
-  float3 wo, wo_l;
-  if (!light_path_arrive(&s, &p, &h, &sh, &wo, &wo_l, 0)) return;
-  const PathSelect all = path_select_all();
-  ShadowQuery q;
-  if (light_path_connect(&s, &p, &sh, wo, wo_l, 0, all, &q) && is_valid_radiance(q.c) && !is_black(q.c)) {
-    wf_store_shadow(shadows, path, capacity, &q);
-    wf_push(shadow_queue, counts + 1, path);
+  uint path = j < n ? queue[j] : 0;
+  int push = 0;
+  if (j < n) {
+    SL_SCENE_INIT(s);
+    push = wf_lt_shade_path(&s, st, shadows, path, seed, capacity);
   }
-  SampleSource ss;
-  sample_source_init(&ss, seed, as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).w), as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).w));
-  if (!light_path_scatter(&s, &ss, &p, &h, &sh, wo, wo_l, 0, all)) return;
-  wf_store_light_path(st, path, capacity, &p); /* leaves the index and sample lanes */
-  wf_push(next, counts, path);
+  wf_push_group(next, shadow_queue, counts, path, push, group);
 }
 
 __kernel void wf_lt_shadow(SL_SCENE_PARAMS, __global float4* st, __global const float4* shadows,

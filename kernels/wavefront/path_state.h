@@ -29,21 +29,50 @@ inline size_t wf_slot(uint path, int field, uint slots, uint capacity) {
 #endif
 }
 
+/* Both kinds of path keep their next ray in slots 0 and 1 (the w lanes: the sample
+ * source's key) and the hit it found in slot 7, so one extend stage serves both. */
+#define SL_WF_SLOTS 8
+#define SL_WF_RAY_O 0
+#define SL_WF_RAY_D 1
+#define SL_WF_HIT 7
+
+inline void wf_store_hit(__global float4* slot, const Hit* h) { *slot = (float4)(h->t, h->b1, h->b2, as_float(h->tri)); }
+
+inline Hit wf_load_hit(__global const float4* slot) {
+  float4 v = *slot;
+  Hit h;
+  h.t = v.x;
+  h.b1 = v.y;
+  h.b2 = v.z;
+  h.tri = as_int(v.w);
+  return h;
+}
+
+/* The extend stage: the closest hit of queued path j's ray (tri = -1: it left the scene). */
+inline void wf_extend(const SceneData* s, __global float4* st, __global const uint* queue, uint n, uint capacity) {
+  uint j = get_global_id(0);
+  if (j >= n) return;
+  uint path = queue[j];
+  Hit h;
+  intersect_closest(s, st[wf_slot(path, SL_WF_RAY_O, SL_WF_SLOTS, capacity)].xyz,
+                    st[wf_slot(path, SL_WF_RAY_D, SL_WF_SLOTS, capacity)].xyz, SL_INF, &h);
+  wf_store_hit(&st[wf_slot(path, SL_WF_HIT, SL_WF_SLOTS, capacity)], &h);
+}
+
 /* ---- camera paths (PT) ---------------------------------------------------------------
  * What the path tracer (light_strategy 0) reads of CameraPath between vertices; the MIS
  * fields of the light strategy are not kept. The radiance gathered so far and the last
  * hit ride along. */
-#define SL_WF_CAM_RAY_O 0   /* o, w: pixel */
-#define SL_WF_CAM_RAY_D 1   /* d, w: sample index */
+#define SL_WF_CAM_RAY_O SL_WF_RAY_O /* o, w: pixel */
+#define SL_WF_CAM_RAY_D SL_WF_RAY_D /* d, w: sample index */
 #define SL_WF_CAM_BETA 2    /* beta, w: eta_scale */
 #define SL_WF_CAM_PREV 3    /* prev_p, w: fwd_w */
 #define SL_WF_CAM_SIGMA 4   /* sigma, w: k | prev_delta << 16 */
 #define SL_WF_CAM_DIRECT 5  /* radiance tagged direct so far */
 #define SL_WF_CAM_INDIRECT 6
-#define SL_WF_CAM_HIT 7     /* t, b1, b2, w: triangle (-1: missed) */
-#define SL_WF_CAM_SLOTS 8
+#define SL_WF_CAM_HIT SL_WF_HIT
 
-#define SL_WF_CAM(f) st[wf_slot(path, (f), SL_WF_CAM_SLOTS, capacity)]
+#define SL_WF_CAM(f) st[wf_slot(path, (f), SL_WF_SLOTS, capacity)]
 
 inline void wf_store_camera_path(__global float4* st, uint path, uint capacity, const CameraPath* p) {
   SL_WF_CAM(SL_WF_CAM_RAY_O).xyz = p->o;
@@ -84,16 +113,15 @@ inline void wf_store_radiance(__global float4* st, uint path, uint capacity, con
 
 /* ---- light paths (LT) -----------------------------------------------------------------
  * What light tracing (no camera strategies) reads of LightPath between vertices. */
-#define SL_WF_LIGHT_RAY_O 0      /* o, w: path index (the sample source's "pixel") */
-#define SL_WF_LIGHT_RAY_D 1      /* d, w: sample index */
+#define SL_WF_LIGHT_RAY_O SL_WF_RAY_O /* o, w: path index (the sample source's "pixel") */
+#define SL_WF_LIGHT_RAY_D SL_WF_RAY_D /* d, w: sample index */
 #define SL_WF_LIGHT_BETA 2       /* beta, w: m */
 #define SL_WF_LIGHT_THROUGHPUT 3
 #define SL_WF_LIGHT_SIGMA 4
 #define SL_WF_LIGHT_PREV 5       /* prev_p */
-#define SL_WF_LIGHT_HIT 6        /* as SL_WF_CAM_HIT */
-#define SL_WF_LIGHT_SLOTS 7
+#define SL_WF_LIGHT_HIT SL_WF_HIT
 
-#define SL_WF_LIGHT(f) st[wf_slot(path, (f), SL_WF_LIGHT_SLOTS, capacity)]
+#define SL_WF_LIGHT(f) st[wf_slot(path, (f), SL_WF_SLOTS, capacity)]
 
 inline void wf_store_light_path(__global float4* st, uint path, uint capacity, const LightPath* p) {
   SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).xyz = p->o;
@@ -119,18 +147,6 @@ inline void wf_load_light_path(__global const float4* st, uint path, uint capaci
   p->r0_over_f0 = 0.0f;
   p->y1_delta = p->prev_delta = 0;
   p->prev_wo = (float3)(0.0f);
-}
-
-inline void wf_store_hit(__global float4* slot, const Hit* h) { *slot = (float4)(h->t, h->b1, h->b2, as_float(h->tri)); }
-
-inline Hit wf_load_hit(__global const float4* slot) {
-  float4 v = *slot;
-  Hit h;
-  h.t = v.x;
-  h.b1 = v.y;
-  h.b2 = v.z;
-  h.tri = as_int(v.w);
-  return h;
 }
 
 /* ---- pending shadow rays (integrators/shadow_query.h), one per path ---------------- */
@@ -161,11 +177,33 @@ inline void wf_load_shadow(__global const float4* sq, uint path, uint capacity, 
   q->direct = (flags >> 1) & 1;
 }
 
-/* Appends `path` to a queue: compaction by an atomic counter, so that the next stage's
- * launch covers only the paths still alive. The order within a queue does not matter
- * to the image: every path's numbers come from its own (pixel, sample) key. */
-inline void wf_push(__global uint* queue, volatile __global uint* count, uint path) {
-  queue[atomic_inc(count)] = path;
+/* Queue compaction by atomic counters: a stage appends each path that goes on to the next
+ * extend queue and each pending shadow ray to the shadow queue, so that the next stage's
+ * launch covers only live work. One global atomic per work-group and queue, not per work
+ * item: the group counts its own entries in local memory first (on the CPU, per-item
+ * atomics on one counter shared by the cores cost more than the shading around them). The
+ * order within a queue does not matter to the image, since every path's numbers come
+ * from its own (pixel, sample) key; this order keeps a group's paths together, in the
+ * order they came, which keeps a structure of arrays' accesses close.
+ * Every work item of the group must call it (barriers); `flags`: SL_WF_PUSH_*. */
+#define SL_WF_PUSH_NEXT 1
+#define SL_WF_PUSH_SHADOW 2
+
+inline void wf_push_group(__global uint* next, __global uint* shadow_queue, volatile __global uint* counts, uint path,
+                          int flags, volatile __local uint* group) {
+  /* group[0], group[1]: this group's entries in each queue; group[2], group[3]: where they start */
+  if (get_local_id(0) == 0) group[0] = group[1] = 0;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  uint in_next = (flags & SL_WF_PUSH_NEXT) ? atomic_inc(&group[0]) : 0;
+  uint in_shadow = (flags & SL_WF_PUSH_SHADOW) ? atomic_inc(&group[1]) : 0;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  if (get_local_id(0) == 0) {
+    group[2] = group[0] ? atomic_add(&counts[0], group[0]) : 0;
+    group[3] = group[1] ? atomic_add(&counts[1], group[1]) : 0;
+  }
+  barrier(CLK_LOCAL_MEM_FENCE);
+  if (flags & SL_WF_PUSH_NEXT) next[group[2] + in_next] = path;
+  if (flags & SL_WF_PUSH_SHADOW) shadow_queue[group[3] + in_shadow] = path;
 }
 
 #endif

@@ -51,26 +51,14 @@ __kernel void wf_pt_generate(SL_SCENE_PARAMS, __global float4* st, __global floa
 }
 
 __kernel void wf_pt_extend(SL_SCENE_PARAMS, __global float4* st, __global const uint* queue, uint n, uint capacity) {
-  uint j = get_global_id(0);
-  if (j >= n) return;
   SL_SCENE_INIT(s);
-  uint path = queue[j];
-  float3 o = SL_WF_CAM(SL_WF_CAM_RAY_O).xyz, d = SL_WF_CAM(SL_WF_CAM_RAY_D).xyz;
-  Hit h;
-  intersect_closest(&s, o, d, SL_INF, &h);
-  wf_store_hit(&SL_WF_CAM(SL_WF_CAM_HIT), &h);
+  wf_extend(&s, st, queue, n, capacity);
 }
 
-/* One vertex of every queued path: the loop body of camera_path_trace up to the shadow
- * ray, and the BSDF sample that continues it. counts[0]: paths pushed to `next`,
- * counts[1]: shadow rays pushed to `shadow_queue`. */
-__kernel void wf_pt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global const uint* queue,
-                          uint n, __global uint* next, __global uint* shadow_queue, volatile __global uint* counts,
-                          uint seed, uint capacity) {
-  uint j = get_global_id(0);
-  if (j >= n) return;
-  SL_SCENE_INIT(s);
-  uint path = queue[j];
+/* One vertex of queued path `path`: the loop body of camera_path_trace up to the shadow
+ * ray, and the BSDF sample that continues it. Returns what to queue (SL_WF_PUSH_*). */
+inline int wf_pt_shade_path(const SceneData* s, __global float4* st, __global float4* shadows, uint path, uint seed,
+                            uint capacity) {
   CameraPath p;
   wf_load_camera_path(st, path, capacity, &p);
   SplitRadiance r;
@@ -78,26 +66,44 @@ __kernel void wf_pt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4*
   Hit h = wf_load_hit(&SL_WF_CAM(SL_WF_CAM_HIT));
   const PathSelect all = path_select_all();
   if (h.tri < 0) {
-    camera_path_escaped(&s, &p, 0, all, &r);
+    camera_path_escaped(s, &p, 0, all, &r);
     wf_store_radiance(st, path, capacity, &r);
-    return;
+    return 0;
   }
   SurfaceHit sh;
   float3 wo, wo_l;
-  bool scatters = camera_path_arrive(&s, &p, &h, &sh, &wo, &wo_l, 0, all, &r);
+  bool scatters = camera_path_arrive(s, &p, &h, &sh, &wo, &wo_l, 0, all, &r);
   wf_store_radiance(st, path, capacity, &r);
-  if (!scatters) return;
+  if (!scatters) return 0;
   SampleSource ss;
   sample_source_init(&ss, seed, (uint)as_int(SL_WF_CAM(SL_WF_CAM_RAY_O).w), as_uint(SL_WF_CAM(SL_WF_CAM_RAY_D).w));
+  int push = 0;
   ShadowQuery q;
   /* An estimate that add_split would drop anyway needs no shadow ray. */
-  if (camera_path_nee(&s, &ss, &p, &sh, wo, wo_l, 0, all, &q) && is_valid_radiance(q.c)) {
+  if (camera_path_nee(s, &ss, &p, &sh, wo, wo_l, 0, all, &q) && is_valid_radiance(q.c)) {
     wf_store_shadow(shadows, path, capacity, &q);
-    wf_push(shadow_queue, counts + 1, path);
+    push |= SL_WF_PUSH_SHADOW;
   }
-  if (!camera_path_scatter(&s, &ss, &p, &h, &sh, wo, wo_l, 0, all)) return;
-  wf_store_camera_path(st, path, capacity, &p); /* leaves the pixel and sample lanes */
-  wf_push(next, counts, path);
+  if (camera_path_scatter(s, &ss, &p, &h, &sh, wo, wo_l, 0, all)) {
+    wf_store_camera_path(st, path, capacity, &p); /* leaves the pixel and sample lanes */
+    push |= SL_WF_PUSH_NEXT;
+  }
+  return push;
+}
+
+/* counts[0]: paths pushed to `next`, counts[1]: shadow rays pushed to `shadow_queue`. */
+__kernel void wf_pt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global const uint* queue,
+                          uint n, __global uint* next, __global uint* shadow_queue, volatile __global uint* counts,
+                          uint seed, uint capacity) {
+  __local uint group[4];
+  uint j = get_global_id(0);
+  uint path = j < n ? queue[j] : 0;
+  int push = 0;
+  if (j < n) {
+    SL_SCENE_INIT(s);
+    push = wf_pt_shade_path(&s, st, shadows, path, seed, capacity);
+  }
+  wf_push_group(next, shadow_queue, counts, path, push, group);
 }
 
 __kernel void wf_pt_shadow(SL_SCENE_PARAMS, __global float4* st, __global const float4* shadows,

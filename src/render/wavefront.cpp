@@ -5,6 +5,8 @@
 #include "render/wavefront.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <map>
 #include <cstdlib>
 #include <stdexcept>
 
@@ -126,8 +128,15 @@ class Wavefront {
   void Launch(cl::Kernel& k, size_t items, const char* what) {
     auto t0 = std::chrono::steady_clock::now();
     RunKernel(s_.dc, k, items, s_.work_group_size, what);
+    const double dt = Seconds(t0);
     ++s_.stats.launches;
-    s_.stats.longest_launch_seconds = std::max(s_.stats.longest_launch_seconds, Seconds(t0));
+    s_.stats.longest_launch_seconds = std::max(s_.stats.longest_launch_seconds, dt);
+    if (debug_) {
+      Stage& st = stages_[what];
+      st.seconds += dt;
+      st.items += double(items);
+      ++st.launches;
+    }
   }
 
   // Zeroes the queue counters, runs `k` over `items`, and reads the counters back.
@@ -169,6 +178,22 @@ class Wavefront {
     }
   }
 
+  // SELMLT_DEBUG_WAVEFRONT: where the time goes, per stage (printed at the end).
+  struct Stage {
+    double seconds = 0, items = 0;
+    long launches = 0;
+  };
+  std::map<std::string, Stage> stages_;
+  const bool debug_ = std::getenv("SELMLT_DEBUG_WAVEFRONT") != nullptr;
+
+ public:
+  ~Wavefront() {
+    for (const auto& [name, st] : stages_)
+      std::fprintf(stderr, "wavefront %s: %s: %.3f s, %ld launches, %.3g work items\n", method_.c_str(), name.c_str(),
+                   st.seconds, st.launches, st.items);
+  }
+
+ private:
   RenderSession& s_;
   std::string method_;
   size_t pixels_ = 0, chunk_ = 0, samples_per_wave_ = 1, capacity_ = 0;
