@@ -11,13 +11,13 @@
 # on a noisy machine).
 # Usage: bench/wavefront.sh [BUILD_DIR] [OUT_PREFIX]
 #   (defaults: build, bench/results/wavefront -> OUT_PREFIX.csv and OUT_PREFIX_table.md)
-#   env ROUNDS (3), DESIGNS, SCENES, METHODS ("pt lt"), RES (512), DEPTH (64)
+#   env ROUNDS (4), DESIGNS, SCENES, METHODS ("pt lt"), RES (512), DEPTH (64)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$root/build}
 prefix=${2:-$root/bench/results/wavefront}
 bin=$build/src/app/selmlt
-rounds=${ROUNDS:-3}
+rounds=${ROUNDS:-4}
 res=${RES:-512}
 depth=${DEPTH:-64}
 read -r -a designs <<< "${DESIGNS:-megakernel wavefront-aos wavefront-soa wavefront-aos@16384 wavefront-soa@16384}"
@@ -39,8 +39,9 @@ echo "scene,method,design,round,spp,rate_M_paths_per_s,render_s" > "$prefix.csv"
 for s in "${scenes[@]}"; do
   name=$(basename "$s" | sed 's/\.[^.]*$//')
   for m in "${methods[@]}"; do
-    # Fill the program caches (selmlt's and PoCL's) first.
-    for d in "${designs[@]}"; do run "$d" "$s" "$m" 1 32 >/dev/null; done
+    # Fill the program caches (selmlt's and PoCL's) first, at the full size: PoCL compiles
+    # a kernel again at its first launch of a larger grid.
+    for d in "${designs[@]}"; do run "$d" "$s" "$m" 1 "$res" >/dev/null; done
     for r in $(seq "$rounds"); do
       n=${#designs[@]}
       for i in $(seq 0 $((n - 1))); do

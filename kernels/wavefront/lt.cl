@@ -85,28 +85,14 @@ inline int wf_lt_shade_path(const SceneData* s, __global float4* st, __global fl
   return push;
 }
 
-__kernel void wf_lt_shade(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global const uint* queue,
-                          uint n, __global uint* next, __global uint* shadow_queue, volatile __global uint* counts,
-                          uint seed, uint capacity) {
-  __local uint group[4];
-  uint j = get_global_id(0);
-  uint path = j < n ? queue[j] : 0;
-  int push = 0;
-  if (j < n) {
-    SL_SCENE_INIT(s);
-    push = wf_lt_shade_path(&s, st, shadows, path, seed, capacity);
-  }
-  wf_push_group(next, shadow_queue, counts, path, push, group);
-}
+SL_WF_SHADE_KERNEL(wf_lt_shade, wf_lt_shade_path)
 
 __kernel void wf_lt_shadow(SL_SCENE_PARAMS, __global float4* st, __global const float4* shadows,
                            __global const uint* shadow_queue, uint n, uint capacity, __global float4* splat_direct,
                            __global float4* splat_indirect) {
-  uint j = get_global_id(0);
-  if (j >= n) return;
   SL_SCENE_INIT(s);
-  uint path = shadow_queue[j];
+  uint path;
   ShadowQuery q;
-  wf_load_shadow(shadows, path, capacity, &q);
-  if (shadow_query_unoccluded(&s, &q)) splat_split(splat_direct, splat_indirect, 0, q.pixel, q.c, q.direct);
+  if (wf_queued_shadow_visible(&s, shadows, shadow_queue, n, capacity, &path, &q))
+    splat_split(splat_direct, splat_indirect, 0, q.pixel, q.c, q.direct);
 }

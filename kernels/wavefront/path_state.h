@@ -206,4 +206,35 @@ inline void wf_push_group(__global uint* next, __global uint* shadow_queue, vola
   if (flags & SL_WF_PUSH_SHADOW) shadow_queue[group[3] + in_shadow] = path;
 }
 
+/* A shade stage's kernel: work item j shades queued path queue[j] by SHADE_PATH, a
+ * function of (scene, st, shadows, path, seed, capacity) that returns SL_WF_PUSH_*, and
+ * queues what it returns. pt.cl and lt.cl declare theirs with it (one argument list for
+ * the host's one driver). */
+#define SL_WF_SHADE_KERNEL(NAME, SHADE_PATH)                                                                \
+  __kernel void NAME(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global const uint* queue, \
+                     uint n, __global uint* next, __global uint* shadow_queue, volatile __global uint* counts,    \
+                     uint seed, uint capacity) {                                                                \
+    __local uint group[4];                                                                                      \
+    uint j = get_global_id(0);                                                                                  \
+    uint path = j < n ? queue[j] : 0;                                                                           \
+    int push = 0;                                                                                               \
+    if (j < n) {                                                                                                \
+      SL_SCENE_INIT(s);                                                                                         \
+      push = SHADE_PATH(&s, st, shadows, path, seed, capacity);                                                 \
+    }                                                                                                           \
+    wf_push_group(next, shadow_queue, counts, path, push, group);                                               \
+  }
+
+/* The shadow stage: whether queued shadow ray j (of n) reaches its target; *path and *q
+ * are the path it belongs to and its record. */
+inline bool wf_queued_shadow_visible(const SceneData* s, __global const float4* shadows,
+                                     __global const uint* shadow_queue, uint n, uint capacity, uint* path,
+                                     ShadowQuery* q) {
+  uint j = get_global_id(0);
+  if (j >= n) return false;
+  *path = shadow_queue[j];
+  wf_load_shadow(shadows, *path, capacity, q);
+  return shadow_query_unoccluded(s, q);
+}
+
 #endif
