@@ -20,6 +20,7 @@
 
 #include "integrators/camera_path.h"
 #include "integrators/light_path.h"
+#include "wavefront/layout.h"
 
 inline size_t wf_slot(uint path, int field, uint slots, uint capacity) {
 #ifdef SL_WF_SOA
@@ -31,7 +32,6 @@ inline size_t wf_slot(uint path, int field, uint slots, uint capacity) {
 
 /* Both kinds of path keep their next ray in slots 0 and 1 (the w lanes: the sample
  * source's key) and the hit it found in slot 7, so one extend stage serves both. */
-#define SL_WF_SLOTS 8
 #define SL_WF_RAY_O 0
 #define SL_WF_RAY_D 1
 #define SL_WF_HIT 7
@@ -154,7 +154,6 @@ inline void wf_load_light_path(__global const float4* st, uint path, uint capaci
 #define SL_WF_SHADOW_NG 1 /* ng, w: pixel */
 #define SL_WF_SHADOW_Q 2
 #define SL_WF_SHADOW_C 3
-#define SL_WF_SHADOW_SLOTS 4
 
 #define SL_WF_SHADOW(f) sq[wf_slot(path, (f), SL_WF_SHADOW_SLOTS, capacity)]
 

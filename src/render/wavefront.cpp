@@ -4,10 +4,13 @@
 // each wave runs generate, then shadow -> extend -> shade until no path is left.
 #include "render/wavefront.h"
 
+// The record sizes the kernels use (plain #defines, shared with kernels/wavefront/).
+#include "../../kernels/wavefront/layout.h"
+
 #include <algorithm>
 #include <cstdio>
-#include <map>
 #include <cstdlib>
+#include <map>
 #include <stdexcept>
 
 namespace selmlt {
@@ -26,8 +29,8 @@ namespace {
 
 // Paths in flight at once: 2^18 (a 512x512 image, one sample each) keeps every stage's
 // launch wide enough for a GPU (thousands of work items even after most paths ended),
-// at 192 bytes of state and pending shadow ray per path (48 MB). SELMLT_WAVEFRONT_PATHS overrides it
-// (bench/wavefront.sh: smaller waves fit a CPU's caches).
+// at 192 bytes of state and pending shadow ray per path (48 MB). SELMLT_WAVEFRONT_PATHS
+// overrides it (bench/wavefront.sh: smaller waves fit a CPU's caches).
 size_t WavePaths() {
   const char* v = std::getenv("SELMLT_WAVEFRONT_PATHS");
   if (!v) return size_t(1) << 18;
@@ -37,8 +40,7 @@ size_t WavePaths() {
   return size_t(n);
 }
 
-// float4s per path of the state and of the pending shadow ray (wavefront/path_state.h).
-constexpr size_t kStateSlots = 8, kShadowSlots = 4;
+constexpr size_t kStateSlots = SL_WF_SLOTS, kShadowSlots = SL_WF_SHADOW_SLOTS;
 
 // One driver for both programs (kernels/wavefront/pt.cl and lt.cl take the same
 // arguments): a wave is generate, then while paths are left shadow (the queries of the

@@ -1,0 +1,11 @@
+/* Sizes of the wavefront renderer's per-path records, in float4s: read by the kernels
+ * (wavefront/path_state.h) and by the host that allocates the buffers
+ * (src/render/wavefront.cpp), so that both take them from one declaration. Plain
+ * #defines: valid OpenCL C and C++. */
+#ifndef SL_WF_LAYOUT_H
+#define SL_WF_LAYOUT_H
+
+#define SL_WF_SLOTS 8        /* a path's state (camera or light path) */
+#define SL_WF_SHADOW_SLOTS 4 /* its pending shadow ray */
+
+#endif
