@@ -11,6 +11,7 @@
 
 #include "integrators/mis.h"
 #include "integrators/path_select.h"
+#include "integrators/path_step.h"
 #include "integrators/shadow_query.h"
 #include "lights/emission.h"
 
@@ -66,7 +67,7 @@ typedef struct {
 #define SL_PV_SET(i, v) if ((i) < SL_PROBE_VERTS) p->pv[i] = (v)
 #endif
 
-inline void camera_path_start(const SceneData* s, float2 film, CameraPath* p) {
+SL_PATH_STEP void camera_path_start(const SceneData* s, float2 film, CameraPath* p) {
   p->o = f4to3(s->cam->position);
   p->d = camera_direction(s->cam, film.x, film.y);
   p->beta = (float3)(1.0f);
@@ -84,7 +85,7 @@ inline void camera_path_start(const SceneData* s, float2 film, CameraPath* p) {
 }
 
 /* The ray p->o + t p->d met nothing: the environment's light, if any. */
-inline void camera_path_escaped(const SceneData* s, const CameraPath* p, const int light_strategy, PathSelect sel,
+SL_PATH_STEP void camera_path_escaped(const SceneData* s, const CameraPath* p, const int light_strategy, PathSelect sel,
                                 SplitRadiance* r) {
 #ifdef SL_FEATURE_ENVIRONMENT
   const int k = p->k;
@@ -109,7 +110,7 @@ inline void camera_path_escaped(const SceneData* s, const CameraPath* p, const i
  * emitter seen there (the implicit strategy) added to r. True when the path scatters at
  * this vertex; then *wo (towards the previous vertex, between positions, as the light
  * side sees this vertex) and its local form *wo_l are set. */
-inline bool camera_path_arrive(const SceneData* s, CameraPath* p, const Hit* h, SurfaceHit* sh, float3* wo_out,
+SL_PATH_STEP bool camera_path_arrive(const SceneData* s, CameraPath* p, const Hit* h, SurfaceHit* sh, float3* wo_out,
                                float3* wo_l_out, const int light_strategy, PathSelect sel,
                                SplitRadiance* r SL_PROBE_ARG) {
   const int k = p->k;
@@ -168,7 +169,7 @@ inline bool camera_path_arrive(const SceneData* s, CameraPath* p, const Hit* h, 
 
 /* Next-event estimation at the vertex sh (the explicit strategy): true when it makes a
  * contribution, pending its shadow ray (shadow_query.h). */
-inline bool camera_path_nee(const SceneData* s, SampleSource* ss, const CameraPath* p, const SurfaceHit* sh,
+SL_PATH_STEP bool camera_path_nee(const SceneData* s, SampleSource* ss, const CameraPath* p, const SurfaceHit* sh,
                             float3 wo, float3 wo_l, const int light_strategy, PathSelect sel, ShadowQuery* q) {
   const int k = p->k;
   if (!(s->g->num_lights > 0 && path_select_takes(sel, k + 2, SL_STRATEGY_EXPLICIT))) return false;
@@ -211,7 +212,7 @@ inline bool camera_path_nee(const SceneData* s, SampleSource* ss, const CameraPa
 
 /* Continues the path from the vertex sh by sampling the BSDF, with Russian roulette: true
  * when it goes on (p then holds the next ray, p->k the next vertex's index). */
-inline bool camera_path_scatter(const SceneData* s, SampleSource* ss, CameraPath* p, const Hit* h,
+SL_PATH_STEP bool camera_path_scatter(const SceneData* s, SampleSource* ss, CameraPath* p, const Hit* h,
                                 const SurfaceHit* sh, float3 wo, float3 wo_l, const int light_strategy,
                                 PathSelect sel) {
   const int k = p->k;

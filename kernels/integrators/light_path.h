@@ -18,6 +18,7 @@
 #include "film/splat.h"
 #include "integrators/mis.h"
 #include "integrators/path_select.h"
+#include "integrators/path_step.h"
 #include "integrators/shadow_query.h"
 #include "lights/emission.h"
 
@@ -77,7 +78,7 @@ typedef struct {
 
 /* Samples the emission (light stream) and sets up the path's first ray; false when the
  * scene emits nothing. */
-inline bool light_path_start(const SceneData* s, SampleSource* ss, LightPath* p) {
+SL_PATH_STEP bool light_path_start(const SceneData* s, SampleSource* ss, LightPath* p) {
   LightEmission* e = &p->e;
   if (!light_sample_emission(s, ss, e)) return false;
   p->o = e->type == SL_LIGHT_TRIANGLE ? offset_ray_origin(e->p, e->n, e->w, s->g->ray_epsilon) : e->p;
@@ -103,7 +104,7 @@ inline bool light_path_start(const SceneData* s, SampleSource* ss, LightPath* p)
 /* The emitter seen by the camera (one segment): area lights only; a point light's image
  * is a delta no camera path can render, and distant lights' light vertex is at infinity.
  * True when it contributes, pending the shadow ray to the camera. */
-inline bool light_path_connect_emitter(const SceneData* s, const LightPath* p, const int camera_strategies,
+SL_PATH_STEP bool light_path_connect_emitter(const SceneData* s, const LightPath* p, const int camera_strategies,
                                        PathSelect sel, ShadowQuery* q) {
   const LightEmission* e = &p->e;
   if (!(e->type == SL_LIGHT_TRIANGLE && path_select_takes(sel, 1, SL_STRATEGY_LIGHT))) return false;
@@ -137,7 +138,7 @@ inline bool light_path_connect_emitter(const SceneData* s, const LightPath* p, c
 
 /* The ray hit y_m = h: the surface (sh) and the MIS state brought to it. True when the
  * path can leave y_m; then *wo (towards y(m-1), between positions) and *wo_l are set. */
-inline bool light_path_arrive(const SceneData* s, LightPath* p, const Hit* h, SurfaceHit* sh, float3* wo_out,
+SL_PATH_STEP bool light_path_arrive(const SceneData* s, LightPath* p, const Hit* h, SurfaceHit* sh, float3* wo_out,
                               float3* wo_l_out, const int camera_strategies) {
   const int m = p->m;
   p->beta *= medium_transmittance(p->sigma, h->t);
@@ -180,7 +181,7 @@ inline bool light_path_arrive(const SceneData* s, LightPath* p, const Hit* h, Su
 
 /* Connects y_m to the camera: the light strategy, a path of m + 1 segments. True when it
  * contributes, pending the shadow ray. */
-inline bool light_path_connect(const SceneData* s, const LightPath* p, const SurfaceHit* sh, float3 wo, float3 wo_l,
+SL_PATH_STEP bool light_path_connect(const SceneData* s, const LightPath* p, const SurfaceHit* sh, float3 wo, float3 wo_l,
                                const int camera_strategies, PathSelect sel, ShadowQuery* q) {
   const int m = p->m;
   if (bsdf_all_delta(&sh->bsdf) || !path_select_takes(sel, m + 1, SL_STRATEGY_LIGHT)) return false;
@@ -229,7 +230,7 @@ inline bool light_path_connect(const SceneData* s, const LightPath* p, const Sur
 
 /* Continues from y_m by sampling the adjoint BSDF, with Russian roulette: true when the
  * path goes on (p then holds the ray to y(m+1)). */
-inline bool light_path_scatter(const SceneData* s, SampleSource* ss, LightPath* p, const Hit* h, const SurfaceHit* sh,
+SL_PATH_STEP bool light_path_scatter(const SceneData* s, SampleSource* ss, LightPath* p, const Hit* h, const SurfaceHit* sh,
                                float3 wo, float3 wo_l, const int camera_strategies, PathSelect sel) {
   const int m = p->m;
   if (m >= s->g->max_depth || (sel.length && m + 1 >= sel.length)) return false;

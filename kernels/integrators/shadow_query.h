@@ -5,6 +5,8 @@
 #ifndef SL_SHADOW_QUERY_H
 #define SL_SHADOW_QUERY_H
 
+#include "integrators/path_step.h"
+
 typedef struct {
   float3 c;        /* the contribution, complete but for visibility */
   float3 p, ng;    /* the surface point it leaves from and its geometric normal */
@@ -19,7 +21,7 @@ typedef struct {
 #endif
 } ShadowQuery;
 
-inline bool shadow_query_unoccluded(const SceneData* s, const ShadowQuery* q) {
+SL_PATH_STEP bool shadow_query_unoccluded(const SceneData* s, const ShadowQuery* q) {
   const float eps = s->g->ray_epsilon;
   return q->finite ? segment_unoccluded(s, q->p, q->ng, q->q, eps)
                    : !occluded(s, offset_ray_origin(q->p, q->ng, q->q, eps), q->q, SL_INF);
