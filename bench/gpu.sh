@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The throughput and error benchmarks on an OpenCL GPU: bench_rays (--csv), pt_throughput.sh,
-# wavefront.sh (megakernel against wavefront), cost_growth.py, compile_time.sh and time_vs_error.py, each writing the CSV it writes on
+# wavefront.sh (megakernel against wavefront), mmlt_layout.sh (MMLT chain-state layout), cost_growth.py, compile_time.sh and time_vs_error.py, each writing the CSV it writes on
 # the CPU, all into one folder with the device recorded (device.txt, and a device column
 # in the CSVs that have one).
 #
@@ -13,7 +13,8 @@
 #   --quick        tiny sizes: a smoke test of a few minutes
 #   --build DIR    build folder (default build)
 #   --out DIR      results (default bench/results/gpu)
-#   --only LIST    comma-separated subset of rays,pt,wavefront,cost,compile,error (default all)
+#   --only LIST    comma-separated subset of rays,pt,wavefront,mmlt-layout,cost,compile,error
+#                  (default all)
 #   --shared DIR   the shared folder (default $SELMLT_SHARED_DIR or ../shared)
 #   env TVE_ARGS   extra arguments for time_vs_error.py (default on a full run:
 #                  --methods pt,ibpt,mmlt --budgets 5,10,30: the two shared scenes with
@@ -26,7 +27,7 @@ out=$root/bench/results/gpu
 spec=${SELMLT_DEVICE:-}
 allow_cpu=0
 quick=0
-only=rays,pt,wavefront,cost,compile,error
+only=rays,pt,wavefront,mmlt-layout,cost,compile,error
 shared=${SELMLT_SHARED_DIR:-$root/../shared}
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -138,6 +139,19 @@ if want wavefront; then
     ROUNDS=1 RES=64 "$root/bench/wavefront.sh" "$build" "$out/wavefront"
   else
     ROUNDS=5 "$root/bench/wavefront.sh" "$build" "$out/wavefront"
+  fi
+fi
+
+# ---- MMLT chain-state layout: mmlt_layout.sh --------------------------------------------
+# Each chain's coordinates together (the default, faster on PoCL's CPU device) against
+# interleaved across a length's chains, which coalesced GPU loads should prefer.
+if want mmlt-layout; then
+  step "mmlt_layout.sh"
+  if [ "$quick" = 1 ]; then
+    ROUNDS=1 RES=32 MPP=4 SCENES="$root/scenes/cornell-box/cornell-box.gltf" \
+      "$root/bench/mmlt_layout.sh" "$build" "$out/mmlt_layout.csv"
+  else
+    ROUNDS=3 RES=512 MPP=16 CHAINS="0 65536 262144" "$root/bench/mmlt_layout.sh" "$build" "$out/mmlt_layout.csv"
   fi
 fi
 
