@@ -143,7 +143,7 @@ if want wavefront; then
 fi
 
 # ---- MMLT chain-state layout: mmlt_layout.sh --------------------------------------------
-# Each chain's coordinates together (the default, faster on PoCL's CPU device) against
+# Each chain's coordinates together (the default; on PoCL's CPU device 1-3 % faster) against
 # interleaved across a length's chains, which coalesced GPU loads should prefer.
 if want mmlt-layout; then
   step "mmlt_layout.sh"

@@ -26,9 +26,10 @@ constexpr long kMinBootstrapPerLength = 256;
 constexpr long kChainsPerComputeUnit = 1024;
 
 // The chains' coordinate layout (MmltChain.coord_step): each chain's together (the
-// default: faster on PoCL's CPU device, bench/RESULTS.md "MMLT chain state layout") or
-// interleaved across the chains of a length; SELMLT_MMLT_COORDS=chain|interleaved, a
-// developer knob for measuring it (bench/gpu.sh runs both).
+// default: as fast or 1-3 % faster on PoCL's CPU device, bench/RESULTS.md "MMLT
+// chain-state layout") or interleaved across the chains of a length, which a GPU's
+// coalesced loads may prefer; SELMLT_MMLT_COORDS=chain|interleaved, a developer knob for
+// measuring it (bench/gpu.sh runs both).
 bool InterleavedCoordinates() {
   const char* v = std::getenv("SELMLT_MMLT_COORDS");
   if (!v || !*v || std::string(v) == "chain") return false;
