@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Megakernel against wavefront, and the wavefront's path-state layout (issue 7: "kernel
-# design by measurement ... keep what the benchmark shows faster"). pt and lt, each by
-# its megakernel (SELMLT_KERNELS=megakernel), the wavefront with path states as an array
+# design by measurement ... keep what the benchmark shows faster"). pt, lt and ibpt, each
+# by its megakernel (SELMLT_KERNELS=megakernel), the wavefront with path states as an array
 # of structures (wavefront-aos) and as a structure of arrays (wavefront-soa), at the
 # default wave of 2^18 paths and (DESIGN@N) at waves of N paths (SELMLT_WAVEFRONT_PATHS).
 # The designs run in turn within each round, in an order rotated from round to round, so
@@ -11,7 +11,8 @@
 # on a noisy machine).
 # Usage: bench/wavefront.sh [BUILD_DIR] [OUT_PREFIX]
 #   (defaults: build, bench/results/wavefront -> OUT_PREFIX.csv and OUT_PREFIX_table.md)
-#   env ROUNDS (4), DESIGNS, SCENES, METHODS ("pt lt"), RES (512), DEPTH (64)
+#   env ROUNDS (4), DESIGNS, SCENES, METHODS ("pt lt ibpt"), RES (512), DEPTH (64)
+#   (ibpt's rate counts pixel samples, each a camera and a light sub-path)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$root/build}
@@ -21,7 +22,7 @@ rounds=${ROUNDS:-4}
 res=${RES:-512}
 depth=${DEPTH:-64}
 read -r -a designs <<< "${DESIGNS:-megakernel wavefront-aos wavefront-soa wavefront-aos@16384 wavefront-soa@16384}"
-read -r -a methods <<< "${METHODS:-pt lt}"
+read -r -a methods <<< "${METHODS:-pt lt ibpt}"
 read -r -a scenes <<< "${SCENES:-$root/scenes/cornell-box/cornell-box.gltf $root/scenes/bathroom/bathroom.gltf}"
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT

@@ -5,7 +5,8 @@
 #ifndef SL_WF_LAYOUT_H
 #define SL_WF_LAYOUT_H
 
-#define SL_WF_SLOTS 8        /* a path's state (camera or light path) */
+#define SL_WF_SLOTS 8        /* a path's state (camera or light path) for PT and LT */
+#define SL_WF_IBPT_SLOTS 17  /* the same with IBPT's MIS state (programs built with SL_WF_IBPT) */
 #define SL_WF_SHADOW_SLOTS 4 /* its pending shadow ray */
 
 #endif

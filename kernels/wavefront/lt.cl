@@ -11,7 +11,14 @@
  *   wf_lt_shadow    the shadow rays to the camera; visible connections splatted
  *
  * Splats land anywhere and are added atomically, in the megakernel as here, so the film's
- * sums differ from the megakernel's only in the order of those float additions. */
+ * sums differ from the megakernel's only in the order of those float additions.
+ *
+ * Built with SL_WF_IBPT these are IBPT's light sub-paths: every connection weighted by MIS
+ * against the camera strategies (SL_WF_MIS, wavefront/path_state.h). Their numbers need no
+ * other key: render_pixel_samples draws a pixel sample's light sub-path from the sample
+ * source of (pixel, sample), the key lt_render gives (path index, sample), on the light
+ * streams its camera sub-path does not touch. So path index = pixel here, and the
+ * host runs this wave over the pixel samples of the camera wave just before. */
 #include "common/prelude.h"
 #include "wavefront/path_state.h"
 
@@ -29,7 +36,7 @@ inline int wf_lt_start_path(const SceneData* s, __global float4* st, __global fl
   if (!light_path_start(s, &ss, &p)) return 0;
   int push = SL_WF_PUSH_NEXT;
   ShadowQuery q;
-  if (light_path_connect_emitter(s, &p, 0, path_select_all(), &q) && is_valid_radiance(q.c) && !is_black(q.c)) {
+  if (light_path_connect_emitter(s, &p, SL_WF_MIS, path_select_all(), &q) && is_valid_radiance(q.c) && !is_black(q.c)) {
     wf_store_shadow(shadows, path, capacity, &q);
     push |= SL_WF_PUSH_SHADOW;
   }
@@ -68,17 +75,17 @@ inline int wf_lt_shade_path(const SceneData* s, __global float4* st, __global fl
   wf_load_light_path(st, path, capacity, &p);
   SurfaceHit sh;
   float3 wo, wo_l;
-  if (!light_path_arrive(s, &p, &h, &sh, &wo, &wo_l, 0)) return 0;
+  if (!light_path_arrive(s, &p, &h, &sh, &wo, &wo_l, SL_WF_MIS)) return 0;
   const PathSelect all = path_select_all();
   int push = 0;
   ShadowQuery q;
-  if (light_path_connect(s, &p, &sh, wo, wo_l, 0, all, &q) && is_valid_radiance(q.c) && !is_black(q.c)) {
+  if (light_path_connect(s, &p, &sh, wo, wo_l, SL_WF_MIS, all, &q) && is_valid_radiance(q.c) && !is_black(q.c)) {
     wf_store_shadow(shadows, path, capacity, &q);
     push |= SL_WF_PUSH_SHADOW;
   }
   SampleSource ss;
   sample_source_init(&ss, seed, as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).w), as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).w));
-  if (light_path_scatter(s, &ss, &p, &h, &sh, wo, wo_l, 0, all)) {
+  if (light_path_scatter(s, &ss, &p, &h, &sh, wo, wo_l, SL_WF_MIS, all)) {
     wf_store_light_path(st, path, capacity, &p); /* leaves the index and sample lanes */
     push |= SL_WF_PUSH_NEXT;
   }

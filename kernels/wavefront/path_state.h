@@ -2,10 +2,10 @@
  *
  * A megakernel keeps a path's state in registers for the whole path; a wavefront renderer
  * runs each stage of every path (extend, shade, shadow) as its own kernel, so the state
- * crosses kernels through memory. A state is SL_WF_SLOTS float4 slots per path, and the
+ * crosses kernels through memory. A state is SL_WF_PATH_SLOTS float4 slots per path, and the
  * program is built with one of two layouts (issue 7 asks which is faster, measured in
  * bench/wavefront.sh):
- *   array of structures (default): slot f of path i at i * SL_WF_SLOTS + f, a path's
+ *   array of structures (default): slot f of path i at i * SL_WF_PATH_SLOTS + f, a path's
  *     fields side by side (one cache line or two per path);
  *   structure of arrays (SL_WF_SOA): slot f of path i at f * capacity + i, each field
  *     one array, so neighbouring work items read neighbouring addresses (coalesced on a
@@ -14,13 +14,29 @@
  * splitting them into scalar arrays would only multiply the loads.
  *
  * Integer fields travel in the w lanes as bit patterns (as_float / as_int): only loads
- * and stores ever touch them, which keep the bits. */
+ * and stores ever touch them, which keep the bits.
+ *
+ * Built with SL_WF_IBPT, the same stages run IBPT's two sub-paths (src/render/wavefront.cpp
+ * runs a camera wave of pt.cl and a light wave of lt.cl over the same pixel samples): the
+ * path steps then get the flag that adds the light strategy to the camera side's MIS and
+ * the camera strategies to the light side's (SL_WF_MIS), and a path's state grows by what
+ * those weights read of the vertex before the current one (SL_WF_IBPT_SLOTS in all). A
+ * build define rather than a kernel argument: the flag is a compile-time constant at every
+ * path step, as in the megakernels, so that PT and LT compile without the MIS code. */
 #ifndef SL_WF_PATH_STATE_H
 #define SL_WF_PATH_STATE_H
 
 #include "integrators/camera_path.h"
 #include "integrators/light_path.h"
 #include "wavefront/layout.h"
+
+#ifdef SL_WF_IBPT
+#define SL_WF_MIS 1 /* light_strategy of the camera steps, camera_strategies of the light steps */
+#define SL_WF_PATH_SLOTS SL_WF_IBPT_SLOTS
+#else
+#define SL_WF_MIS 0
+#define SL_WF_PATH_SLOTS SL_WF_SLOTS
+#endif
 
 inline size_t wf_slot(uint path, int field, uint slots, uint capacity) {
 #ifdef SL_WF_SOA
@@ -54,15 +70,72 @@ inline void wf_extend(const SceneData* s, __global float4* st, __global const ui
   if (j >= n) return;
   uint path = queue[j];
   Hit h;
-  intersect_closest(s, st[wf_slot(path, SL_WF_RAY_O, SL_WF_SLOTS, capacity)].xyz,
-                    st[wf_slot(path, SL_WF_RAY_D, SL_WF_SLOTS, capacity)].xyz, SL_INF, &h);
-  wf_store_hit(&st[wf_slot(path, SL_WF_HIT, SL_WF_SLOTS, capacity)], &h);
+  intersect_closest(s, st[wf_slot(path, SL_WF_RAY_O, SL_WF_PATH_SLOTS, capacity)].xyz,
+                    st[wf_slot(path, SL_WF_RAY_D, SL_WF_PATH_SLOTS, capacity)].xyz, SL_INF, &h);
+  wf_store_hit(&st[wf_slot(path, SL_WF_HIT, SL_WF_PATH_SLOTS, capacity)], &h);
 }
 
+/* ---- IBPT's MIS state (SL_WF_IBPT) ---------------------------------------------------
+ * What the running ratios of mis.h read of the vertex before the current one, the same
+ * fields in CameraPath and LightPath: its BSDF and frame (prev_bsdf, prev_frame), the
+ * direction back from it (prev_wo), its geometric normal, |cos| and squared length of the
+ * segment that left it (cos_prev, dist2), and the running ratio (mis_a or mis_b). Kept
+ * whole, bit for bit, so that the weights are the megakernel's; rebuilding that surface
+ * from its hit instead would save 8 slots at the price of a second surface_from_hit
+ * (textures included) per bounce. Slots 8..15 of both kinds of path:
+ *   8 base, spec_weight     9 spec_f0, metallic     10 alpha, ior, transmission, clearcoat
+ *   11 frame t, cc_alpha    12 frame b, thin        13 frame n, cos_prev
+ *   14 prev_wo, dist2       15 prev_ng, ratio */
+#define SL_WF_MIS_VERTEX 8
+
+/* Every member of BsdfParams and Frame is in the list above: a field added
+ * to either changes its size, and this line stops the build until the record holds it. */
+typedef char sl_wf_mis_vertex_holds_every_field[sizeof(BsdfParams) == 64 && sizeof(Frame) == 48 ? 1 : -1];
+
+#define SL_WF_MV(i) st[wf_slot(path, SL_WF_MIS_VERTEX + (i), SL_WF_PATH_SLOTS, capacity)]
+
+inline void wf_store_mis_vertex(__global float4* st, uint path, uint capacity, const BsdfParams* b, const Frame* f,
+                                float3 wo, float3 ng, float cos_prev, float dist2, float ratio) {
+  SL_WF_MV(0) = (float4)(b->base, b->spec_weight);
+  SL_WF_MV(1) = (float4)(b->spec_f0, b->metallic);
+  SL_WF_MV(2) = (float4)(b->alpha, b->ior, b->transmission, b->clearcoat);
+  SL_WF_MV(3) = (float4)(f->t, b->cc_alpha);
+  SL_WF_MV(4) = (float4)(f->b, as_float(b->thin));
+  SL_WF_MV(5) = (float4)(f->n, cos_prev);
+  SL_WF_MV(6) = (float4)(wo, dist2);
+  SL_WF_MV(7) = (float4)(ng, ratio);
+}
+
+inline void wf_load_mis_vertex(__global const float4* st, uint path, uint capacity, BsdfParams* b, Frame* f,
+                               float3* wo, float3* ng, float* cos_prev, float* dist2, float* ratio) {
+  float4 v0 = SL_WF_MV(0), v1 = SL_WF_MV(1), v2 = SL_WF_MV(2), v3 = SL_WF_MV(3);
+  float4 v4 = SL_WF_MV(4), v5 = SL_WF_MV(5), v6 = SL_WF_MV(6), v7 = SL_WF_MV(7);
+  b->base = v0.xyz;
+  b->spec_weight = v0.w;
+  b->spec_f0 = v1.xyz;
+  b->metallic = v1.w;
+  b->alpha = v2.x;
+  b->ior = v2.y;
+  b->transmission = v2.z;
+  b->clearcoat = v2.w;
+  f->t = v3.xyz;
+  b->cc_alpha = v3.w;
+  f->b = v4.xyz;
+  b->thin = as_int(v4.w);
+  f->n = v5.xyz;
+  *cos_prev = v5.w;
+  *wo = v6.xyz;
+  *dist2 = v6.w;
+  *ng = v7.xyz;
+  *ratio = v7.w;
+}
+
+#undef SL_WF_MV
+
 /* ---- camera paths (PT) ---------------------------------------------------------------
- * What the path tracer (light_strategy 0) reads of CameraPath between vertices; the MIS
- * fields of the light strategy are not kept. The radiance gathered so far and the last
- * hit ride along. */
+ * What the path tracer (light_strategy 0) reads of CameraPath between vertices, and with
+ * SL_WF_IBPT the MIS fields of the light strategy (slots 8..15). The radiance gathered so
+ * far and the last hit ride along. */
 #define SL_WF_CAM_RAY_O SL_WF_RAY_O /* o, w: pixel */
 #define SL_WF_CAM_RAY_D SL_WF_RAY_D /* d, w: sample index */
 #define SL_WF_CAM_BETA 2    /* beta, w: eta_scale */
@@ -72,7 +145,7 @@ inline void wf_extend(const SceneData* s, __global float4* st, __global const ui
 #define SL_WF_CAM_INDIRECT 6
 #define SL_WF_CAM_HIT SL_WF_HIT
 
-#define SL_WF_CAM(f) st[wf_slot(path, (f), SL_WF_SLOTS, capacity)]
+#define SL_WF_CAM(f) st[wf_slot(path, (f), SL_WF_PATH_SLOTS, capacity)]
 
 inline void wf_store_camera_path(__global float4* st, uint path, uint capacity, const CameraPath* p) {
   SL_WF_CAM(SL_WF_CAM_RAY_O).xyz = p->o;
@@ -80,6 +153,12 @@ inline void wf_store_camera_path(__global float4* st, uint path, uint capacity, 
   SL_WF_CAM(SL_WF_CAM_BETA) = (float4)(p->beta, p->eta_scale);
   SL_WF_CAM(SL_WF_CAM_PREV) = (float4)(p->prev_p, p->fwd_w);
   SL_WF_CAM(SL_WF_CAM_SIGMA) = (float4)(p->sigma, as_float(p->k | (p->prev_delta ? 1 << 16 : 0)));
+#if SL_WF_MIS
+  /* At the first vertex prev_bsdf and prev_frame are not set yet (camera_path_start leaves
+   * them, as the megakernel does): their bits travel unread until the first scatter. */
+  wf_store_mis_vertex(st, path, capacity, &p->prev_bsdf, &p->prev_frame, p->prev_wo, p->prev_ng, p->cos_prev,
+                      p->dist2, p->mis_a);
+#endif
 }
 
 inline void wf_load_camera_path(__global const float4* st, uint path, uint capacity, CameraPath* p) {
@@ -95,10 +174,15 @@ inline void wf_load_camera_path(__global const float4* st, uint path, uint capac
   int kd = as_int(sg.w);
   p->k = kd & 0xffff;
   p->prev_delta = (kd >> 16) & 1;
+#if SL_WF_MIS
+  wf_load_mis_vertex(st, path, capacity, &p->prev_bsdf, &p->prev_frame, &p->prev_wo, &p->prev_ng, &p->cos_prev,
+                     &p->dist2, &p->mis_a);
+#else
   /* Not read by the path tracer's steps; set so that nothing is left undefined. */
   p->prev_ng = (float3)(0.0f);
   p->mis_a = p->cos_prev = p->dist2 = 1.0f;
   p->prev_wo = (float3)(0.0f);
+#endif
 }
 
 inline void wf_load_radiance(__global const float4* st, uint path, uint capacity, SplitRadiance* r) {
@@ -112,24 +196,40 @@ inline void wf_store_radiance(__global float4* st, uint path, uint capacity, con
 }
 
 /* ---- light paths (LT) -----------------------------------------------------------------
- * What light tracing (no camera strategies) reads of LightPath between vertices. */
+ * What light tracing (no camera strategies) reads of LightPath between vertices; with
+ * SL_WF_IBPT also what the camera strategies' weights read: the MIS record (slots 8..15),
+ * the w lanes marked "IBPT", and of the emission record what light_path_arrive and
+ * light_path_connect read after the start (the light, its type, its face and its vertex
+ * density; the rest is used up by light_path_connect_emitter in the generate stage). */
 #define SL_WF_LIGHT_RAY_O SL_WF_RAY_O /* o, w: path index (the sample source's "pixel") */
 #define SL_WF_LIGHT_RAY_D SL_WF_RAY_D /* d, w: sample index */
 #define SL_WF_LIGHT_BETA 2       /* beta, w: m */
-#define SL_WF_LIGHT_THROUGHPUT 3
-#define SL_WF_LIGHT_SIGMA 4
-#define SL_WF_LIGHT_PREV 5       /* prev_p */
+#define SL_WF_LIGHT_THROUGHPUT 3 /* throughput, w (IBPT): r0_over_f0 */
+#define SL_WF_LIGHT_SIGMA 4      /* sigma, w (IBPT): e.index */
+#define SL_WF_LIGHT_PREV 5       /* prev_p, w (IBPT): e.type | y1_delta << 8 | prev_delta << 9 */
 #define SL_WF_LIGHT_HIT SL_WF_HIT
+#define SL_WF_LIGHT_EMISSION 16  /* IBPT: e.n, e.pdf_vertex */
 
-#define SL_WF_LIGHT(f) st[wf_slot(path, (f), SL_WF_SLOTS, capacity)]
+#define SL_WF_LIGHT(f) st[wf_slot(path, (f), SL_WF_PATH_SLOTS, capacity)]
 
 inline void wf_store_light_path(__global float4* st, uint path, uint capacity, const LightPath* p) {
   SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).xyz = p->o;
   SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).xyz = p->d;
   SL_WF_LIGHT(SL_WF_LIGHT_BETA) = (float4)(p->beta, as_float(p->m));
+#if SL_WF_MIS
+  SL_WF_LIGHT(SL_WF_LIGHT_THROUGHPUT) = (float4)(p->throughput, p->r0_over_f0);
+  SL_WF_LIGHT(SL_WF_LIGHT_SIGMA) = (float4)(p->sigma, as_float(p->e.index));
+  int flags = p->e.type | (p->y1_delta ? 1 << 8 : 0) | (p->prev_delta ? 1 << 9 : 0);
+  SL_WF_LIGHT(SL_WF_LIGHT_PREV) = (float4)(p->prev_p, as_float(flags));
+  SL_WF_LIGHT(SL_WF_LIGHT_EMISSION) = (float4)(p->e.n, p->e.pdf_vertex);
+  /* As on the camera side, prev_bsdf and prev_frame travel unset until the first scatter. */
+  wf_store_mis_vertex(st, path, capacity, &p->prev_bsdf, &p->prev_frame, p->prev_wo, p->prev_ng, p->cos_prev,
+                      p->dist2, p->mis_b);
+#else
   SL_WF_LIGHT(SL_WF_LIGHT_THROUGHPUT).xyz = p->throughput;
   SL_WF_LIGHT(SL_WF_LIGHT_SIGMA).xyz = p->sigma;
   SL_WF_LIGHT(SL_WF_LIGHT_PREV).xyz = p->prev_p;
+#endif
 }
 
 inline void wf_load_light_path(__global const float4* st, uint path, uint capacity, LightPath* p) {
@@ -140,6 +240,30 @@ inline void wf_load_light_path(__global const float4* st, uint path, uint capaci
   p->m = as_int(b.w);
   p->throughput = SL_WF_LIGHT(SL_WF_LIGHT_THROUGHPUT).xyz;
   p->sigma = SL_WF_LIGHT(SL_WF_LIGHT_SIGMA).xyz;
+#if SL_WF_MIS
+  float4 t = SL_WF_LIGHT(SL_WF_LIGHT_THROUGHPUT), sg = SL_WF_LIGHT(SL_WF_LIGHT_SIGMA);
+  float4 pp = SL_WF_LIGHT(SL_WF_LIGHT_PREV), en = SL_WF_LIGHT(SL_WF_LIGHT_EMISSION);
+  int flags = as_int(pp.w);
+  p->throughput = t.xyz;
+  p->r0_over_f0 = t.w;
+  p->sigma = sg.xyz;
+  p->prev_p = pp.xyz;
+  p->y1_delta = (flags >> 8) & 1;
+  p->prev_delta = (flags >> 9) & 1;
+  p->e.index = as_int(sg.w);
+  p->e.type = flags & 0xff;
+  p->e.n = en.xyz;
+  p->e.pdf_vertex = en.w;
+  /* The emission's start, direction, weight and direction density were used up at the
+   * start; set so that nothing is left undefined. */
+  p->e.p = p->e.w = p->e.beta = (float3)(0.0f);
+  p->e.b = (float2)(0.0f);
+  p->e.pdf_dir = 0.0f;
+  wf_load_mis_vertex(st, path, capacity, &p->prev_bsdf, &p->prev_frame, &p->prev_wo, &p->prev_ng, &p->cos_prev,
+                     &p->dist2, &p->mis_b);
+#else
+  p->throughput = SL_WF_LIGHT(SL_WF_LIGHT_THROUGHPUT).xyz;
+  p->sigma = SL_WF_LIGHT(SL_WF_LIGHT_SIGMA).xyz;
   p->prev_p = SL_WF_LIGHT(SL_WF_LIGHT_PREV).xyz;
   /* Not read by light tracing's steps; set so that nothing is left undefined. */
   p->prev_ng = (float3)(0.0f);
@@ -147,6 +271,7 @@ inline void wf_load_light_path(__global const float4* st, uint path, uint capaci
   p->r0_over_f0 = 0.0f;
   p->y1_delta = p->prev_delta = 0;
   p->prev_wo = (float3)(0.0f);
+#endif
 }
 
 /* ---- pending shadow rays (integrators/shadow_query.h), one per path ---------------- */

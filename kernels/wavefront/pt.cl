@@ -18,7 +18,12 @@
  * The steps are the megakernel's own functions, in the same order, with the same
  * sample-source dimensions (the hash source keyed by pixel and sample): at one seed each
  * path is the megakernel's path, and the film gets the same sums. The wave's paths of one
- * pixel are summed in sample order, as render_pixel_samples sums them. */
+ * pixel are summed in sample order, as render_pixel_samples sums them.
+ *
+ * Built with SL_WF_IBPT these are IBPT's camera sub-paths (render_pixel_samples with
+ * `bidirectional`): the same stages with the light strategy counted in every weight
+ * (SL_WF_MIS, wavefront/path_state.h); kernels/wavefront/lt.cl's light wave over the same
+ * pixel samples adds the light sub-paths. */
 #include "common/prelude.h"
 #include "wavefront/path_state.h"
 
@@ -66,13 +71,13 @@ inline int wf_pt_shade_path(const SceneData* s, __global float4* st, __global fl
   Hit h = wf_load_hit(&SL_WF_CAM(SL_WF_CAM_HIT));
   const PathSelect all = path_select_all();
   if (h.tri < 0) {
-    camera_path_escaped(s, &p, 0, all, &r);
+    camera_path_escaped(s, &p, SL_WF_MIS, all, &r);
     wf_store_radiance(st, path, capacity, &r);
     return 0;
   }
   SurfaceHit sh;
   float3 wo, wo_l;
-  bool scatters = camera_path_arrive(s, &p, &h, &sh, &wo, &wo_l, 0, all, &r);
+  bool scatters = camera_path_arrive(s, &p, &h, &sh, &wo, &wo_l, SL_WF_MIS, all, &r);
   wf_store_radiance(st, path, capacity, &r);
   if (!scatters) return 0;
   SampleSource ss;
@@ -80,11 +85,11 @@ inline int wf_pt_shade_path(const SceneData* s, __global float4* st, __global fl
   int push = 0;
   ShadowQuery q;
   /* An estimate that add_split would drop anyway needs no shadow ray. */
-  if (camera_path_nee(s, &ss, &p, &sh, wo, wo_l, 0, all, &q) && is_valid_radiance(q.c)) {
+  if (camera_path_nee(s, &ss, &p, &sh, wo, wo_l, SL_WF_MIS, all, &q) && is_valid_radiance(q.c)) {
     wf_store_shadow(shadows, path, capacity, &q);
     push |= SL_WF_PUSH_SHADOW;
   }
-  if (camera_path_scatter(s, &ss, &p, &h, &sh, wo, wo_l, 0, all)) {
+  if (camera_path_scatter(s, &ss, &p, &h, &sh, wo, wo_l, SL_WF_MIS, all)) {
     wf_store_camera_path(st, path, capacity, &p); /* leaves the pixel and sample lanes */
     push |= SL_WF_PUSH_NEXT;
   }

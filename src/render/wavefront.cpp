@@ -1,7 +1,7 @@
-// Wavefront path and light tracing: the host's side of kernels/wavefront/pt.cl and lt.cl.
-// A pass of `count` samples per pixel is cut into waves of at most WavePaths() paths (all
-// pixels of a small image times several samples, or a range of pixels times one sample);
-// each wave runs generate, then shadow -> extend -> shade until no path is left.
+// Wavefront path tracing, light tracing and IBPT: the host's side of kernels/wavefront/pt.cl
+// and lt.cl. A pass of `count` samples per pixel is cut into waves of at most WavePaths()
+// paths (all pixels of a small image times several samples, or a range of pixels times one
+// sample); each wave runs generate, then shadow -> extend -> shade until no path is left.
 #include "render/wavefront.h"
 
 // The record sizes the kernels use (plain #defines, shared with kernels/wavefront/).
@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <map>
 #include <stdexcept>
+#include <vector>
 
 namespace selmlt {
 
@@ -29,7 +30,8 @@ namespace {
 
 // Paths in flight at once: 2^18 (a 512x512 image, one sample each) keeps every stage's
 // launch wide enough for a GPU (thousands of work items even after most paths ended),
-// at 192 bytes of state and pending shadow ray per path (48 MB). SELMLT_WAVEFRONT_PATHS
+// at 192 bytes of state and pending shadow ray per path (48 MB; ibpt: 336 bytes, 84 MB,
+// its paths carrying their MIS state). SELMLT_WAVEFRONT_PATHS
 // overrides it (bench/wavefront.sh: smaller waves fit a CPU's caches).
 size_t WavePaths() {
   const char* v = std::getenv("SELMLT_WAVEFRONT_PATHS");
@@ -40,11 +42,13 @@ size_t WavePaths() {
   return size_t(n);
 }
 
-constexpr size_t kStateSlots = SL_WF_SLOTS, kShadowSlots = SL_WF_SHADOW_SLOTS;
-
-// One driver for both programs (kernels/wavefront/pt.cl and lt.cl take the same
-// arguments): a wave is generate, then while paths are left shadow (the queries of the
-// stage before), extend and shade, then (pt) finish.
+// One driver for the three methods: pt runs a camera wave (kernels/wavefront/pt.cl), lt
+// a light wave (lt.cl), ibpt both programs built with SL_WF_IBPT, a camera wave and then
+// a light wave over the same pixel samples, as render_pixel_samples traces a pixel
+// sample's camera and light sub-paths (the two waves share the buffers: one wave's paths
+// are all done before the next starts). Both programs take the same arguments: a wave is
+// generate, then while paths are left shadow (the queries of the stage before), extend
+// and shade, then (camera waves) finish.
 class Wavefront {
  public:
   Wavefront(RenderSession& s, const std::string& method, KernelDesign design) : s_(s), method_(method) {
@@ -53,61 +57,22 @@ class Wavefront {
     chunk_ = std::min(pixels_, cap);
     samples_per_wave_ = std::max<size_t>(1, cap / chunk_);
     capacity_ = chunk_ * samples_per_wave_;
+    const bool ibpt = method == "ibpt";
     std::string opts = "-DSL_SOURCE_HASH";
     if (design == KernelDesign::kWavefrontSoa) opts += " -DSL_WF_SOA";
-    program_ = s.Program("wavefront/" + method + ".cl", opts);
-    const size_t f4 = 4 * sizeof(float);
-    state_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, capacity_ * kStateSlots * f4, "wavefront path states");
-    shadows_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, capacity_ * kShadowSlots * f4, "wavefront shadow rays");
+    if (ibpt) opts += " -DSL_WF_IBPT";
+    const size_t f4 = 4 * sizeof(float), slots = ibpt ? SL_WF_IBPT_SLOTS : SL_WF_SLOTS;
+    state_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, capacity_ * slots * f4, "wavefront path states");
+    shadows_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, capacity_ * SL_WF_SHADOW_SLOTS * f4, "wavefront shadow rays");
     for (cl::Buffer& q : queue_)
       q = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, capacity_ * sizeof(cl_uint), "wavefront path queue");
     shadow_queue_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, capacity_ * sizeof(cl_uint), "wavefront shadow queue");
     counts_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, 2 * sizeof(cl_uint), "wavefront queue counters");
-    const bool pt = method == "pt";
-    const cl::Buffer& film_direct = pt ? s.film->direct : s.film->splat_direct;
-    const cl::Buffer& film_indirect = pt ? s.film->indirect : s.film->splat_indirect;
-
-    const cl_uint seed = cl_uint(s.settings.seed), cap32 = cl_uint(capacity_);
-    const std::string prefix = "wf_" + method + "_";
-    generate_ = cl::Kernel(program_, (prefix + "generate").c_str());
-    int a = s.dscene.SetArgs(generate_);
-    for (const cl::Buffer* b : {&state_, &shadows_, &queue_[0], &shadow_queue_, &counts_}) generate_.setArg(a++, *b);
-    generate_.setArg(a++, seed);
-    gen_arg_ = a;  // first_pixel, chunk, first_sample, n
-    generate_.setArg(a + 4, cap32);
-
-    extend_ = cl::Kernel(program_, (prefix + "extend").c_str());
-    a = s.dscene.SetArgs(extend_);
-    extend_.setArg(a++, state_);
-    ext_arg_ = a;  // queue, n
-    extend_.setArg(a + 2, cap32);
-
-    shade_ = cl::Kernel(program_, (prefix + "shade").c_str());
-    a = s.dscene.SetArgs(shade_);
-    shade_.setArg(a++, state_);
-    shade_.setArg(a++, shadows_);
-    shade_arg_ = a;  // queue, n, next
-    shade_.setArg(a + 3, shadow_queue_);
-    shade_.setArg(a + 4, counts_);
-    shade_.setArg(a + 5, seed);
-    shade_.setArg(a + 6, cap32);
-
-    shadow_ = cl::Kernel(program_, (prefix + "shadow").c_str());
-    a = s.dscene.SetArgs(shadow_);
-    shadow_.setArg(a++, state_);
-    shadow_.setArg(a++, shadows_);
-    shadow_.setArg(a++, shadow_queue_);
-    shadow_arg_ = a;  // n
-    shadow_.setArg(a + 1, cap32);
-    shadow_.setArg(a + 2, film_direct);
-    shadow_.setArg(a + 3, film_indirect);
-
-    if (pt) {
-      finish_ = cl::Kernel(program_, "wf_pt_finish");
-      finish_.setArg(0, state_);
-      finish_.setArg(1, film_direct);
-      finish_.setArg(2, film_indirect);
-      finish_.setArg(6, cap32);
+    if (ibpt) {
+      waves_.push_back(MakeStages("pt", "wavefront camera", opts));
+      waves_.push_back(MakeStages("lt", "wavefront light", opts));
+    } else {
+      waves_.push_back(MakeStages(method, "wavefront", opts));
     }
   }
 
@@ -120,16 +85,85 @@ class Wavefront {
     for (long done = 0; done < count;) {
       const size_t samples = std::min<size_t>(samples_per_wave_, size_t(count - done));
       for (size_t p0 = 0; p0 < pixels_; p0 += chunk_)
-        Wave(cl_uint(p0), cl_uint(std::min(chunk_, pixels_ - p0)), cl_uint(s_.streams.base + uint64_t(first + done)),
-             cl_uint(samples));
+        for (Stages& w : waves_)
+          Wave(w, cl_uint(p0), cl_uint(std::min(chunk_, pixels_ - p0)),
+               cl_uint(s_.streams.base + uint64_t(first + done)), cl_uint(samples));
       done += long(samples);
     }
   }
 
  private:
-  void Launch(cl::Kernel& k, size_t items, const char* what) {
+  // The kernels of one program (kernels/wavefront/KIND.cl, KIND pt: camera paths, lt:
+  // light paths) bound to the shared buffers; `label` names its launches.
+  struct Stages {
+    cl::Program program;
+    cl::Kernel generate, extend, shade, shadow, finish;
+    int gen_arg = 0, ext_arg = 0, shade_arg = 0, shadow_arg = 0;
+    bool camera = false;
+    std::string generate_name, extend_name, shade_name, shadow_name, finish_name;
+  };
+
+  Stages MakeStages(const std::string& kind, const std::string& label, const std::string& opts) {
+    RenderSession& s = s_;
+    Stages w;
+    w.camera = kind == "pt";
+    w.generate_name = label + " generate";
+    w.extend_name = label + " extend";
+    w.shade_name = label + " shade";
+    w.shadow_name = label + " shadow rays";
+    w.finish_name = label + " finish";
+    w.program = s.Program("wavefront/" + kind + ".cl", opts);
+    const cl::Buffer& film_direct = w.camera ? s.film->direct : s.film->splat_direct;
+    const cl::Buffer& film_indirect = w.camera ? s.film->indirect : s.film->splat_indirect;
+
+    const cl_uint seed = cl_uint(s.settings.seed), cap32 = cl_uint(capacity_);
+    const std::string prefix = "wf_" + kind + "_";
+    w.generate = cl::Kernel(w.program, (prefix + "generate").c_str());
+    int a = s.dscene.SetArgs(w.generate);
+    for (const cl::Buffer* b : {&state_, &shadows_, &queue_[0], &shadow_queue_, &counts_}) w.generate.setArg(a++, *b);
+    w.generate.setArg(a++, seed);
+    w.gen_arg = a;  // first_pixel, chunk, first_sample, n
+    w.generate.setArg(a + 4, cap32);
+
+    w.extend = cl::Kernel(w.program, (prefix + "extend").c_str());
+    a = s.dscene.SetArgs(w.extend);
+    w.extend.setArg(a++, state_);
+    w.ext_arg = a;  // queue, n
+    w.extend.setArg(a + 2, cap32);
+
+    w.shade = cl::Kernel(w.program, (prefix + "shade").c_str());
+    a = s.dscene.SetArgs(w.shade);
+    w.shade.setArg(a++, state_);
+    w.shade.setArg(a++, shadows_);
+    w.shade_arg = a;  // queue, n, next
+    w.shade.setArg(a + 3, shadow_queue_);
+    w.shade.setArg(a + 4, counts_);
+    w.shade.setArg(a + 5, seed);
+    w.shade.setArg(a + 6, cap32);
+
+    w.shadow = cl::Kernel(w.program, (prefix + "shadow").c_str());
+    a = s.dscene.SetArgs(w.shadow);
+    w.shadow.setArg(a++, state_);
+    w.shadow.setArg(a++, shadows_);
+    w.shadow.setArg(a++, shadow_queue_);
+    w.shadow_arg = a;  // n
+    w.shadow.setArg(a + 1, cap32);
+    w.shadow.setArg(a + 2, film_direct);
+    w.shadow.setArg(a + 3, film_indirect);
+
+    if (w.camera) {
+      w.finish = cl::Kernel(w.program, "wf_pt_finish");
+      w.finish.setArg(0, state_);
+      w.finish.setArg(1, film_direct);
+      w.finish.setArg(2, film_indirect);
+      w.finish.setArg(6, cap32);
+    }
+    return w;
+  }
+
+  void Launch(cl::Kernel& k, size_t items, const std::string& what) {
     auto t0 = std::chrono::steady_clock::now();
-    RunKernel(s_.dc, k, items, s_.work_group_size, what);
+    RunKernel(s_.dc, k, items, s_.work_group_size, what.c_str());
     const double dt = Seconds(t0);
     ++s_.stats.launches;
     s_.stats.longest_launch_seconds = std::max(s_.stats.longest_launch_seconds, dt);
@@ -142,41 +176,41 @@ class Wavefront {
   }
 
   // Zeroes the queue counters, runs `k` over `items`, and reads the counters back.
-  void LaunchCounting(cl::Kernel& k, size_t items, const char* what, cl_uint counts[2]) {
+  void LaunchCounting(cl::Kernel& k, size_t items, const std::string& what, cl_uint counts[2]) {
     static const cl_uint kZero[2] = {0, 0};
     s_.dc.queue.enqueueWriteBuffer(counts_, CL_FALSE, 0, sizeof kZero, kZero);
     Launch(k, items, what);
     s_.dc.queue.enqueueReadBuffer(counts_, CL_TRUE, 0, 2 * sizeof(cl_uint), counts);
   }
 
-  void Wave(cl_uint first_pixel, cl_uint chunk, cl_uint first_sample, cl_uint samples) {
+  void Wave(Stages& w, cl_uint first_pixel, cl_uint chunk, cl_uint first_sample, cl_uint samples) {
     const cl_uint n0 = chunk * samples;
-    generate_.setArg(gen_arg_, first_pixel);
-    generate_.setArg(gen_arg_ + 1, chunk);
-    generate_.setArg(gen_arg_ + 2, first_sample);
-    generate_.setArg(gen_arg_ + 3, n0);
+    w.generate.setArg(w.gen_arg, first_pixel);
+    w.generate.setArg(w.gen_arg + 1, chunk);
+    w.generate.setArg(w.gen_arg + 2, first_sample);
+    w.generate.setArg(w.gen_arg + 3, n0);
     cl_uint counts[2];
-    LaunchCounting(generate_, n0, "wavefront generate", counts);
+    LaunchCounting(w.generate, n0, w.generate_name, counts);
     for (int cur = 0;; cur ^= 1) {
       if (counts[1] > 0) {
-        shadow_.setArg(shadow_arg_, counts[1]);
-        Launch(shadow_, counts[1], "wavefront shadow rays");
+        w.shadow.setArg(w.shadow_arg, counts[1]);
+        Launch(w.shadow, counts[1], w.shadow_name);
       }
       const cl_uint n = counts[0];
       if (n == 0) break;
-      extend_.setArg(ext_arg_, queue_[cur]);
-      extend_.setArg(ext_arg_ + 1, n);
-      Launch(extend_, n, "wavefront extend");
-      shade_.setArg(shade_arg_, queue_[cur]);
-      shade_.setArg(shade_arg_ + 1, n);
-      shade_.setArg(shade_arg_ + 2, queue_[cur ^ 1]);
-      LaunchCounting(shade_, n, "wavefront shade", counts);
+      w.extend.setArg(w.ext_arg, queue_[cur]);
+      w.extend.setArg(w.ext_arg + 1, n);
+      Launch(w.extend, n, w.extend_name);
+      w.shade.setArg(w.shade_arg, queue_[cur]);
+      w.shade.setArg(w.shade_arg + 1, n);
+      w.shade.setArg(w.shade_arg + 2, queue_[cur ^ 1]);
+      LaunchCounting(w.shade, n, w.shade_name, counts);
     }
-    if (method_ == "pt") {
-      finish_.setArg(3, first_pixel);
-      finish_.setArg(4, chunk);
-      finish_.setArg(5, samples);
-      Launch(finish_, chunk, "wavefront finish");
+    if (w.camera) {
+      w.finish.setArg(3, first_pixel);
+      w.finish.setArg(4, chunk);
+      w.finish.setArg(5, samples);
+      Launch(w.finish, chunk, w.finish_name);
     }
   }
 
@@ -199,10 +233,8 @@ class Wavefront {
   RenderSession& s_;
   std::string method_;
   size_t pixels_ = 0, chunk_ = 0, samples_per_wave_ = 1, capacity_ = 0;
-  cl::Program program_;
   cl::Buffer state_, shadows_, queue_[2], shadow_queue_, counts_;
-  cl::Kernel generate_, extend_, shade_, shadow_, finish_;
-  int gen_arg_ = 0, ext_arg_ = 0, shade_arg_ = 0, shadow_arg_ = 0;
+  std::vector<Stages> waves_;  // run in this order over each wave's pixel samples
 };
 
 }  // namespace

@@ -18,8 +18,9 @@ enum class KernelDesign {
 // "wavefront-soa". Throws std::invalid_argument (one line) for anything else.
 KernelDesign KernelDesignFromEnvironment();
 
-// `method` (pt or lt) by the wavefront kernels (kernels/wavefront/METHOD.cl) in passes
-// against the budget: the same estimator, sample for sample, as the method's megakernel.
+// `method` (pt, lt or ibpt) by the wavefront kernels (kernels/wavefront/: pt.cl, lt.cl, for
+// ibpt both) in passes against the budget: the same estimator, sample for sample, as the
+// method's megakernel.
 void RunWavefront(RenderSession& session, const std::string& method, KernelDesign design);
 
 }  // namespace selmlt

@@ -1,4 +1,5 @@
-// The wavefront kernels (SELMLT_KERNELS, src/render/wavefront.h) against the megakernels.
+// The wavefront kernels (SELMLT_KERNELS, src/render/wavefront.h) against the megakernels
+// (pt, lt, ibpt).
 // Both run the same path steps (integrators/camera_path.h) on the same sample-source
 // dimensions, so at one seed every path is the same path: the images agree pixel by
 // pixel to float rounding (measured: at most 2e-7 relative; the sums are only grouped
@@ -90,8 +91,11 @@ TEST(Wavefront, ProgramsBuildInEveryVariant) {
       "-DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL";
   // The layout is independent of the features: the leanest variant in one, the fullest in
   // the other (the renders below build the scenes' own variants in both).
+  // SL_WF_IBPT: the same programs as IBPT's camera and light waves.
   for (const char* file : {"wavefront/pt.cl", "wavefront/lt.cl"})
-    for (const std::string& opts : {std::string("-DSL_SOURCE_HASH"), all + " -DSL_SOURCE_HASH -DSL_WF_SOA"})
+    for (const std::string& opts : {std::string("-DSL_SOURCE_HASH"), all + " -DSL_SOURCE_HASH -DSL_WF_SOA",
+                                     std::string("-DSL_SOURCE_HASH -DSL_WF_IBPT"),
+                                     all + " -DSL_SOURCE_HASH -DSL_WF_SOA -DSL_WF_IBPT"})
       EXPECT_NO_THROW(BuildProgram(dc, file, opts)) << file << " " << opts;
   unsetenv("SELMLT_CACHE_DIR");
 }
@@ -104,6 +108,14 @@ TEST(Wavefront, BadKnobIsRefusedInOneLine) {
   EXPECT_NE(r.err.find("SELMLT_KERNELS=wavefronts: megakernel, wavefront, wavefront-aos or wavefront-soa"),
             std::string::npos)
       << r.err;
+  // Every method with a wavefront form reads the knob.
+  for (const char* method : {"lt", "ibpt"}) {
+    r = test::RunSelmlt("render " + ScenePath("cornell-box/cornell-box.gltf") + " -o " + test::TempDir() +
+                            "/x.exr --spp 1 --width 8 --height 8 --no-progress --method " + method,
+                        "SELMLT_KERNELS=wavefronts");
+    EXPECT_EQ(r.code, 2) << method << ": " << r.err;
+    EXPECT_NE(r.err.find("SELMLT_KERNELS=wavefronts"), std::string::npos) << method << ": " << r.err;
+  }
   r = test::RunSelmlt("render " + ScenePath("cornell-box/cornell-box.gltf") + " -o " + test::TempDir() +
                           "/x.exr --spp 1 --width 8 --height 8 --no-progress",
                       "SELMLT_KERNELS=wavefront SELMLT_WAVEFRONT_PATHS=3");
@@ -144,15 +156,41 @@ TEST(Wavefront, LightTracingMatchesTheMegakernelAtOneSeed) {
                   "glass torus lt, waves of 1000 paths", 1e-4);
 }
 
+// IBPT: a camera wave and a light wave over the same pixel samples (src/render/wavefront.cpp)
+// against ibpt_render's camera and light sub-paths, every contribution MIS-weighted against
+// the other side's strategies. Half the image's light comes through the splats, added
+// atomically in both designs: LT's tolerance. A weight computed from a wrong or stale MIS
+// field (the state the waves carry beyond PT's and LT's) would move most pixels by far
+// more; the glass torus adds delta vertices on both sides (pseudo pdfs, y1_delta).
+TEST(Wavefront, IbptMatchesTheMegakernelAtOneSeed) {
+  for (const char* scene : {"cornell-box/cornell-box.gltf", "glass-torus/glass-torus.gltf"}) {
+    RenderResult mega = RenderWith("megakernel", ScenePath(scene), "ibpt", 48, 6, 11);
+    for (const char* design : {"wavefront-aos", "wavefront-soa"})
+      ExpectSameImage(mega, RenderWith(design, ScenePath(scene), "ibpt", 48, 6, 11),
+                      std::string(scene) + " ibpt " + design, 1e-4);
+  }
+}
+
+// Waves of 1000 paths: many camera and light waves per pass, the last ones partial, the
+// two kinds taking turns in the same buffers.
+TEST(Wavefront, IbptInManyWavesMatchesToo) {
+  const std::string scene = ScenePath("glass-torus/glass-torus.gltf");
+  RenderResult mega = RenderWith("megakernel", scene, "ibpt", 40, 3, 4);
+  ExpectSameImage(mega, RenderWith("wavefront", scene, "ibpt", 40, 3, 4, "1000"),
+                  "glass torus ibpt, waves of 1000 paths", 1e-4);
+}
+
 // A different seed is a different image: the comparisons above can fail.
 TEST(Wavefront, AnotherSeedIsFarApart) {
   const std::string scene = ScenePath("cornell-box/cornell-box.gltf");
-  RenderResult a = RenderWith("megakernel", scene, "pt", 32, 2, 1);
-  RenderResult b = RenderWith("wavefront", scene, "pt", 32, 2, 2);
-  size_t apart = 0;
-  for (size_t i = 0; i < a.indirect.data.size(); ++i)
-    apart += std::fabs(a.indirect.data[i] - b.indirect.data[i]) > 1e-3 * std::fabs(a.indirect.data[i]) + 1e-7;
-  EXPECT_GT(apart, a.indirect.data.size() / 2);
+  for (const char* method : {"pt", "ibpt"}) {
+    RenderResult a = RenderWith("megakernel", scene, method, 32, 2, 1);
+    RenderResult b = RenderWith("wavefront", scene, method, 32, 2, 2);
+    size_t apart = 0;
+    for (size_t i = 0; i < a.indirect.data.size(); ++i)
+      apart += std::fabs(a.indirect.data[i] - b.indirect.data[i]) > 1e-3 * std::fabs(a.indirect.data[i]) + 1e-7;
+    EXPECT_GT(apart, a.indirect.data.size() / 2) << method;
+  }
 }
 
 // The layouts differ only in where a field lies: the same numbers, bit for bit.
