@@ -55,9 +55,7 @@ typedef struct {
   float fwd_w;
   float3 prev_ng;
   float mis_a, cos_prev, dist2;
-  BsdfParams prev_bsdf;
-  Frame prev_frame;
-  float3 prev_wo;
+  MisScatterVertex prev; /* x(k)'s BSDF, frame and direction back (mis.h) */
 #ifdef SL_MIS_PROBE
   float4 pv[SL_PROBE_VERTS + 2];
 #endif
@@ -81,7 +79,7 @@ SL_PATH_STEP void camera_path_start(const SceneData* s, float2 film, CameraPath*
   p->mis_a = 1.0f;
   p->cos_prev = 1.0f;
   p->dist2 = 1.0f;
-  p->prev_wo = (float3)(0.0f);
+  p->prev.wo = (float3)(0.0f);
 }
 
 /* The ray p->o + t p->d met nothing: the environment's light, if any. */
@@ -97,7 +95,7 @@ SL_PATH_STEP void camera_path_escaped(const SceneData* s, const CameraPath* p, c
     float rL = 0.0f;
     if (light_strategy && k > 0) {
       /* x(j) is at infinity along d: its c is fwd_w itself (solid angle). */
-      float rev = k == 1 ? 1.0f : pdf_area(mis_pdf_between(&p->prev_bsdf, &p->prev_frame, p->prev_delta, d, p->prev_wo),
+      float rev = k == 1 ? 1.0f : pdf_area(mis_pdf_between(&p->prev.bsdf, &p->prev.frame, p->prev_delta, d, p->prev.wo),
                                            p->cos_prev, p->dist2);
       rL = pl * light_emit_density(s, el, (float3)(0.0f), -d, 1.0f, fabs(dot(p->prev_ng, d))) * p->mis_a * rev / p->fwd_w;
     }
@@ -124,9 +122,9 @@ SL_PATH_STEP bool camera_path_arrive(const SceneData* s, CameraPath* p, const Hi
   float fwd_area;
   if (light_strategy && k > 0) {
     /* r_(j-2): the light side samples x(j-2) from x(j-1), coming from x(j). */
-    float rev = k == 1 ? 1.0f : pdf_area(mis_pdf_between(&p->prev_bsdf, &p->prev_frame, p->prev_delta, wseg, p->prev_wo),
+    float rev = k == 1 ? 1.0f : pdf_area(mis_pdf_between(&p->prev.bsdf, &p->prev.frame, p->prev_delta, wseg, p->prev.wo),
                                          p->cos_prev, p->dist2);
-    p->fwd_w = mis_pdf_between(&p->prev_bsdf, &p->prev_frame, p->prev_delta, p->prev_wo, wseg);
+    p->fwd_w = mis_pdf_between(&p->prev.bsdf, &p->prev.frame, p->prev_delta, p->prev.wo, wseg);
     p->cos_prev = fabs(dot(p->prev_ng, wseg)); /* now at x(j-1), towards x(j) */
     p->dist2 = seg_len2;
     fwd_area = pdf_area(p->fwd_w, fabs(dot(sh->ng, wseg)), p->dist2); /* c_j */
@@ -230,9 +228,9 @@ SL_PATH_STEP bool camera_path_scatter(const SceneData* s, SampleSource* ss, Came
     p->eta_scale *= sqr(etap);
   }
   if (light_strategy) {
-    p->prev_bsdf = sh->bsdf;
-    p->prev_frame = sh->frame;
-    p->prev_wo = wo;
+    p->prev.bsdf = sh->bsdf;
+    p->prev.frame = sh->frame;
+    p->prev.wo = wo;
     if (k == 0 && bs.delta) p->mis_a = 0.0f; /* the light strategy cannot connect at x1 */
   }
 #ifdef SL_MIS_PROBE

@@ -64,9 +64,7 @@ typedef struct {
   LightEmission e;
   float mis_b, r0_over_f0, cos_prev, dist2;
   int y1_delta, prev_delta;
-  BsdfParams prev_bsdf;
-  Frame prev_frame;
-  float3 prev_wo;
+  MisScatterVertex prev; /* the last vertex's BSDF, frame and direction back (mis.h) */
 #ifdef SL_MIS_PROBE
   float4 pv[SL_PROBE_VERTS + 2];
 #endif
@@ -94,7 +92,7 @@ SL_PATH_STEP bool light_path_start(const SceneData* s, SampleSource* ss, LightPa
   p->cos_prev = 1.0f;
   p->dist2 = 1.0f;
   p->y1_delta = p->prev_delta = 0;
-  p->prev_wo = (float3)(0.0f);
+  p->prev.wo = (float3)(0.0f);
 #ifdef SL_MIS_PROBE
   SL_PV_SET(0, mis_probe_vertex(s->lights[e->index].triangle, e->b.x, e->b.y, false));
 #endif
@@ -156,9 +154,9 @@ SL_PATH_STEP bool light_path_arrive(const SceneData* s, LightPath* p, const Hit*
       fwd_area = light_emit_density(s, &s->lights[e->index], e->n, light_is_distant(e->type) ? p->d : wseg, seg_len2,
                                     cos_in);
     } else {
-      fwd_area = pdf_area(mis_pdf_between(&p->prev_bsdf, &p->prev_frame, p->prev_delta, p->prev_wo, wseg), cos_in,
+      fwd_area = pdf_area(mis_pdf_between(&p->prev.bsdf, &p->prev.frame, p->prev_delta, p->prev.wo, wseg), cos_in,
                           seg_len2);
-      float pdf_rev = mis_pdf_between(&p->prev_bsdf, &p->prev_frame, p->prev_delta, wseg, p->prev_wo);
+      float pdf_rev = mis_pdf_between(&p->prev.bsdf, &p->prev.frame, p->prev_delta, wseg, p->prev.wo);
       if (m == 2) {
         p->r0_over_f0 = pdf_rev * light_vertex_receiver_factor(e->type, p->cos_prev, p->dist2) / e->pdf_vertex;
         p->y1_delta = p->prev_delta;
@@ -244,9 +242,9 @@ SL_PATH_STEP bool light_path_scatter(const SceneData* s, SampleSource* ss, Light
   p->beta *= bs.weight * corr;
   p->throughput *= bs.weight * corr;
   if (camera_strategies) {
-    p->prev_bsdf = sh->bsdf;
-    p->prev_frame = sh->frame;
-    p->prev_wo = wo;
+    p->prev.bsdf = sh->bsdf;
+    p->prev.frame = sh->frame;
+    p->prev.wo = wo;
     p->prev_delta = bs.delta;
   }
 #ifdef SL_MIS_PROBE

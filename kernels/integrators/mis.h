@@ -44,6 +44,15 @@ inline float mis_weight(float r1, float r2) {
   return isfinite(d) ? 1.0f / d : 0.0f; /* a ratio of +inf (or NaN) means weight 0 */
 }
 
+/* The previous scattering vertex as the MIS ratios re-evaluate it, between vertex
+ * positions: its BSDF, shading frame and the direction back towards the vertex before it.
+ * Carried by both sub-path states (CameraPath, LightPath). */
+typedef struct {
+  BsdfParams bsdf;
+  Frame frame;
+  float3 wo;
+} MisScatterVertex;
+
 /* Solid-angle pdf that the BSDF `b` (frame f) samples wi given wo, both world space;
  * the pseudo pdf 1 for a vertex that scattered through a delta lobe. */
 inline float mis_pdf_between(const BsdfParams* b, const Frame* f, bool delta, float3 wo, float3 wi) {

@@ -77,15 +77,15 @@ inline void wf_extend(const SceneData* s, __global float4* st, __global const ui
 
 /* ---- IBPT's MIS state (SL_WF_IBPT) ---------------------------------------------------
  * What the running ratios of mis.h read of the vertex before the current one, the same
- * fields in CameraPath and LightPath: its BSDF and frame (prev_bsdf, prev_frame), the
- * direction back from it (prev_wo), its geometric normal, |cos| and squared length of the
+ * fields in CameraPath and LightPath: its BSDF and frame (prev.bsdf, prev.frame), the
+ * direction back from it (prev.wo), its geometric normal, |cos| and squared length of the
  * segment that left it (cos_prev, dist2), and the running ratio (mis_a or mis_b). Kept
  * whole, bit for bit, so that the weights are the megakernel's; rebuilding that surface
  * from its hit instead would save 8 slots at the price of a second surface_from_hit
  * (textures included) per bounce. Slots 8..15 of both kinds of path:
  *   8 base, spec_weight     9 spec_f0, metallic     10 alpha, ior, transmission, clearcoat
  *   11 frame t, cc_alpha    12 frame b, thin        13 frame n, cos_prev
- *   14 prev_wo, dist2       15 prev_ng, ratio */
+ *   14 prev.wo, dist2       15 prev_ng, ratio */
 #define SL_WF_MIS_VERTEX 8
 
 /* Every member of BsdfParams and Frame is in the list above: a field added
@@ -154,9 +154,9 @@ inline void wf_store_camera_path(__global float4* st, uint path, uint capacity, 
   SL_WF_CAM(SL_WF_CAM_PREV) = (float4)(p->prev_p, p->fwd_w);
   SL_WF_CAM(SL_WF_CAM_SIGMA) = (float4)(p->sigma, as_float(p->k | (p->prev_delta ? 1 << 16 : 0)));
 #if SL_WF_MIS
-  /* At the first vertex prev_bsdf and prev_frame are not set yet (camera_path_start leaves
+  /* At the first vertex prev.bsdf and prev.frame are not set yet (camera_path_start leaves
    * them, as the megakernel does): their bits travel unread until the first scatter. */
-  wf_store_mis_vertex(st, path, capacity, &p->prev_bsdf, &p->prev_frame, p->prev_wo, p->prev_ng, p->cos_prev,
+  wf_store_mis_vertex(st, path, capacity, &p->prev.bsdf, &p->prev.frame, p->prev.wo, p->prev_ng, p->cos_prev,
                       p->dist2, p->mis_a);
 #endif
 }
@@ -175,13 +175,13 @@ inline void wf_load_camera_path(__global const float4* st, uint path, uint capac
   p->k = kd & 0xffff;
   p->prev_delta = (kd >> 16) & 1;
 #if SL_WF_MIS
-  wf_load_mis_vertex(st, path, capacity, &p->prev_bsdf, &p->prev_frame, &p->prev_wo, &p->prev_ng, &p->cos_prev,
+  wf_load_mis_vertex(st, path, capacity, &p->prev.bsdf, &p->prev.frame, &p->prev.wo, &p->prev_ng, &p->cos_prev,
                      &p->dist2, &p->mis_a);
 #else
   /* Not read by the path tracer's steps; set so that nothing is left undefined. */
   p->prev_ng = (float3)(0.0f);
   p->mis_a = p->cos_prev = p->dist2 = 1.0f;
-  p->prev_wo = (float3)(0.0f);
+  p->prev.wo = (float3)(0.0f);
 #endif
 }
 
@@ -222,8 +222,8 @@ inline void wf_store_light_path(__global float4* st, uint path, uint capacity, c
   int flags = p->e.type | (p->y1_delta ? 1 << 8 : 0) | (p->prev_delta ? 1 << 9 : 0);
   SL_WF_LIGHT(SL_WF_LIGHT_PREV) = (float4)(p->prev_p, as_float(flags));
   SL_WF_LIGHT(SL_WF_LIGHT_EMISSION) = (float4)(p->e.n, p->e.pdf_vertex);
-  /* As on the camera side, prev_bsdf and prev_frame travel unset until the first scatter. */
-  wf_store_mis_vertex(st, path, capacity, &p->prev_bsdf, &p->prev_frame, p->prev_wo, p->prev_ng, p->cos_prev,
+  /* As on the camera side, prev.bsdf and prev.frame travel unset until the first scatter. */
+  wf_store_mis_vertex(st, path, capacity, &p->prev.bsdf, &p->prev.frame, p->prev.wo, p->prev_ng, p->cos_prev,
                       p->dist2, p->mis_b);
 #else
   SL_WF_LIGHT(SL_WF_LIGHT_THROUGHPUT).xyz = p->throughput;
@@ -259,7 +259,7 @@ inline void wf_load_light_path(__global const float4* st, uint path, uint capaci
   p->e.p = p->e.w = p->e.beta = (float3)(0.0f);
   p->e.b = (float2)(0.0f);
   p->e.pdf_dir = 0.0f;
-  wf_load_mis_vertex(st, path, capacity, &p->prev_bsdf, &p->prev_frame, &p->prev_wo, &p->prev_ng, &p->cos_prev,
+  wf_load_mis_vertex(st, path, capacity, &p->prev.bsdf, &p->prev.frame, &p->prev.wo, &p->prev_ng, &p->cos_prev,
                      &p->dist2, &p->mis_b);
 #else
   p->throughput = SL_WF_LIGHT(SL_WF_LIGHT_THROUGHPUT).xyz;
@@ -270,7 +270,7 @@ inline void wf_load_light_path(__global const float4* st, uint path, uint capaci
   p->mis_b = p->cos_prev = p->dist2 = 1.0f;
   p->r0_over_f0 = 0.0f;
   p->y1_delta = p->prev_delta = 0;
-  p->prev_wo = (float3)(0.0f);
+  p->prev.wo = (float3)(0.0f);
 #endif
 }
 
