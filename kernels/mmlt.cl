@@ -50,20 +50,7 @@ __kernel void mmlt_bootstrap(SL_SCENE_PARAMS, __global const float* importance, 
 #endif
 
 #if defined(SL_SOURCE_PSS)
-inline void mmlt_splat(__global float4* film, int pixel, float3 c, float weight) {
-  float y = luminance(c);
-  if (!(weight > 0.0f) || !(y > 0.0f) || pixel < 0) return;
-  float3 v = c * (weight / y);
-  if (is_valid_radiance(v)) splat_add(film, pixel, v);
-}
-
-/* Chain c's state and its first coordinate (stride per stream; ch->coord_step apart). */
-inline __global PssCoord* mmlt_chain(__global MmltChain* chains, __global PssCoord* coords, int c, MmltChain* ch,
-                                     int* stride) {
-  *ch = chains[c];
-  *stride = sl_pss_stride(ch->length);
-  return coords + ch->coord_offset;
-}
+#include "integrators/mmlt_chain.h"
 
 /* Fills each chain's coordinates with its bootstrap path's numbers and evaluates that
  * path as the chain's current state. */
@@ -72,9 +59,9 @@ __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global P
   int c = get_global_id(0);
   SL_SCENE_INIT(s);
   if (c >= num_chains) return;
-  MmltChain ch;
+  MmltChain ch = chains[c];
   int stride;
-  __global PssCoord* x = mmlt_chain(chains, coords, c, &ch, &stride);
+  __global PssCoord* x = mmlt_chain_coords(coords, &ch, &stride);
   uint key = sl_path_key(seed, ch.bootstrap_index, SL_MMLT_BOOTSTRAP_SAMPLE);
   for (int stream = 0; stream < SL_NUM_STREAMS; ++stream)
     for (int dim = 0; dim < stride; ++dim) {
@@ -96,8 +83,9 @@ __kernel void mmlt_start(SL_SCENE_PARAMS, __global MmltChain* chains, __global P
   chains[c] = ch;
 }
 
-/* `mutations` Metropolis steps of every chain: a large step (every coordinate redrawn)
- * with probability large_step, else a small step (sampling/source_pss.h, largest step sigma). */
+/* `mutations` Metropolis steps of every chain (integrators/mmlt_chain.h): a large step
+ * (every coordinate redrawn) with probability large_step, else a small step
+ * (sampling/source_pss.h, largest step sigma). */
 __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global PssCoord* coords,
                           __global const float* importance, __global const float* length_scale,
                           __global const float* length_duty, __global const float* length_mis, __global float4* splat_direct,
@@ -107,76 +95,21 @@ __kernel void mmlt_mutate(SL_SCENE_PARAMS, __global MmltChain* chains, __global 
   int c = get_global_id(0);
   SL_SCENE_INIT(s);
   if (c >= num_chains) return;
-  MmltChain ch;
+  MmltChain ch = chains[c];
   int stride;
-  __global PssCoord* x = mmlt_chain(chains, coords, c, &ch, &stride);
-  /* Chains of odd index splat into the odd_ buffers: the same as the others unless the
-   * driver wants two independent half-images (their difference measures the image's
-   * variance: the selective method's automatic time split). */
-  const bool odd = (c & 1) != 0;
-  __global float4* film = ch.length <= SL_DIRECT_MAX_LENGTH ? (odd ? odd_splat_direct : splat_direct)
-                                                            : (odd ? odd_splat_indirect : splat_indirect);
+  __global PssCoord* x = mmlt_chain_coords(coords, &ch, &stride);
+  __global float4* film = mmlt_chain_film(&ch, c, splat_direct, splat_indirect, odd_splat_direct, odd_splat_indirect);
   const float scale = length_scale[ch.length];
   const float mis = length_mis[ch.length];
-  float3 cx = f4to3(ch.current);
-  float fx = ch.current.w;
-  /* The current state's splat weight per unit of pending (1 - a). */
-  float scale_x = mis > 0.0f && fx > 0.0f ? scale * fx / (fx + mis) : scale;
-  /* A chain of a length with a share below one chain makes a fraction of the mutations
-   * (src/render/mmlt.cpp), rounded at random so the expectation is exact. */
-  const float duty = length_duty[ch.length];
-  uint todo = mutations;
-  if (duty < 1.0f) {
-    float u = sl_hash_uniform(pss_proposal_key(ch.key, ch.large_proposed + ch.small_proposed), SL_PSS_CONTROL, 2);
-    todo = (uint)floor((float)mutations * duty + u);
-  }
+  const uint todo = mmlt_chain_mutations(&ch, mutations, length_duty[ch.length]);
   for (uint j = 0; j < todo; ++j) {
-    uint it = ch.iteration + 1;
-    uint proposal = ch.large_proposed + ch.small_proposed + 1;
-    uint ckey = pss_proposal_key(ch.key, proposal);
-    int large = sl_hash_uniform(ckey, SL_PSS_CONTROL, 0) < large_step;
+    MmltProposal pr = mmlt_proposal(&ch, large_step);
     SampleSource ss;
-    pss_source_init(&ss, x, stride, ch.coord_step, ch.key, it, proposal, ch.last_large, ch.last_large_proposal, large,
-                    sigma);
+    mmlt_proposal_source(&ss, x, stride, &ch, pr, sigma);
     PathContribution y = mmlt_path_contribution(&s, &ss, ch.length);
-    float fy = mmlt_target(&s, y, ch.length, importance);
-    float a = fx > 0.0f ? fmin(1.0f, fy / fx) : 1.0f;
-    if (fy > 0.0f) {
-      float w = mis > 0.0f ? scale * fy / (fy + mis) : scale;
-      mmlt_splat(film, y.pixel, y.c, (large && mis > 0.0f ? a + 1.0f : a) * w);
-    }
-    ch.pending += 1.0f - a;
-    if (large) {
-      ++ch.large_proposed;
-      ch.large_sum += fy;
-      ch.large_sum2 += fy * fy;
-    } else {
-      ++ch.small_proposed;
-    }
-    if (sl_hash_uniform(ckey, SL_PSS_CONTROL, 1) < a) {
-      mmlt_splat(film, ch.pixel, cx, ch.pending * scale_x);
-      ch.pending = 0.0f;
-      cx = y.c;
-      fx = fy;
-      scale_x = mis > 0.0f && fx > 0.0f ? scale * fx / (fx + mis) : scale;
-      ch.pixel = y.pixel;
-      if (large) {
-        ch.last_large = it;
-        ch.last_large_proposal = proposal;
-        ++ch.large_accepted;
-      } else {
-        ++ch.small_accepted;
-      }
-      ch.rejection_run = 0;
-      ch.iteration = it;
-    } else {
-      pss_restore(&ss);
-      ch.max_rejection_run = max(ch.max_rejection_run, ++ch.rejection_run);
-    }
+    mmlt_chain_step(&ch, pr, y, mmlt_target(&s, y, ch.length, importance), &ss, film, scale, mis);
   }
-  mmlt_splat(film, ch.pixel, cx, ch.pending * scale_x);
-  ch.pending = 0.0f;
-  ch.current = (float4)(cx, fx);
+  mmlt_chain_flush(&ch, film, scale, mis);
   chains[c] = ch;
 }
 #endif

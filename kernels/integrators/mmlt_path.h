@@ -28,29 +28,47 @@ inline int mmlt_strategy(int length, float u) {
   return length == 1 && i == 1 ? SL_STRATEGY_LIGHT : i;
 }
 
-inline PathContribution mmlt_path_contribution(const SceneData* s, SampleSource* ss, int length) {
-  PathContribution pc;
-  pc.c = (float3)(0.0f);
-  pc.pixel = -1;
+/* The length and strategy a state's path is restricted to (its strategy dimension read). */
+SL_PATH_STEP PathSelect mmlt_path_select(SampleSource* ss, int length) {
   PathSelect sel;
   sel.length = length;
   sel.strategy = mmlt_strategy(length, sample_1d(ss, SL_STREAM_CONNECT, connect_dim(0, SL_DIM_STRATEGY)));
+  return sel;
+}
+
+/* A camera strategy's film position, uniform on the whole film, and its pixel. */
+SL_PATH_STEP float2 mmlt_film_position(const SceneData* s, SampleSource* ss, int* pixel) {
   const int w = s->cam->width, h = s->cam->height;
-  if (sel.strategy == SL_STRATEGY_LIGHT) {
-    light_path_trace(s, ss, 0, 0, 1, sel, &pc);
-  } else {
-    float2 film = sample_2d(ss, SL_STREAM_CAMERA, SL_DIM_PIXEL) * (float2)((float)w, (float)h);
-    int px = min((int)film.x, w - 1), py = min((int)film.y, h - 1);
-    SplitRadiance r = camera_path_trace(s, ss, film, 0, 0, 1, sel);
-    pc.c = r.direct + r.indirect;
-    pc.pixel = py * w + px;
-  }
+  float2 film = sample_2d(ss, SL_STREAM_CAMERA, SL_DIM_PIXEL) * (float2)((float)w, (float)h);
+  int px = min((int)film.x, w - 1), py = min((int)film.y, h - 1);
+  *pixel = py * w + px;
+  return film;
+}
+
+/* The selected strategy's value divided by the probability of picking it; nothing (pixel
+ * -1) when it is not a valid radiance. */
+SL_PATH_STEP PathContribution mmlt_path_finish(PathContribution pc, int length) {
   pc.c *= (float)mmlt_strategy_count(length);
   if (!is_valid_radiance(pc.c) || pc.pixel < 0) {
     pc.c = (float3)(0.0f);
     pc.pixel = -1;
   }
   return pc;
+}
+
+inline PathContribution mmlt_path_contribution(const SceneData* s, SampleSource* ss, int length) {
+  PathContribution pc;
+  pc.c = (float3)(0.0f);
+  pc.pixel = -1;
+  PathSelect sel = mmlt_path_select(ss, length);
+  if (sel.strategy == SL_STRATEGY_LIGHT) {
+    light_path_trace(s, ss, 0, 0, 1, sel, &pc);
+  } else {
+    float2 film = mmlt_film_position(s, ss, &pc.pixel);
+    SplitRadiance r = camera_path_trace(s, ss, film, 0, 0, 1, sel);
+    pc.c = r.direct + r.indirect;
+  }
+  return mmlt_path_finish(pc, length);
 }
 
 /* The chain's target function: luminance times the importance of the path's pixel. The
