@@ -7,6 +7,7 @@
 
 #define SL_WF_SLOTS 8        /* a path's state (camera or light path) for PT and LT */
 #define SL_WF_IBPT_SLOTS 17  /* the same with IBPT's MIS state (programs built with SL_WF_IBPT) */
+#define SL_WF_MMLT_SLOTS 18  /* the IBPT state, then the proposal's contribution (SL_WF_MMLT) */
 #define SL_WF_SHADOW_SLOTS 4 /* its pending shadow ray */
 
 #endif

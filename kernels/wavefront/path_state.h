@@ -32,7 +32,11 @@
 
 #ifdef SL_WF_IBPT
 #define SL_WF_MIS 1 /* light_strategy of the camera steps, camera_strategies of the light steps */
+#ifdef SL_WF_MMLT
+#define SL_WF_PATH_SLOTS SL_WF_MMLT_SLOTS /* kernels/wavefront/mmlt.cl: a slot more */
+#else
 #define SL_WF_PATH_SLOTS SL_WF_IBPT_SLOTS
+#endif
 #else
 #define SL_WF_MIS 0
 #define SL_WF_PATH_SLOTS SL_WF_SLOTS
@@ -90,7 +94,8 @@ inline void wf_extend(const SceneData* s, __global float4* st, __global const ui
 
 /* Every member of BsdfParams and Frame is in the list above: a field added
  * to either changes its size, and this line stops the build until the record holds it. */
-typedef char sl_wf_mis_vertex_holds_every_field[sizeof(BsdfParams) == 64 && sizeof(Frame) == 48 ? 1 : -1];
+typedef char sl_wf_mis_vertex_holds_every_bsdf_field[sizeof(BsdfParams) == 64 ? 1 : -1];
+typedef char sl_wf_mis_vertex_holds_every_frame_field[sizeof(Frame) == 48 ? 1 : -1];
 
 #define SL_WF_MV(i) st[wf_slot(path, SL_WF_MIS_VERTEX + (i), SL_WF_PATH_SLOTS, capacity)]
 

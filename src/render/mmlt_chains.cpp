@@ -3,6 +3,7 @@
 #include "render/mmlt_chains.h"
 
 #include "cl/device_calls.h"
+#include "render/mmlt_wavefront.h"
 
 #include <algorithm>
 #include <cmath>
@@ -286,7 +287,17 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   mutate_.setArg(a++, cl_float(st.large_step));
   mutate_.setArg(a++, cl_float(st.small_step));
   for (int n = min_length; n <= max_length; ++n) effective_chains_ += double(ms.chains_per_length[n]) * duty_[n];
+  const KernelDesign design = KernelDesignFromEnvironment();
+  if (design != KernelDesign::kMegakernel) {
+    MmltChainBuffers wb{chain_buf_, coords_, cfg_.importance, scale_buf_, duty_buf_, mis_buf_,
+                        cfg_.splat_direct, cfg_.splat_indirect,
+                        cfg_.odd_splat_direct() ? cfg_.odd_splat_direct : cfg_.splat_direct,
+                        cfg_.odd_splat_indirect() ? cfg_.odd_splat_indirect : cfg_.splat_indirect};
+    wavefront_ = std::make_unique<MmltWavefront>(s, design, wb, chains_.size(), max_length);
+  }
 }
+
+MmltChains::~MmltChains() = default;
 
 // b_n, refined after every launch by the chains' large steps: each is an independent
 // uniform sample of primary sample space, as a bootstrap path is, and there are far
@@ -335,7 +346,10 @@ void MmltChains::Mutate(long count) {
   RenderStats::Mmlt& ms = s_.stats.mmlt;
   cl::CommandQueue& q = s_.dc.queue;
   mutate_.setArg(mutations_arg_, cl_uint(count));
-  launches_->Run(s_.dc, mutate_, "mmlt_mutate", &s_.stats.launches, &s_.stats.longest_launch_seconds);
+  if (wavefront_)
+    wavefront_->Mutate(count);
+  else
+    launches_->Run(s_.dc, mutate_, "mmlt_mutate", &s_.stats.launches, &s_.stats.longest_launch_seconds);
   try {
     for (int n = cfg_.min_length; n <= cfg_.max_length; ++n) used_[n] += ms.b_per_length[n] * double(count);
     mutations_per_chain_ += count;

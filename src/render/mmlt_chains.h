@@ -11,7 +11,8 @@
 //     length picked with probability proportional to its target, replayed on the device
 //     from the same hash numbers: the start states are distributed as the target (up to
 //     the bootstrap's finite size), with no burn-in to discard.
-//  3. Mutations, one launch per Mutate(); every chain of length n splats with
+//  3. Mutations, one launch per Mutate() (or, with SELMLT_KERNELS=wavefront, one run of
+//     the wavefront's stage kernels: render/mmlt_wavefront.h); every chain of length n splats with
 //     b_n / n_n, so the splat film divided by (mutations per chain / pixels) and
 //     multiplied by Gain() is the image.
 #pragma once
@@ -19,6 +20,7 @@
 #include "cl/device_calls.h"
 #include "render/session.h"
 
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -63,11 +65,14 @@ cl::Buffer UploadImportance(RenderSession& session, const std::vector<float>& in
 // light); throws std::invalid_argument naming the option.
 void ValidateMmltSettings(const RenderSettings& settings);
 
+class MmltWavefront;
+
 class MmltChains {
  public:
   // Bootstraps, places and starts the chains; fills session.stats.mmlt's b and chain
   // counts. Empty() when no bootstrap path carried light.
   MmltChains(RenderSession& session, const MmltConfig& config);
+  ~MmltChains();
   bool Empty() const { return chains_.empty(); }
   // Chains weighted by their duty cycles: mutations per launch / mutations per chain.
   double EffectiveChains() const { return effective_chains_; }
@@ -105,6 +110,8 @@ class MmltChains {
   double gain_[2] = {1.0, 1.0};
   double bootstrap_seconds_ = 0;
   std::optional<BoundedLaunches> launches_;  // mutation launches over the chains
+  // SELMLT_KERNELS=wavefront: the mutations by stage kernels instead (render/mmlt_wavefront.h).
+  std::unique_ptr<MmltWavefront> wavefront_;
   int mutations_arg_ = 0;
 };
 

@@ -26,6 +26,37 @@ KernelDesign KernelDesignFromEnvironment() {
   throw std::invalid_argument("SELMLT_KERNELS=" + s + ": megakernel, wavefront, wavefront-aos or wavefront-soa");
 }
 
+void StageLaunches::Launch(cl::Kernel& k, size_t items, const std::string& what) {
+  auto t0 = std::chrono::steady_clock::now();
+  RunKernel(s_.dc, k, items, s_.work_group_size, what);
+  const double dt = Seconds(t0);
+  ++s_.stats.launches;
+  s_.stats.longest_launch_seconds = std::max(s_.stats.longest_launch_seconds, dt);
+  if (debug_) {
+    Stage& st = stages_[what];
+    st.seconds += dt;
+    st.items += double(items);
+    ++st.launches;
+  }
+}
+
+void StageLaunches::LaunchCounting(cl::Kernel& k, size_t items, const std::string& what, const cl::Buffer& counts,
+                                   cl_uint* counters, int n) {
+  try {
+    s_.dc.queue.enqueueWriteBuffer(counts, CL_FALSE, 0, n * sizeof(cl_uint), counters);
+    Launch(k, items, what);
+    s_.dc.queue.enqueueReadBuffer(counts, CL_TRUE, 0, n * sizeof(cl_uint), counters);
+  } catch (const cl::Error& e) {
+    throw ClFailure("counting the queues of " + what, e);
+  }
+}
+
+StageLaunches::~StageLaunches() {
+  for (const auto& [name, st] : stages_)
+    std::fprintf(stderr, "wavefront %s: %s: %.3f s, %ld launches, %.3g work items\n", label_.c_str(), name.c_str(),
+                 st.seconds, st.launches, st.items);
+}
+
 namespace {
 
 // Paths in flight at once: 2^18 (a 512x512 image, one sample each) keeps every stage's
@@ -51,7 +82,8 @@ size_t WavePaths() {
 // and shade, then (camera waves) finish.
 class Wavefront {
  public:
-  Wavefront(RenderSession& s, const std::string& method, KernelDesign design) : s_(s), method_(method) {
+  Wavefront(RenderSession& s, const std::string& method, KernelDesign design)
+      : s_(s), method_(method), launches_(s, method) {
     pixels_ = size_t(s.film->width) * s.film->height;
     const size_t cap = WavePaths();
     chunk_ = std::min(pixels_, cap);
@@ -161,28 +193,6 @@ class Wavefront {
     return w;
   }
 
-  void Launch(cl::Kernel& k, size_t items, const std::string& what) {
-    auto t0 = std::chrono::steady_clock::now();
-    RunKernel(s_.dc, k, items, s_.work_group_size, what.c_str());
-    const double dt = Seconds(t0);
-    ++s_.stats.launches;
-    s_.stats.longest_launch_seconds = std::max(s_.stats.longest_launch_seconds, dt);
-    if (debug_) {
-      Stage& st = stages_[what];
-      st.seconds += dt;
-      st.items += double(items);
-      ++st.launches;
-    }
-  }
-
-  // Zeroes the queue counters, runs `k` over `items`, and reads the counters back.
-  void LaunchCounting(cl::Kernel& k, size_t items, const std::string& what, cl_uint counts[2]) {
-    static const cl_uint kZero[2] = {0, 0};
-    s_.dc.queue.enqueueWriteBuffer(counts_, CL_FALSE, 0, sizeof kZero, kZero);
-    Launch(k, items, what);
-    s_.dc.queue.enqueueReadBuffer(counts_, CL_TRUE, 0, 2 * sizeof(cl_uint), counts);
-  }
-
   void Wave(Stages& w, cl_uint first_pixel, cl_uint chunk, cl_uint first_sample, cl_uint samples) {
     const cl_uint n0 = chunk * samples;
     w.generate.setArg(w.gen_arg, first_pixel);
@@ -190,48 +200,36 @@ class Wavefront {
     w.generate.setArg(w.gen_arg + 2, first_sample);
     w.generate.setArg(w.gen_arg + 3, n0);
     cl_uint counts[2];
-    LaunchCounting(w.generate, n0, w.generate_name, counts);
+    counts[0] = counts[1] = 0;
+    launches_.LaunchCounting(w.generate, n0, w.generate_name, counts_, counts, 2);
     for (int cur = 0;; cur ^= 1) {
       if (counts[1] > 0) {
         w.shadow.setArg(w.shadow_arg, counts[1]);
-        Launch(w.shadow, counts[1], w.shadow_name);
+        launches_.Launch(w.shadow, counts[1], w.shadow_name);
       }
       const cl_uint n = counts[0];
       if (n == 0) break;
       w.extend.setArg(w.ext_arg, queue_[cur]);
       w.extend.setArg(w.ext_arg + 1, n);
-      Launch(w.extend, n, w.extend_name);
+      launches_.Launch(w.extend, n, w.extend_name);
       w.shade.setArg(w.shade_arg, queue_[cur]);
       w.shade.setArg(w.shade_arg + 1, n);
       w.shade.setArg(w.shade_arg + 2, queue_[cur ^ 1]);
-      LaunchCounting(w.shade, n, w.shade_name, counts);
+      counts[0] = counts[1] = 0;
+      launches_.LaunchCounting(w.shade, n, w.shade_name, counts_, counts, 2);
     }
     if (w.camera) {
       w.finish.setArg(3, first_pixel);
       w.finish.setArg(4, chunk);
       w.finish.setArg(5, samples);
-      Launch(w.finish, chunk, w.finish_name);
+      launches_.Launch(w.finish, chunk, w.finish_name);
     }
-  }
-
-  // SELMLT_DEBUG_WAVEFRONT: where the time goes, per stage (printed at the end).
-  struct Stage {
-    double seconds = 0, items = 0;
-    long launches = 0;
-  };
-  std::map<std::string, Stage> stages_;
-  const bool debug_ = std::getenv("SELMLT_DEBUG_WAVEFRONT") != nullptr;
-
- public:
-  ~Wavefront() {
-    for (const auto& [name, st] : stages_)
-      std::fprintf(stderr, "wavefront %s: %s: %.3f s, %ld launches, %.3g work items\n", method_.c_str(), name.c_str(),
-                   st.seconds, st.launches, st.items);
   }
 
  private:
   RenderSession& s_;
   std::string method_;
+  StageLaunches launches_;
   size_t pixels_ = 0, chunk_ = 0, samples_per_wave_ = 1, capacity_ = 0;
   cl::Buffer state_, shadows_, queue_[2], shadow_queue_, counts_;
   std::vector<Stages> waves_;  // run in this order over each wave's pixel samples

@@ -6,6 +6,10 @@
 
 #include "render/session.h"
 
+#include <cstdlib>
+#include <map>
+#include <string>
+
 namespace selmlt {
 
 enum class KernelDesign {
@@ -17,6 +21,32 @@ enum class KernelDesign {
 // SELMLT_KERNELS: unset or "megakernel", "wavefront" (= wavefront-aos), "wavefront-aos",
 // "wavefront-soa". Throws std::invalid_argument (one line) for anything else.
 KernelDesign KernelDesignFromEnvironment();
+
+// Launches of a wavefront's stage kernels, counted in the session's stats; under
+// SELMLT_DEBUG_WAVEFRONT also timed per stage (`what`), printed at the end as
+// "wavefront LABEL: STAGE: seconds, launches, work items".
+class StageLaunches {
+ public:
+  StageLaunches(RenderSession& session, std::string label) : s_(session), label_(std::move(label)) {}
+  ~StageLaunches();
+  StageLaunches(const StageLaunches&) = delete;
+  StageLaunches& operator=(const StageLaunches&) = delete;
+  void Launch(cl::Kernel& k, size_t items, const std::string& what);
+  // Writes counters[0..n) to `counts`, runs `k` over `items`, and reads them back: the
+  // queue lengths the kernel's pushes leave.
+  void LaunchCounting(cl::Kernel& k, size_t items, const std::string& what, const cl::Buffer& counts,
+                      cl_uint* counters, int n);
+
+ private:
+  struct Stage {
+    double seconds = 0, items = 0;
+    long launches = 0;
+  };
+  RenderSession& s_;
+  std::string label_;
+  std::map<std::string, Stage> stages_;
+  const bool debug_ = std::getenv("SELMLT_DEBUG_WAVEFRONT") != nullptr;
+};
 
 // `method` (pt, lt or ibpt) by the wavefront kernels (kernels/wavefront/: pt.cl, lt.cl, for
 // ibpt both) in passes against the budget: the same estimator, sample for sample, as the

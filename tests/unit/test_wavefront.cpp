@@ -180,12 +180,75 @@ TEST(Wavefront, IbptInManyWavesMatchesToo) {
                   "glass torus ibpt, waves of 1000 paths", 1e-4);
 }
 
+// MMLT (mmlt, mis, selective's MMLT half) with a given number of mutations per pixel.
+// One pass after the first (pass_seconds large): the chains of a length with a share
+// below one chain make a random number of mutations per launch, so the comparisons need
+// the same launches in both designs.
+RenderResult RenderMmltWith(const std::string& design, const std::string& scene, const std::string& method, int size,
+                            double mpp, uint32_t seed) {
+  ScopedEnv kernels("SELMLT_KERNELS", design);
+  RenderSettings st;
+  st.method = method;
+  st.mutations_per_pixel = mpp;
+  st.seed = seed;
+  st.progress = false;
+  st.pass_seconds = 1e4;
+  st.max_depth = 6;
+  return test::CheckedRender(scene, size, st);
+}
+
+// The chains' statistics, which a lost, repeated or reordered mutation would change.
+void ExpectSameChains(const RenderResult& a, const RenderResult& b, const std::string& what) {
+  const RenderStats::Mmlt &x = a.stats.mmlt, &y = b.stats.mmlt;
+  EXPECT_GT(x.chains, 100) << what;
+  EXPECT_EQ(x.chains, y.chains) << what;
+  EXPECT_EQ(x.b_samples, y.b_samples) << what;  // as many large steps
+  EXPECT_DOUBLE_EQ(x.large_acceptance, y.large_acceptance) << what;
+  EXPECT_DOUBLE_EQ(x.small_acceptance, y.small_acceptance) << what;
+  EXPECT_EQ(x.max_rejection_run, y.max_rejection_run) << what;
+  EXPECT_EQ(y.nonfinite_chain_values, 0u) << what;
+  EXPECT_NEAR(x.b, y.b, 1e-6 * x.b) << what;
+}
+
+// Wavefront MMLT (kernels/wavefront/mmlt.cl) takes the megakernel's steps: every chain
+// makes the same proposals and the same decisions, so the chains' statistics are equal and
+// the films differ only in the order of their atomic sums (the LT tolerance). A stage
+// that read a coordinate the megakernel does not (or missed one) would move the chain to
+// other numbers and change the acceptances; a lost or doubled splat, the image. The
+// Cornell box has glossy and diffuse paths; the glass torus delta lobes on both sides
+// (the light strategy's pseudo pdfs) and the light strategy's length-1 paths.
+TEST(Wavefront, MmltRunsTheMegakernelsChainsAtOneSeed) {
+  for (const char* scene : {"cornell-box/cornell-box.gltf", "glass-torus/glass-torus.gltf"}) {
+    RenderResult mega = RenderMmltWith("megakernel", ScenePath(scene), "mmlt", 40, 24, 5);
+    for (const char* design : {"wavefront-aos", "wavefront-soa"}) {
+      const std::string what = std::string(scene) + " mmlt " + design;
+      RenderResult wf = RenderMmltWith(design, ScenePath(scene), "mmlt", 40, 24, 5);
+      ExpectSameChains(mega, wf, what);
+      ExpectSameImage(mega, wf, what, 1e-4);
+    }
+  }
+}
+
+// Kelemen's combination (the large steps splatted a second time, weights from
+// length_mis) and the selective method, whose MMLT half splats its odd chains apart
+// (two half-images) and renders only the mask's pixels.
+TEST(Wavefront, MisAndSelectiveRunTheMegakernelsChainsToo) {
+  const std::string scene = ScenePath("glass-torus/glass-torus.gltf");
+  for (const char* method : {"mis", "selective"}) {
+    RenderResult mega = RenderMmltWith("megakernel", scene, method, 40, 24, 8);
+    RenderResult wf = RenderMmltWith("wavefront", scene, method, 40, 24, 8);
+    ExpectSameChains(mega, wf, method);
+    ExpectSameImage(mega, wf, method, 1e-4);
+  }
+}
+
 // A different seed is a different image: the comparisons above can fail.
 TEST(Wavefront, AnotherSeedIsFarApart) {
   const std::string scene = ScenePath("cornell-box/cornell-box.gltf");
-  for (const char* method : {"pt", "ibpt"}) {
-    RenderResult a = RenderWith("megakernel", scene, method, 32, 2, 1);
-    RenderResult b = RenderWith("wavefront", scene, method, 32, 2, 2);
+  for (const char* method : {"pt", "ibpt", "mmlt"}) {
+    const bool mmlt = std::string(method) == "mmlt";
+    RenderResult a = mmlt ? RenderMmltWith("megakernel", scene, method, 32, 16, 1) : RenderWith("megakernel", scene, method, 32, 2, 1);
+    RenderResult b = mmlt ? RenderMmltWith("wavefront", scene, method, 32, 16, 2) : RenderWith("wavefront", scene, method, 32, 2, 2);
     size_t apart = 0;
     for (size_t i = 0; i < a.indirect.data.size(); ++i)
       apart += std::fabs(a.indirect.data[i] - b.indirect.data[i]) > 1e-3 * std::fabs(a.indirect.data[i]) + 1e-7;

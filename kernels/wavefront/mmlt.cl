@@ -1,0 +1,314 @@
+/* Wavefront MMLT (SELMLT_KERNELS=wavefront; src/render/mmlt_wavefront.cpp): the mutations
+ * of kernels/mmlt.cl's mmlt_mutate with each proposal's path traced by stage kernels, in
+ * queues by stage and by kind of sub-path:
+ *
+ *   wf_mmlt_begin         each chain's mutations for this launch counted, its first
+ *                         proposal started
+ *   wf_mmlt_shadow        queued shadow rays (the explicit strategy's next-event ray, the
+ *                         light strategy's ray to the camera): the proposal's value if
+ *                         visible; the proposal is then complete (-> done queue)
+ *   wf_mmlt_step          every complete proposal: the Metropolis step (accept or reject,
+ *                         splats: integrators/mmlt_chain.h), then the chain's next
+ *                         proposal started
+ *   wf_mmlt_extend        closest hits of the camera and the light queue in one launch
+ *   wf_mmlt_shade_camera  one vertex of the camera sub-paths (implicit and explicit
+ *   wf_mmlt_shade_light   strategies) / of the light sub-paths (light strategy)
+ *
+ * A proposal is started as a camera or a light sub-path (its strategy is one of its
+ * coordinates, integrators/mmlt_path.h) and stays that kind to the end, so camera and
+ * light paths wait in separate queues and each shade kernel runs one kind's code over
+ * all its work items: the next-path queues hold the camera paths in [0, capacity) and the
+ * light paths in [capacity, 2 capacity). A chain whose proposal completes starts its next
+ * one in the same pass (path regeneration): every pass runs all chains, whatever the
+ * lengths of their paths, until each has made its mutations; there is no tail of
+ * launches in which a few long paths keep the device idle.
+ *
+ * One chain has one proposal in flight, so work item = chain index = path index. The
+ * chain record does not change until its step, so each stage rebuilds the proposal's
+ * sample source from it (mmlt_proposal: the numbers are keyed by the proposal count; the
+ * coordinates are mutated as they are read and read again as they are). The steps are
+ * the megakernel's own functions in the megakernel's order: at one seed each chain takes
+ * the megakernel's steps, and the films differ only in the order of their atomic sums.
+ *
+ * The path state is IBPT's (wavefront/path_state.h, SL_WF_IBPT: MMLT's sub-paths carry
+ * the MIS weights of all strategies) and one slot more, the proposal's contribution so far
+ * (rgb, pixel); the w lane of slot 0, which carries the sample key in pt.cl and lt.cl,
+ * holds the chain's mutations left in this launch. */
+#include "common/prelude.h"
+#include "wavefront/path_state.h"
+#include "integrators/mmlt_chain.h"
+
+#if !defined(SL_SOURCE_PSS) || !defined(SL_WF_IBPT) || !defined(SL_WF_MMLT)
+#error "build wavefront/mmlt.cl with SL_SOURCE_PSS, SL_WF_IBPT and SL_WF_MMLT"
+#endif
+
+/* Queues a path can go to next (counts[] has one counter each). */
+#define SL_WF_TO_CAMERA 0 /* the camera extend queue */
+#define SL_WF_TO_LIGHT 1  /* the light extend queue */
+#define SL_WF_TO_SHADOW 2 /* its shadow ray */
+#define SL_WF_TO_DONE 3   /* complete: the step kernel */
+#define SL_WF_TO_NOWHERE -1
+
+#define SL_WF_MMLT_RESULT SL_WF_IBPT_SLOTS
+#define SL_WF_MMLT_LEFT SL_WF_RAY_O /* w lane */
+#define SL_WF_SLOT(f) st[wf_slot(path, (f), SL_WF_PATH_SLOTS, capacity)]
+
+inline PathContribution wf_mmlt_load_result(__global const float4* st, uint path, uint capacity) {
+  float4 v = SL_WF_SLOT(SL_WF_MMLT_RESULT);
+  PathContribution pc;
+  pc.c = v.xyz;
+  pc.pixel = as_int(v.w);
+  return pc;
+}
+
+inline void wf_mmlt_store_result(__global float4* st, uint path, uint capacity, float3 c, int pixel) {
+  SL_WF_SLOT(SL_WF_MMLT_RESULT) = (float4)(c, as_float(pixel));
+}
+
+/* Appends each work item's path to the queue `to` names (SL_WF_TO_*): as wf_push_group,
+ * one global atomic per work-group and queue. Every work item of the group calls it. */
+inline void wf_mmlt_push(__global uint* next, __global uint* shadow_queue, __global uint* done_queue,
+                         volatile __global uint* counts, uint capacity, uint path, int to,
+                         volatile __local uint* group) {
+  /* group[0..3]: this group's entries per queue; group[4..7]: where they start */
+  if (get_local_id(0) == 0) group[0] = group[1] = group[2] = group[3] = 0;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  uint slot = to >= 0 ? atomic_inc(&group[to]) : 0;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  if (get_local_id(0) == 0)
+    for (int q = 0; q < 4; ++q) group[4 + q] = group[q] ? atomic_add(&counts[q], group[q]) : 0;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  if (to == SL_WF_TO_CAMERA) next[group[4] + slot] = path;
+  else if (to == SL_WF_TO_LIGHT) next[capacity + group[5] + slot] = path;
+  else if (to == SL_WF_TO_SHADOW) shadow_queue[group[6] + slot] = path;
+  else if (to == SL_WF_TO_DONE) done_queue[group[7] + slot] = path;
+}
+
+/* The arguments every pushing kernel takes, and the call that pushes. */
+#define SL_WF_MMLT_QUEUES                                                                                     \
+  __global uint *next, __global uint *shadow_queue, __global uint *done_queue, volatile __global uint *counts, \
+      uint capacity
+/* `group` is each such kernel's __local uint group[8], declared at its outermost scope. */
+#define SL_WF_MMLT_PUSH(PATH, TO) wf_mmlt_push(next, shadow_queue, done_queue, counts, capacity, PATH, TO, group)
+
+/* Chain c's current proposal: its numbers and its sample source. */
+inline MmltProposal wf_mmlt_source(__global const MmltChain* chains, __global PssCoord* coords, uint c,
+                                   float large_step, float sigma, MmltChain* ch, SampleSource* ss) {
+  *ch = chains[c];
+  int stride;
+  __global PssCoord* x = mmlt_chain_coords(coords, ch, &stride);
+  MmltProposal pr = mmlt_proposal(ch, large_step);
+  mmlt_proposal_source(ss, x, stride, ch, pr, sigma);
+  return pr;
+}
+
+/* Starts chain ch's proposal (source ss) as path `path`, as mmlt_path_contribution starts
+ * it: a camera sub-path through a film position uniform on the film, or a light
+ * sub-path, whose first connection (the emitter seen by the camera) is the whole path of
+ * a chain of length 1. Returns the queue it goes to. */
+inline int wf_mmlt_start(const SceneData* s, __global float4* st, __global float4* shadows, uint path, uint capacity,
+                         const MmltChain* ch, SampleSource* ss) {
+  PathSelect sel = mmlt_path_select(ss, ch->length);
+  if (sel.strategy == SL_STRATEGY_LIGHT) {
+    wf_mmlt_store_result(st, path, capacity, (float3)(0.0f), -1);
+    LightPath p;
+    if (!light_path_start(s, ss, &p)) return SL_WF_TO_DONE;
+    ShadowQuery q;
+    /* Only a path of length 1 makes this connection; it needs no more vertices. */
+    if (light_path_connect_emitter(s, &p, 1, sel, &q))
+      if (is_valid_radiance(q.c) && !is_black(q.c)) {
+        wf_store_shadow(shadows, path, capacity, &q);
+        return SL_WF_TO_SHADOW;
+      }
+    if (sel.length == 1) return SL_WF_TO_DONE;
+    wf_store_light_path(st, path, capacity, &p);
+    return SL_WF_TO_LIGHT;
+  }
+  int pixel;
+  float2 film = mmlt_film_position(s, ss, &pixel);
+  wf_mmlt_store_result(st, path, capacity, (float3)(0.0f), pixel);
+  CameraPath p;
+  camera_path_start(s, film, &p);
+  wf_store_camera_path(st, path, capacity, &p);
+  return SL_WF_TO_CAMERA;
+}
+
+/* mutations: this launch's per chain (mmlt_chain_mutations); the first proposal of every
+ * chain with any to make. */
+__kernel void wf_mmlt_begin(SL_SCENE_PARAMS, __global const MmltChain* chains, __global PssCoord* coords,
+                            __global float4* st, __global float4* shadows, __global const float* length_duty,
+                            uint num_chains, uint mutations, float large_step, float sigma, SL_WF_MMLT_QUEUES) {
+  __local uint group[8];
+  uint c = get_global_id(0);
+  int to = SL_WF_TO_NOWHERE;
+  if (c < num_chains) {
+    SL_SCENE_INIT(s);
+    uint path = c;
+    MmltChain ch;
+    SampleSource ss;
+    wf_mmlt_source(chains, coords, c, large_step, sigma, &ch, &ss);
+    uint left = mmlt_chain_mutations(&ch, mutations, length_duty[ch.length]);
+    SL_WF_SLOT(SL_WF_MMLT_LEFT).w = as_float(left);
+    if (left > 0) to = wf_mmlt_start(&s, st, shadows, path, capacity, &ch, &ss);
+  }
+  SL_WF_MMLT_PUSH(c, to);
+}
+
+/* Queued shadow ray j: its contribution is the proposal's value if it reaches its
+ * target (the pixel: the camera path's, or where the light path's connection lands). */
+__kernel void wf_mmlt_shadow(SL_SCENE_PARAMS, __global float4* st, __global const float4* shadows, uint n,
+                             SL_WF_MMLT_QUEUES) {
+  __local uint group[8];
+  uint path = 0;
+  ShadowQuery q;
+  int to = SL_WF_TO_NOWHERE;
+  {
+    SL_SCENE_INIT(s);
+    if (wf_queued_shadow_visible(&s, shadows, shadow_queue, n, capacity, &path, &q)) {
+      PathContribution pc = wf_mmlt_load_result(st, path, capacity);
+      wf_mmlt_store_result(st, path, capacity, pc.c + q.c, q.pixel);
+    }
+  }
+  if (get_global_id(0) < n) to = SL_WF_TO_DONE; /* path is set exactly then */
+  SL_WF_MMLT_PUSH(path, to);
+}
+
+/* The Metropolis step of each complete proposal (done_queue[0..n)), and the chain's next
+ * proposal started while it has mutations left; a proposal that is complete at its start
+ * (a light sub-path with no emission) is stepped at once. The last step splats the
+ * chain's pending weight, as the megakernel does at the end of a launch. */
+__kernel void wf_mmlt_step(SL_SCENE_PARAMS, __global MmltChain* chains, __global PssCoord* coords, __global float4* st,
+                           __global float4* shadows, __global const float* importance,
+                           __global const float* length_scale, __global const float* length_mis,
+                           __global float4* splat_direct, __global float4* splat_indirect,
+                           __global float4* odd_splat_direct, __global float4* odd_splat_indirect, uint n,
+                           float large_step, float sigma, SL_WF_MMLT_QUEUES) {
+  __local uint group[8];
+  uint j = get_global_id(0);
+  uint path = j < n ? done_queue[j] : 0;
+  int to = SL_WF_TO_NOWHERE;
+  if (j < n) {
+    SL_SCENE_INIT(s);
+    uint c = path;
+    MmltChain ch;
+    SampleSource ss;
+    MmltProposal pr = wf_mmlt_source(chains, coords, c, large_step, sigma, &ch, &ss);
+    __global float4* film = mmlt_chain_film(&ch, (int)c, splat_direct, splat_indirect, odd_splat_direct,
+                                            odd_splat_indirect);
+    const float scale = length_scale[ch.length], mis = length_mis[ch.length];
+    uint left = as_uint(SL_WF_SLOT(SL_WF_MMLT_LEFT).w);
+    for (;;) {
+      PathContribution y = mmlt_path_finish(wf_mmlt_load_result(st, path, capacity), ch.length);
+      mmlt_chain_step(&ch, pr, y, mmlt_target(&s, y, ch.length, importance), &ss, film, scale, mis);
+      if (--left == 0) {
+        mmlt_chain_flush(&ch, film, scale, mis);
+        break;
+      }
+      int stride;
+      pr = mmlt_proposal(&ch, large_step);
+      mmlt_proposal_source(&ss, mmlt_chain_coords(coords, &ch, &stride), stride, &ch, pr, sigma);
+      to = wf_mmlt_start(&s, st, shadows, path, capacity, &ch, &ss);
+      if (to != SL_WF_TO_DONE) break;
+      to = SL_WF_TO_NOWHERE;
+    }
+    SL_WF_SLOT(SL_WF_MMLT_LEFT).w = as_float(left);
+    chains[c] = ch;
+  }
+  SL_WF_MMLT_PUSH(path, to);
+}
+
+/* Closest hits of the camera queue's n_camera paths and the light queue's n_light. */
+__kernel void wf_mmlt_extend(SL_SCENE_PARAMS, __global float4* st, __global const uint* queue, uint n_camera,
+                             uint n_light, uint capacity) {
+  uint j = get_global_id(0);
+  if (j >= n_camera + n_light) return;
+  SL_SCENE_INIT(s);
+  uint path = j < n_camera ? queue[j] : queue[capacity + (j - n_camera)];
+  Hit h;
+  intersect_closest(&s, SL_WF_SLOT(SL_WF_RAY_O).xyz, SL_WF_SLOT(SL_WF_RAY_D).xyz, SL_INF, &h);
+  wf_store_hit(&SL_WF_SLOT(SL_WF_HIT), &h);
+}
+
+/* One vertex of camera path `path`: the loop body of camera_path_trace restricted to the
+ * chain's length and strategy. Returns where the path goes next. */
+inline int wf_mmlt_shade_camera_path(const SceneData* s, __global const MmltChain* chains, __global PssCoord* coords,
+                                     __global float4* st, __global float4* shadows, uint path, uint capacity,
+                                     float large_step, float sigma) {
+  MmltChain ch;
+  SampleSource ss;
+  wf_mmlt_source(chains, coords, path, large_step, sigma, &ch, &ss);
+  const PathSelect sel = mmlt_path_select(&ss, ch.length);
+  CameraPath p;
+  wf_load_camera_path(st, path, capacity, &p);
+  Hit h = wf_load_hit(&SL_WF_SLOT(SL_WF_HIT));
+  SplitRadiance r;
+  r.direct = r.indirect = (float3)(0.0f);
+  bool scatters = false;
+  SurfaceHit sh;
+  float3 wo, wo_l;
+  if (h.tri < 0) camera_path_escaped(s, &p, 1, sel, &r);
+  else scatters = camera_path_arrive(s, &p, &h, &sh, &wo, &wo_l, 1, sel, &r);
+  PathContribution pc = wf_mmlt_load_result(st, path, capacity);
+  if (!is_black(r.direct) || !is_black(r.indirect))
+    wf_mmlt_store_result(st, path, capacity, pc.c + (r.direct + r.indirect), pc.pixel);
+  if (!scatters) return SL_WF_TO_DONE;
+  ShadowQuery q;
+  /* With the chain's strategy the path ends at its next-event estimate (camera_path_scatter
+   * stops there): the estimate is the proposal's value, pending the shadow ray. */
+  if (camera_path_nee(s, &ss, &p, &sh, wo, wo_l, 1, sel, &q)) {
+    if (!is_valid_radiance(q.c)) return SL_WF_TO_DONE;
+    q.pixel = pc.pixel;
+    wf_store_shadow(shadows, path, capacity, &q);
+    return SL_WF_TO_SHADOW;
+  }
+  if (!camera_path_scatter(s, &ss, &p, &h, &sh, wo, wo_l, 1, sel)) return SL_WF_TO_DONE;
+  wf_store_camera_path(st, path, capacity, &p);
+  return SL_WF_TO_CAMERA;
+}
+
+/* One vertex of light path `path`: the loop body of light_path_trace restricted to the
+ * chain's length (the light strategy). */
+inline int wf_mmlt_shade_light_path(const SceneData* s, __global const MmltChain* chains, __global PssCoord* coords,
+                                    __global float4* st, __global float4* shadows, uint path, uint capacity,
+                                    float large_step, float sigma) {
+  Hit h = wf_load_hit(&SL_WF_SLOT(SL_WF_HIT));
+  if (h.tri < 0) return SL_WF_TO_DONE;
+  MmltChain ch;
+  SampleSource ss;
+  wf_mmlt_source(chains, coords, path, large_step, sigma, &ch, &ss);
+  const PathSelect sel = mmlt_path_select(&ss, ch.length);
+  LightPath p;
+  wf_load_light_path(st, path, capacity, &p);
+  SurfaceHit sh;
+  float3 wo, wo_l;
+  if (!light_path_arrive(s, &p, &h, &sh, &wo, &wo_l, 1)) return SL_WF_TO_DONE;
+  ShadowQuery q;
+  /* The connection of the chain's length ends the path (light_path_scatter stops there). */
+  if (light_path_connect(s, &p, &sh, wo, wo_l, 1, sel, &q)) {
+    if (!is_valid_radiance(q.c) || is_black(q.c)) return SL_WF_TO_DONE;
+    wf_store_shadow(shadows, path, capacity, &q);
+    return SL_WF_TO_SHADOW;
+  }
+  if (!light_path_scatter(s, &ss, &p, &h, &sh, wo, wo_l, 1, sel)) return SL_WF_TO_DONE;
+  wf_store_light_path(st, path, capacity, &p);
+  return SL_WF_TO_LIGHT;
+}
+
+/* queue[first..first + n): the camera paths (first 0) or the light paths (first = capacity). */
+#define SL_WF_MMLT_SHADE_KERNEL(NAME, SHADE_PATH)                                                               \
+  __kernel void NAME(SL_SCENE_PARAMS, __global const MmltChain* chains, __global PssCoord* coords,              \
+                     __global float4* st, __global float4* shadows, __global const uint* queue, uint first,      \
+                     uint n, float large_step, float sigma, SL_WF_MMLT_QUEUES) {                                \
+    __local uint group[8];                                                                                      \
+    uint j = get_global_id(0);                                                                                  \
+    uint path = j < n ? queue[first + j] : 0;                                                                   \
+    int to = SL_WF_TO_NOWHERE;                                                                                  \
+    if (j < n) {                                                                                                \
+      SL_SCENE_INIT(s);                                                                                         \
+      to = SHADE_PATH(&s, chains, coords, st, shadows, path, capacity, large_step, sigma);                      \
+    }                                                                                                           \
+    SL_WF_MMLT_PUSH(path, to);                                                                                  \
+  }
+
+SL_WF_MMLT_SHADE_KERNEL(wf_mmlt_shade_camera, wf_mmlt_shade_camera_path)
+SL_WF_MMLT_SHADE_KERNEL(wf_mmlt_shade_light, wf_mmlt_shade_light_path)
