@@ -4,12 +4,11 @@
  *
  *   wf_mmlt_begin         each chain's mutations for this launch counted, its first
  *                         proposal started
- *   wf_mmlt_shadow        queued shadow rays (the explicit strategy's next-event ray, the
- *                         light strategy's ray to the camera): the proposal's value if
- *                         visible; the proposal is then complete (-> done queue)
- *   wf_mmlt_step          every complete proposal: the Metropolis step (accept or reject,
- *                         splats: integrators/mmlt_chain.h), then the chain's next
- *                         proposal started
+ *   wf_mmlt_step          every complete proposal (those that end in a shadow ray have it
+ *                         tested first: the explicit strategy's next-event ray, the light
+ *                         strategy's ray to the camera): the Metropolis step (accept or
+ *                         reject, splats: integrators/mmlt_chain.h), then the chain's
+ *                         next proposal started
  *   wf_mmlt_extend        closest hits of the camera and the light queue in one launch
  *   wf_mmlt_shade_camera  one vertex of the camera sub-paths (implicit and explicit
  *   wf_mmlt_shade_light   strategies) / of the light sub-paths (light strategy)
@@ -45,7 +44,7 @@
 /* Queues a path can go to next (counts[] has one counter each). */
 #define SL_WF_TO_CAMERA 0 /* the camera extend queue */
 #define SL_WF_TO_LIGHT 1  /* the light extend queue */
-#define SL_WF_TO_SHADOW 2 /* its shadow ray */
+#define SL_WF_TO_SHADOW 2 /* its shadow ray, then the step kernel */
 #define SL_WF_TO_DONE 3   /* complete: the step kernel */
 #define SL_WF_TO_NOWHERE -1
 
@@ -154,42 +153,39 @@ __kernel void wf_mmlt_begin(SL_SCENE_PARAMS, __global const MmltChain* chains, _
   SL_WF_MMLT_PUSH(c, to);
 }
 
-/* Queued shadow ray j: its contribution is the proposal's value if it reaches its
- * target (the pixel: the camera path's, or where the light path's connection lands). */
-__kernel void wf_mmlt_shadow(SL_SCENE_PARAMS, __global float4* st, __global const float4* shadows, uint n,
-                             SL_WF_MMLT_QUEUES) {
-  __local uint group[8];
-  uint path = 0;
-  ShadowQuery q;
-  int to = SL_WF_TO_NOWHERE;
-  {
-    SL_SCENE_INIT(s);
-    if (wf_queued_shadow_visible(&s, shadows, shadow_queue, n, capacity, &path, &q)) {
-      PathContribution pc = wf_mmlt_load_result(st, path, capacity);
-      wf_mmlt_store_result(st, path, capacity, pc.c + q.c, q.pixel);
-    }
-  }
-  if (get_global_id(0) < n) to = SL_WF_TO_DONE; /* path is set exactly then */
-  SL_WF_MMLT_PUSH(path, to);
-}
-
-/* The Metropolis step of each complete proposal (done_queue[0..n)), and the chain's next
- * proposal started while it has mutations left; a proposal that is complete at its start
- * (a light sub-path with no emission) is stepped at once. The last step splats the
- * chain's pending weight, as the megakernel does at the end of a launch. */
+/* Every complete proposal: first those waiting for a shadow ray (shadow_in[0..n_shadow):
+ * the explicit strategy's next-event ray or the light strategy's ray to the camera; the
+ * proposal's value counts if it reaches its target), then done_queue[0..n_done). Each
+ * takes its Metropolis step, and its chain starts the next proposal while it has
+ * mutations left; a proposal that is complete at its start (a light sub-path with no
+ * emission) is stepped at once. The last step splats the chain's pending weight, as the
+ * megakernel does at the end of a launch. The shadow rays are tested here rather than
+ * by a kernel of their own because a proposal's step is all that follows them: one
+ * launch and one trip of the result through memory fewer per pass. New shadow rays go to
+ * shadow_queue (the other of the host's two). */
 __kernel void wf_mmlt_step(SL_SCENE_PARAMS, __global MmltChain* chains, __global PssCoord* coords, __global float4* st,
                            __global float4* shadows, __global const float* importance,
                            __global const float* length_scale, __global const float* length_mis,
                            __global float4* splat_direct, __global float4* splat_indirect,
-                           __global float4* odd_splat_direct, __global float4* odd_splat_indirect, uint n,
-                           float large_step, float sigma, SL_WF_MMLT_QUEUES) {
+                           __global float4* odd_splat_direct, __global float4* odd_splat_indirect,
+                           __global const uint* shadow_in, uint n_shadow, uint n_done, float large_step, float sigma,
+                           SL_WF_MMLT_QUEUES) {
   __local uint group[8];
-  uint j = get_global_id(0);
-  uint path = j < n ? done_queue[j] : 0;
+  const uint j = get_global_id(0);
+  const bool shadowed = j < n_shadow, live = j < n_shadow + n_done;
+  const uint path = shadowed ? shadow_in[j] : live ? done_queue[j - n_shadow] : 0;
   int to = SL_WF_TO_NOWHERE;
-  if (j < n) {
+  if (live) {
     SL_SCENE_INIT(s);
-    uint c = path;
+    if (shadowed) {
+      ShadowQuery q;
+      wf_load_shadow(shadows, path, capacity, &q);
+      if (shadow_query_unoccluded(&s, &q)) {
+        PathContribution pc = wf_mmlt_load_result(st, path, capacity);
+        wf_mmlt_store_result(st, path, capacity, pc.c + q.c, q.pixel);
+      }
+    }
+    const uint c = path;
     MmltChain ch;
     SampleSource ss;
     MmltProposal pr = wf_mmlt_source(chains, coords, c, large_step, sigma, &ch, &ss);

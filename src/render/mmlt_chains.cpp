@@ -61,6 +61,7 @@ double MmltChains::LengthEstimate::Variance() const {
 }
 
 MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_(config) {
+  const KernelDesign design = KernelDesignFromEnvironment();  // a bad knob fails before any work
   const RenderSettings& st = s.settings;
   RenderStats::Mmlt& ms = s.stats.mmlt;
   cl::CommandQueue& q = s.dc.queue;
@@ -287,7 +288,6 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   mutate_.setArg(a++, cl_float(st.large_step));
   mutate_.setArg(a++, cl_float(st.small_step));
   for (int n = min_length; n <= max_length; ++n) effective_chains_ += double(ms.chains_per_length[n]) * duty_[n];
-  const KernelDesign design = KernelDesignFromEnvironment();
   if (design != KernelDesign::kMegakernel) {
     MmltChainBuffers wb{chain_buf_, coords_, cfg_.importance, scale_buf_, duty_buf_, mis_buf_,
                         cfg_.splat_direct, cfg_.splat_indirect,

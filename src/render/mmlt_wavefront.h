@@ -29,11 +29,13 @@ class MmltWavefront {
   size_t chains_;
   int max_length_;
   StageLaunches launches_;
-  cl::Buffer state_, shadows_, next_[2], shadow_queue_, done_queue_, counts_;
+  // Path states and pending shadow rays per chain; the queues, each in two buffers that
+  // take turns (one is read while the other fills); the queue counters.
+  cl::Buffer state_, shadows_, next_[2], shadow_queue_[2], done_queue_, counts_;
   cl::Program program_;
-  cl::Kernel begin_, shadow_, step_, extend_, shade_camera_, shade_light_;
-  // First argument after each kernel's fixed ones that Mutate sets per launch.
-  int begin_arg_ = 0, shadow_arg_ = 0, step_arg_ = 0, extend_arg_ = 0, camera_arg_ = 0, light_arg_ = 0;
+  cl::Kernel begin_, step_, extend_, shade_camera_, shade_light_;
+  // The first argument of each kernel that Mutate sets per launch.
+  int begin_arg_ = 0, step_arg_ = 0, extend_arg_ = 0, camera_arg_ = 0, light_arg_ = 0;
 };
 
 }  // namespace selmlt

@@ -40,15 +40,27 @@ void StageLaunches::Launch(cl::Kernel& k, size_t items, const std::string& what)
   }
 }
 
-void StageLaunches::LaunchCounting(cl::Kernel& k, size_t items, const std::string& what, const cl::Buffer& counts,
-                                   cl_uint* counters, int n) {
+void StageLaunches::WriteCounters(const cl::Buffer& counts, const cl_uint* counters, int n, const std::string& what) {
   try {
     s_.dc.queue.enqueueWriteBuffer(counts, CL_FALSE, 0, n * sizeof(cl_uint), counters);
-    Launch(k, items, what);
+  } catch (const cl::Error& e) {
+    throw ClFailure("setting the queue counters of " + what, e);
+  }
+}
+
+void StageLaunches::ReadCounters(const cl::Buffer& counts, cl_uint* counters, int n, const std::string& what) {
+  try {
     s_.dc.queue.enqueueReadBuffer(counts, CL_TRUE, 0, n * sizeof(cl_uint), counters);
   } catch (const cl::Error& e) {
-    throw ClFailure("counting the queues of " + what, e);
+    throw ClFailure("reading the queue counters of " + what, e);
   }
+}
+
+void StageLaunches::LaunchCounting(cl::Kernel& k, size_t items, const std::string& what, const cl::Buffer& counts,
+                                   cl_uint* counters, int n) {
+  WriteCounters(counts, counters, n, what);
+  Launch(k, items, what);
+  ReadCounters(counts, counters, n, what);
 }
 
 StageLaunches::~StageLaunches() {

@@ -36,6 +36,9 @@ class StageLaunches {
   // queue lengths the kernel's pushes leave.
   void LaunchCounting(cl::Kernel& k, size_t items, const std::string& what, const cl::Buffer& counts,
                       cl_uint* counters, int n);
+  // The same in parts, for kernels run back to back between one write and one read.
+  void WriteCounters(const cl::Buffer& counts, const cl_uint* counters, int n, const std::string& what);
+  void ReadCounters(const cl::Buffer& counts, cl_uint* counters, int n, const std::string& what);
 
  private:
   struct Stage {

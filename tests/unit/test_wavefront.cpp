@@ -97,6 +97,16 @@ TEST(Wavefront, ProgramsBuildInEveryVariant) {
                                      std::string("-DSL_SOURCE_HASH -DSL_WF_IBPT"),
                                      all + " -DSL_SOURCE_HASH -DSL_WF_SOA -DSL_WF_IBPT"})
       EXPECT_NO_THROW(BuildProgram(dc, file, opts)) << file << " " << opts;
+  const std::string mmlt = "-DSL_SOURCE_PSS -DSL_WF_IBPT -DSL_WF_MMLT";
+  for (const std::string& opts : {mmlt, all + " " + mmlt + " -DSL_WF_SOA"})
+    EXPECT_NO_THROW(BuildProgram(dc, "wavefront/mmlt.cl", opts)) << opts;
+  // Built any other way it refuses to compile, naming what it needs.
+  try {
+    BuildProgram(dc, "wavefront/mmlt.cl", "-DSL_SOURCE_HASH -DSL_WF_IBPT");
+    ADD_FAILURE() << "wavefront/mmlt.cl built with the hash source";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("SL_SOURCE_PSS"), std::string::npos) << e.what();
+  }
   unsetenv("SELMLT_CACHE_DIR");
 }
 
@@ -109,9 +119,11 @@ TEST(Wavefront, BadKnobIsRefusedInOneLine) {
             std::string::npos)
       << r.err;
   // Every method with a wavefront form reads the knob.
-  for (const char* method : {"lt", "ibpt"}) {
-    r = test::RunSelmlt("render " + ScenePath("cornell-box/cornell-box.gltf") + " -o " + test::TempDir() +
-                            "/x.exr --spp 1 --width 8 --height 8 --no-progress --method " + method,
+  for (const char* method : {"lt", "ibpt", "mmlt", "mis", "selective"}) {
+    const std::string m = method;
+    const std::string budget = m == "lt" || m == "ibpt" ? "--spp 1" : m == "selective" ? "--spp 16" : "--mutations-per-pixel 1";
+    r = test::RunSelmlt("render " + ScenePath("cornell-box/cornell-box.gltf") + " -o " + test::TempDir() + "/x.exr " +
+                            budget + " --width 8 --height 8 --no-progress --method " + method,
                         "SELMLT_KERNELS=wavefronts");
     EXPECT_EQ(r.code, 2) << method << ": " << r.err;
     EXPECT_NE(r.err.find("SELMLT_KERNELS=wavefronts"), std::string::npos) << method << ": " << r.err;
