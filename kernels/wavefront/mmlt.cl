@@ -64,18 +64,27 @@ inline void wf_mmlt_store_result(__global float4* st, uint path, uint capacity, 
   SL_WF_SLOT(SL_WF_MMLT_RESULT) = (float4)(c, as_float(pixel));
 }
 
-/* Appends each work item's path to the queue `to` names (SL_WF_TO_*): as wf_push_group,
- * one global atomic per work-group and queue. Every work item of the group calls it. */
+/* The queue counters (SL_WF_COUNT_*, wavefront/layout.h) stay on the device, where every
+ * kernel reads its queue's length: the host reads them once per pass and enqueues the
+ * pass's four kernels without waiting in between, each over a bound on its queue
+ * (src/render/mmlt_wavefront.cpp). */
+
+/* Appends each work item's path to the queue `to` names (SL_WF_TO_*): the camera or light
+ * half of `next` (counters next_counter, next_counter + 1), `shadow_queue` (its counter
+ * shadow_counter) or `done_queue`. As wf_push_group: one global atomic per work-group and
+ * queue. Every work item of the group calls it. */
 inline void wf_mmlt_push(__global uint* next, __global uint* shadow_queue, __global uint* done_queue,
-                         volatile __global uint* counts, uint capacity, uint path, int to,
-                         volatile __local uint* group) {
+                         volatile __global uint* counts, uint next_counter, uint shadow_counter, uint capacity,
+                         uint path, int to, volatile __local uint* group) {
   /* group[0..3]: this group's entries per queue; group[4..7]: where they start */
   if (get_local_id(0) == 0) group[0] = group[1] = group[2] = group[3] = 0;
   barrier(CLK_LOCAL_MEM_FENCE);
   uint slot = to >= 0 ? atomic_inc(&group[to]) : 0;
   barrier(CLK_LOCAL_MEM_FENCE);
-  if (get_local_id(0) == 0)
-    for (int q = 0; q < 4; ++q) group[4 + q] = group[q] ? atomic_add(&counts[q], group[q]) : 0;
+  if (get_local_id(0) == 0) {
+    const uint counter[4] = {next_counter, next_counter + 1, shadow_counter, SL_WF_COUNT_DONE};
+    for (int q = 0; q < 4; ++q) group[4 + q] = group[q] ? atomic_add(&counts[counter[q]], group[q]) : 0;
+  }
   barrier(CLK_LOCAL_MEM_FENCE);
   if (to == SL_WF_TO_CAMERA) next[group[4] + slot] = path;
   else if (to == SL_WF_TO_LIGHT) next[capacity + group[5] + slot] = path;
@@ -83,12 +92,14 @@ inline void wf_mmlt_push(__global uint* next, __global uint* shadow_queue, __glo
   else if (to == SL_WF_TO_DONE) done_queue[group[7] + slot] = path;
 }
 
-/* The arguments every pushing kernel takes, and the call that pushes. */
+/* The arguments every pushing kernel takes: the queues it fills (next, shadow_queue), the
+ * step queue, the counters, the pass. */
 #define SL_WF_MMLT_QUEUES                                                                                     \
   __global uint *next, __global uint *shadow_queue, __global uint *done_queue, volatile __global uint *counts, \
-      uint capacity
+      uint cur, uint capacity
 /* `group` is each such kernel's __local uint group[8], declared at its outermost scope. */
-#define SL_WF_MMLT_PUSH(PATH, TO) wf_mmlt_push(next, shadow_queue, done_queue, counts, capacity, PATH, TO, group)
+#define SL_WF_MMLT_PUSH(NEXT_COUNTER, SHADOW_COUNTER, PATH, TO) \
+  wf_mmlt_push(next, shadow_queue, done_queue, counts, NEXT_COUNTER, SHADOW_COUNTER, capacity, PATH, TO, group)
 
 /* Chain c's current proposal: its numbers and its sample source. */
 inline MmltProposal wf_mmlt_source(__global const MmltChain* chains, __global PssCoord* coords, uint c,
@@ -150,12 +161,13 @@ __kernel void wf_mmlt_begin(SL_SCENE_PARAMS, __global const MmltChain* chains, _
     SL_WF_SLOT(SL_WF_MMLT_LEFT).w = as_float(left);
     if (left > 0) to = wf_mmlt_start(&s, st, shadows, path, capacity, &ch, &ss);
   }
-  SL_WF_MMLT_PUSH(c, to);
+  SL_WF_MMLT_PUSH(SL_WF_COUNT_NEXT(0), SL_WF_COUNT_SHADOW(0), c, to);
 }
 
-/* Every complete proposal: first those waiting for a shadow ray (shadow_in[0..n_shadow):
+/* Every complete proposal: first those waiting for a shadow ray (shadow_in, this pass's
+ * shadow queue, n_shadow of them:
  * the explicit strategy's next-event ray or the light strategy's ray to the camera; the
- * proposal's value counts if it reaches its target), then done_queue[0..n_done). Each
+ * proposal's value counts if it reaches its target), then the n_done of done_queue. Each
  * takes its Metropolis step, and its chain starts the next proposal while it has
  * mutations left; a proposal that is complete at its start (a light sub-path with no
  * emission) is stepped at once. The last step splats the chain's pending weight, as the
@@ -168,10 +180,10 @@ __kernel void wf_mmlt_step(SL_SCENE_PARAMS, __global MmltChain* chains, __global
                            __global const float* length_scale, __global const float* length_mis,
                            __global float4* splat_direct, __global float4* splat_indirect,
                            __global float4* odd_splat_direct, __global float4* odd_splat_indirect,
-                           __global const uint* shadow_in, uint n_shadow, uint n_done, float large_step, float sigma,
-                           SL_WF_MMLT_QUEUES) {
+                           __global const uint* shadow_in, float large_step, float sigma, SL_WF_MMLT_QUEUES) {
   __local uint group[8];
   const uint j = get_global_id(0);
+  const uint n_shadow = counts[SL_WF_COUNT_SHADOW(cur)], n_done = counts[SL_WF_COUNT_DONE];
   const bool shadowed = j < n_shadow, live = j < n_shadow + n_done;
   const uint path = shadowed ? shadow_in[j] : live ? done_queue[j - n_shadow] : 0;
   int to = SL_WF_TO_NOWHERE;
@@ -210,13 +222,24 @@ __kernel void wf_mmlt_step(SL_SCENE_PARAMS, __global MmltChain* chains, __global
     SL_WF_SLOT(SL_WF_MMLT_LEFT).w = as_float(left);
     chains[c] = ch;
   }
-  SL_WF_MMLT_PUSH(path, to);
+  /* The next proposals join the paths the last shade queued in next (next[cur]); new
+   * shadow rays go to the other shadow queue. */
+  SL_WF_MMLT_PUSH(SL_WF_COUNT_NEXT(cur), SL_WF_COUNT_SHADOW(cur ^ 1u), path, to);
 }
 
-/* Closest hits of the camera queue's n_camera paths and the light queue's n_light. */
-__kernel void wf_mmlt_extend(SL_SCENE_PARAMS, __global float4* st, __global const uint* queue, uint n_camera,
-                             uint n_light, uint capacity) {
+/* Closest hits of next[cur]'s camera and light paths. Work item 0 also resets the counters
+ * of the queues this pass has read and will fill next (the step kernel before it has
+ * read the step queue and this pass's shadow queue; the shade kernels after it fill them
+ * and the other next-path queue). */
+__kernel void wf_mmlt_extend(SL_SCENE_PARAMS, __global float4* st, __global const uint* queue,
+                             volatile __global uint* counts, uint cur, uint capacity) {
   uint j = get_global_id(0);
+  const uint n_camera = counts[SL_WF_COUNT_NEXT(cur)], n_light = counts[SL_WF_COUNT_NEXT(cur) + 1];
+  if (j == 0) {
+    counts[SL_WF_COUNT_DONE] = 0;
+    counts[SL_WF_COUNT_SHADOW(cur)] = 0;
+    counts[SL_WF_COUNT_NEXT(cur ^ 1u)] = counts[SL_WF_COUNT_NEXT(cur ^ 1u) + 1] = 0;
+  }
   if (j >= n_camera + n_light) return;
   SL_SCENE_INIT(s);
   uint path = j < n_camera ? queue[j] : queue[capacity + (j - n_camera)];
@@ -290,21 +313,23 @@ inline int wf_mmlt_shade_light_path(const SceneData* s, __global const MmltChain
   return SL_WF_TO_LIGHT;
 }
 
-/* queue[first..first + n): the camera paths (first 0) or the light paths (first = capacity). */
-#define SL_WF_MMLT_SHADE_KERNEL(NAME, SHADE_PATH)                                                               \
+/* next[cur]'s camera paths (KIND 0, the queue's first half) or light paths (KIND 1, its
+ * second half); those that go on are queued in the other next-path queue. */
+#define SL_WF_MMLT_SHADE_KERNEL(NAME, SHADE_PATH, KIND)                                                         \
   __kernel void NAME(SL_SCENE_PARAMS, __global const MmltChain* chains, __global PssCoord* coords,              \
-                     __global float4* st, __global float4* shadows, __global const uint* queue, uint first,      \
-                     uint n, float large_step, float sigma, SL_WF_MMLT_QUEUES) {                                \
+                     __global float4* st, __global float4* shadows, __global const uint* queue, float large_step, \
+                     float sigma, SL_WF_MMLT_QUEUES) {                                                          \
     __local uint group[8];                                                                                      \
     uint j = get_global_id(0);                                                                                  \
-    uint path = j < n ? queue[first + j] : 0;                                                                   \
+    const uint n = counts[SL_WF_COUNT_NEXT(cur) + (KIND)];                                                      \
+    uint path = j < n ? queue[(KIND) * capacity + j] : 0;                                                       \
     int to = SL_WF_TO_NOWHERE;                                                                                  \
     if (j < n) {                                                                                                \
       SL_SCENE_INIT(s);                                                                                         \
       to = SHADE_PATH(&s, chains, coords, st, shadows, path, capacity, large_step, sigma);                      \
     }                                                                                                           \
-    SL_WF_MMLT_PUSH(path, to);                                                                                  \
+    SL_WF_MMLT_PUSH(SL_WF_COUNT_NEXT(cur ^ 1u), SL_WF_COUNT_SHADOW(cur ^ 1u), path, to);                        \
   }
 
-SL_WF_MMLT_SHADE_KERNEL(wf_mmlt_shade_camera, wf_mmlt_shade_camera_path)
-SL_WF_MMLT_SHADE_KERNEL(wf_mmlt_shade_light, wf_mmlt_shade_light_path)
+SL_WF_MMLT_SHADE_KERNEL(wf_mmlt_shade_camera, wf_mmlt_shade_camera_path, 0)
+SL_WF_MMLT_SHADE_KERNEL(wf_mmlt_shade_light, wf_mmlt_shade_light_path, 1)

@@ -71,11 +71,19 @@ cl::Buffer AllocateBuffer(DeviceContext& dc, cl_mem_flags flags, size_t bytes, c
   }
 }
 
-void RunKernel(DeviceContext& dc, const cl::Kernel& kernel, size_t items, size_t local, const std::string& what) {
+void EnqueueKernel(DeviceContext& dc, const cl::Kernel& kernel, size_t items, size_t local, const std::string& what) {
   size_t global = (items + local - 1) / local * local;
   try {
     FaultInjection::At(FaultInjection::kLaunch, "clEnqueueNDRangeKernel");
     dc.queue.enqueueNDRangeKernel(kernel, cl::NullRange, cl::NDRange(global), cl::NDRange(local));
+  } catch (const cl::Error& e) {
+    throw ClFailure("running " + what, e);
+  }
+}
+
+void RunKernel(DeviceContext& dc, const cl::Kernel& kernel, size_t items, size_t local, const std::string& what) {
+  EnqueueKernel(dc, kernel, items, local, what);
+  try {
     dc.queue.finish();
   } catch (const cl::Error& e) {
     throw ClFailure("running " + what, e);

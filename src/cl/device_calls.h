@@ -23,6 +23,9 @@ size_t AllocatedBytes();
 // Runs `kernel` over work items [0, items) (rounded up to whole work-groups of `local`)
 // and waits for it. Throws DeviceError naming `what` when the launch or the wait fails.
 void RunKernel(DeviceContext& dc, const cl::Kernel& kernel, size_t items, size_t local, const std::string& what);
+// The same without the wait: the launch joins the device's in-order queue (a later
+// blocking read or finish waits for it, and reports its failure).
+void EnqueueKernel(DeviceContext& dc, const cl::Kernel& kernel, size_t items, size_t local, const std::string& what);
 
 // A kernel run over many work items in several launches of about `target_seconds` each,
 // so that no launch keeps a GPU busy long enough for a display watchdog (about 2 s on

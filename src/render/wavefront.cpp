@@ -40,6 +40,12 @@ void StageLaunches::Launch(cl::Kernel& k, size_t items, const std::string& what)
   }
 }
 
+void StageLaunches::Enqueue(cl::Kernel& k, size_t items, const std::string& what) {
+  if (debug_) return Launch(k, items, what);
+  EnqueueKernel(s_.dc, k, items, s_.work_group_size, what);
+  ++s_.stats.launches;
+}
+
 void StageLaunches::WriteCounters(const cl::Buffer& counts, const cl_uint* counters, int n, const std::string& what) {
   try {
     s_.dc.queue.enqueueWriteBuffer(counts, CL_FALSE, 0, n * sizeof(cl_uint), counters);

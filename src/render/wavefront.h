@@ -32,6 +32,8 @@ class StageLaunches {
   StageLaunches(const StageLaunches&) = delete;
   StageLaunches& operator=(const StageLaunches&) = delete;
   void Launch(cl::Kernel& k, size_t items, const std::string& what);
+  // Enqueued without waiting (Launch, timed, under SELMLT_DEBUG_WAVEFRONT).
+  void Enqueue(cl::Kernel& k, size_t items, const std::string& what);
   // Writes counters[0..n) to `counts`, runs `k` over `items`, and reads them back: the
   // queue lengths the kernel's pushes leave.
   void LaunchCounting(cl::Kernel& k, size_t items, const std::string& what, const cl::Buffer& counts,
