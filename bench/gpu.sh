@@ -135,10 +135,16 @@ fi
 # (sized for a CPU's caches) leave most of a large GPU idle in the tail of each wave.
 if want wavefront; then
   step "wavefront.sh"
+  # MMLT's wave is its chain population: the default (1024 per compute unit) and 4x that.
+  mmlt_designs="megakernel wavefront-aos wavefront-soa"
   if [ "$quick" = 1 ]; then
     ROUNDS=1 RES=64 "$root/bench/wavefront.sh" "$build" "$out/wavefront"
+    METHODS=mmlt DESIGNS="$mmlt_designs" ROUNDS=1 RES=64 "$root/bench/wavefront.sh" "$build" "$out/wavefront_mmlt"
   else
     ROUNDS=5 "$root/bench/wavefront.sh" "$build" "$out/wavefront"
+    cu=$(echo "$pick" | grep -oE '[0-9]+ compute units' | grep -oE '^[0-9]+' || echo 0)
+    [ "${cu:-0}" -gt 0 ] && mmlt_designs="$mmlt_designs megakernel@$((4096 * cu)) wavefront-aos@$((4096 * cu)) wavefront-soa@$((4096 * cu))"
+    METHODS=mmlt DESIGNS="$mmlt_designs" ROUNDS=5 "$root/bench/wavefront.sh" "$build" "$out/wavefront_mmlt"
   fi
 fi
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The host code under AddressSanitizer and UndefinedBehaviorSanitizer (a second build with
 # SELMLT_SANITIZE=ON), running the unit tests of host code: scene loading and bad input,
-# images, the mask, the program cache, MMLT's host side, the CLI end to end (those tests
+# images, the mask, the program cache, MMLT's host side (and its wavefront driver, on the
+# quickest of the wavefront tests), the CLI end to end (those tests
 # run the sanitized selmlt: every method, the selective layers, bad options), device
 # faults and interruptions. Left out, to stay fast: tests whose time goes into kernels
 # (BSDF probes, traversal against Embree, every kernel variant's build), the fault sweeps
@@ -23,5 +24,5 @@ cmake --build "$BUILD" -j2 --target selmlt test_unit
 export ASAN_OPTIONS="exitcode=86:detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=86"
 ctest --test-dir "$BUILD" -L unit -j2 --output-on-failure \
-  -R '^(SceneLoader|Cli|Issue6/BadSceneCli|BadSceneCli|Faults|BoundedLaunches|Image|Mask|MmltChains|Layout|SampleSource|IbptMis|KernelBuildCache|TraversalEdgeCases|ScaleStreams|ScaleBalance|ScaleTeam|ScaleOut\.)' \
+  -R '^(SceneLoader|Cli|Issue6/BadSceneCli|BadSceneCli|Faults|BoundedLaunches|Image|Mask|MmltChains|Layout|SampleSource|IbptMis|KernelBuildCache|TraversalEdgeCases|ScaleStreams|ScaleBalance|ScaleTeam|ScaleOut\.|Wavefront\.MisAndSelective)' \
   -E '^Faults\.Every'

@@ -93,7 +93,7 @@ inline void wf_extend(const SceneData* s, __global float4* st, __global const ui
 #define SL_WF_MIS_VERTEX 8
 
 /* Every member of BsdfParams and Frame is in the list above: a field added
- * to either changes its size, and this line stops the build until the record holds it. */
+ * to either changes its size, and these lines stop the build until the record holds it. */
 typedef char sl_wf_mis_vertex_holds_every_bsdf_field[sizeof(BsdfParams) == 64 ? 1 : -1];
 typedef char sl_wf_mis_vertex_holds_every_frame_field[sizeof(Frame) == 48 ? 1 : -1];
 

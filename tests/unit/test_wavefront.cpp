@@ -1,10 +1,12 @@
-// The wavefront kernels (SELMLT_KERNELS, src/render/wavefront.h) against the megakernels
-// (pt, lt, ibpt).
+// The wavefront kernels (SELMLT_KERNELS, src/render/wavefront.h, mmlt_wavefront.h) against
+// the megakernels (pt, lt, ibpt; mmlt, mis, selective).
 // Both run the same path steps (integrators/camera_path.h) on the same sample-source
 // dimensions, so at one seed every path is the same path: the images agree pixel by
 // pixel to float rounding (measured: at most 2e-7 relative; the sums are only grouped
 // differently), not merely in distribution. A wavefront that lost a contribution, a
 // bounce, a shadow ray or a sample would miss by far more than the 1e-5 allowed here.
+// MMLT's chains take the same steps (integrators/mmlt_chain.h) in both designs: the same
+// acceptances, the same image to the splats' float rounding.
 #include <gtest/gtest.h>
 
 #include <selmlt/render.h>
