@@ -11,6 +11,9 @@
 #include <cstdlib>
 #include <random>
 #include <stdexcept>
+#include <string>
+
+#include <unistd.h>
 
 namespace selmlt {
 
@@ -37,6 +40,33 @@ bool InterleavedCoordinates() {
   if (std::string(v) == "interleaved") return true;
   throw std::invalid_argument(std::string("SELMLT_MMLT_COORDS=") + v + ": 'chain' or 'interleaved'");
 }
+
+// The bootstrap's progress line, as the pass loop's (render/session.h): a bootstrap of the
+// default size at a large resolution takes seconds before the first mutation, and a
+// user should see what the wait is. Nothing for one that ends within a second; on a
+// terminal the line is rewritten in place, in a log one line every 5 s.
+class BootstrapProgress {
+ public:
+  BootstrapProgress(const RenderSession& s, std::chrono::steady_clock::time_point start)
+      : on_(s.settings.progress && (!s.team.Shared() || s.team.Leader())), tty_(::isatty(2)), label_(s.settings.method),
+        start_(start), last_(start) {}
+  void Report(long done, long target, bool final) {
+    if (!on_) return;
+    const double elapsed = Seconds(start_);
+    if (final ? !printed_ : elapsed < 1.0 || Seconds(last_) < (tty_ ? 0.5 : 5.0)) return;
+    last_ = std::chrono::steady_clock::now();
+    printed_ = true;
+    std::fprintf(stderr, "%s%s bootstrap  %ld/%ld paths  elapsed %.1f s   ", tty_ ? "\r" : "", label_.c_str(), done,
+                 std::max(done, target), elapsed);
+    if (final || !tty_) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+  }
+
+ private:
+  bool on_, tty_, printed_ = false;
+  std::string label_;
+  std::chrono::steady_clock::time_point start_, last_;
+};
 
 cl::Buffer ReadOnlyCopy(DeviceContext& dc, const std::vector<float>& v, const char* what) {
   return AllocateBuffer(dc, CL_MEM_READ_ONLY, v.size() * sizeof(float), what, v.data());
@@ -121,6 +151,7 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
     k.setArg(a++, cl_uint(st.seed));
     const size_t local = s.work_group_size;
     auto t_boot = std::chrono::steady_clock::now();
+    BootstrapProgress bootstrap_progress(s, t_boot);
     const bool timed = cfg_.bootstrap_seconds > 0;
     for (long first = 0; first < max_boot;) {
       const double t = Seconds(t_boot);
@@ -143,7 +174,9 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
         throw ClFailure("reading the MMLT bootstrap", e);
       }
       first += count;
+      bootstrap_progress.Report(first, want_boot, false);
     }
+    bootstrap_progress.Report(long(boot.size()), want_boot, true);
   }
   const long nboot = long(boot.size());
   est_.assign(max_length + 1, LengthEstimate{});

@@ -85,8 +85,9 @@ namespace {
 size_t WavePaths() {
   const char* v = std::getenv("SELMLT_WAVEFRONT_PATHS");
   if (!v) return size_t(1) << 18;
-  const long n = std::strtol(v, nullptr, 10);
-  if (n < 64 || n > (1L << 24))
+  char* end = nullptr;
+  const long n = std::strtol(v, &end, 10);
+  if (end == v || *end != '\0' || n < 64 || n > (1L << 24))
     throw std::invalid_argument(std::string("SELMLT_WAVEFRONT_PATHS=") + v + ": a path count from 64 to 16777216");
   return size_t(n);
 }

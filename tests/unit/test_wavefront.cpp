@@ -135,6 +135,12 @@ TEST(Wavefront, BadKnobIsRefusedInOneLine) {
                       "SELMLT_KERNELS=wavefront SELMLT_WAVEFRONT_PATHS=3");
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("SELMLT_WAVEFRONT_PATHS=3"), std::string::npos) << r.err;
+  // A number with anything after it is not a number.
+  r = test::RunSelmlt("render " + ScenePath("cornell-box/cornell-box.gltf") + " -o " + test::TempDir() +
+                          "/x.exr --spp 1 --width 8 --height 8 --no-progress",
+                      "SELMLT_KERNELS=wavefront SELMLT_WAVEFRONT_PATHS=1000abc");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("SELMLT_WAVEFRONT_PATHS=1000abc"), std::string::npos) << r.err;
 }
 
 // Cornell box (diffuse and glossy), the glass torus (refraction, delta lobes) and the
