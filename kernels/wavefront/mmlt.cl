@@ -18,9 +18,10 @@
  * light paths wait in separate queues and each shade kernel runs one kind's code over
  * all its work items: the next-path queues hold the camera paths in [0, capacity) and the
  * light paths in [capacity, 2 capacity). A chain whose proposal completes starts its next
- * one in the same pass (path regeneration): every pass runs all chains, whatever the
- * lengths of their paths, until each has made its mutations; there is no tail of
- * launches in which a few long paths keep the device idle.
+ * one in the same pass (path regeneration): no chain waits for the others' paths to end.
+ * The tail that remains is the chains' own: a launch lasts as many passes as its slowest
+ * chain needs, `mutations` times its paths' vertices, while the short chains finish early
+ * (bench/results/wavefront.md, "MMLT: megakernel against wavefront").
  *
  * One chain has one proposal in flight, so work item = chain index = path index. The
  * chain record does not change until its step, so each stage rebuilds the proposal's
@@ -41,7 +42,7 @@
 #error "build wavefront/mmlt.cl with SL_SOURCE_PSS, SL_WF_IBPT and SL_WF_MMLT"
 #endif
 
-/* Queues a path can go to next (counts[] has one counter each). */
+/* Queues a path can go to next (each with its counter, SL_WF_COUNT_*). */
 #define SL_WF_TO_CAMERA 0 /* the camera extend queue */
 #define SL_WF_TO_LIGHT 1  /* the light extend queue */
 #define SL_WF_TO_SHADOW 2 /* its shadow ray, then the step kernel */
@@ -125,11 +126,10 @@ inline int wf_mmlt_start(const SceneData* s, __global float4* st, __global float
     if (!light_path_start(s, ss, &p)) return SL_WF_TO_DONE;
     ShadowQuery q;
     /* Only a path of length 1 makes this connection; it needs no more vertices. */
-    if (light_path_connect_emitter(s, &p, 1, sel, &q))
-      if (is_valid_radiance(q.c) && !is_black(q.c)) {
-        wf_store_shadow(shadows, path, capacity, &q);
-        return SL_WF_TO_SHADOW;
-      }
+    if (light_path_connect_emitter(s, &p, 1, sel, &q) && is_valid_radiance(q.c) && !is_black(q.c)) {
+      wf_store_shadow(shadows, path, capacity, &q);
+      return SL_WF_TO_SHADOW;
+    }
     if (sel.length == 1) return SL_WF_TO_DONE;
     wf_store_light_path(st, path, capacity, &p);
     return SL_WF_TO_LIGHT;
@@ -164,10 +164,10 @@ __kernel void wf_mmlt_begin(SL_SCENE_PARAMS, __global const MmltChain* chains, _
   SL_WF_MMLT_PUSH(SL_WF_COUNT_NEXT(0), SL_WF_COUNT_SHADOW(0), c, to);
 }
 
-/* Every complete proposal: first those waiting for a shadow ray (shadow_in, this pass's
- * shadow queue, n_shadow of them:
- * the explicit strategy's next-event ray or the light strategy's ray to the camera; the
- * proposal's value counts if it reaches its target), then the n_done of done_queue. Each
+/* Every complete proposal: first the n_shadow waiting for a shadow ray (shadow_in, this
+ * pass's shadow queue: the explicit strategy's next-event ray or the light strategy's ray
+ * to the camera; the proposal's value counts if it reaches its target), then the n_done
+ * of done_queue. Each
  * takes its Metropolis step, and its chain starts the next proposal while it has
  * mutations left; a proposal that is complete at its start (a light sub-path with no
  * emission) is stepped at once. The last step splats the chain's pending weight, as the

@@ -25,12 +25,12 @@ class MmltWavefront {
   void Mutate(long count);
 
  private:
-  RenderSession& s_;
   size_t chains_;
   int max_length_;
   StageLaunches launches_;
-  // Path states and pending shadow rays per chain; the queues, each in two buffers that
-  // take turns (one is read while the other fills); the queue counters.
+  // Path states and pending shadow rays per chain; the next-path and shadow queues, each
+  // in two buffers that take turns (one is read in a pass while the other fills); the
+  // step queue; the queue counters.
   cl::Buffer state_, shadows_, next_[2], shadow_queue_[2], done_queue_, counts_;
   cl::Program program_;
   cl::Kernel begin_, step_, extend_, shade_camera_, shade_light_;
