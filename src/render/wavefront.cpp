@@ -46,14 +46,6 @@ void StageLaunches::Enqueue(cl::Kernel& k, size_t items, const std::string& what
   ++s_.stats.launches;
 }
 
-void StageLaunches::WriteCounters(const cl::Buffer& counts, const cl_uint* counters, int n, const std::string& what) {
-  try {
-    s_.dc.queue.enqueueWriteBuffer(counts, CL_FALSE, 0, n * sizeof(cl_uint), counters);
-  } catch (const cl::Error& e) {
-    throw ClFailure("setting the queue counters of " + what, e);
-  }
-}
-
 void StageLaunches::ReadCounters(const cl::Buffer& counts, cl_uint* counters, int n, const std::string& what) {
   try {
     s_.dc.queue.enqueueReadBuffer(counts, CL_TRUE, 0, n * sizeof(cl_uint), counters);
@@ -64,7 +56,13 @@ void StageLaunches::ReadCounters(const cl::Buffer& counts, cl_uint* counters, in
 
 void StageLaunches::LaunchCounting(cl::Kernel& k, size_t items, const std::string& what, const cl::Buffer& counts,
                                    cl_uint* counters, int n) {
-  WriteCounters(counts, counters, n, what);
+  try {
+    // Not blocking: Launch waits for the kernel, and so for this write before it, while
+    // `counters` is still ours.
+    s_.dc.queue.enqueueWriteBuffer(counts, CL_FALSE, 0, n * sizeof(cl_uint), counters);
+  } catch (const cl::Error& e) {
+    throw ClFailure("setting the queue counters of " + what, e);
+  }
   Launch(k, items, what);
   ReadCounters(counts, counters, n, what);
 }

@@ -38,8 +38,7 @@ class StageLaunches {
   // queue lengths the kernel's pushes leave.
   void LaunchCounting(cl::Kernel& k, size_t items, const std::string& what, const cl::Buffer& counts,
                       cl_uint* counters, int n);
-  // The same in parts, for kernels run back to back between one write and one read.
-  void WriteCounters(const cl::Buffer& counts, const cl_uint* counters, int n, const std::string& what);
+  // Reads counters[0..n) back after the launches enqueued before (a blocking read).
   void ReadCounters(const cl::Buffer& counts, cl_uint* counters, int n, const std::string& what);
 
  private:
