@@ -50,7 +50,7 @@ inline int wf_lt_start_path(const SceneData* s, __global float4* st, __global fl
 __kernel void wf_lt_generate(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global uint* queue,
                              __global uint* shadow_queue, volatile __global uint* counts, uint seed, uint first_pixel,
                              uint chunk, uint first_sample, uint n, uint capacity) {
-  __local uint group[4];
+  __local uint group[SL_WF_GROUP_SLOTS];
   uint path = get_global_id(0);
   int push = 0;
   if (path < n) {

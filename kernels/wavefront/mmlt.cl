@@ -70,27 +70,16 @@ inline void wf_mmlt_store_result(__global float4* st, uint path, uint capacity, 
  * pass's four kernels without waiting in between, each over a bound on its queue
  * (src/render/mmlt_wavefront.cpp). */
 
-/* Appends each work item's path to the queue `to` names (SL_WF_TO_*): the camera or light
- * half of `next` (counters next_counter, next_counter + 1), `shadow_queue` (its counter
- * shadow_counter) or `done_queue`. As wf_push_group: one global atomic per work-group and
- * queue. Every work item of the group calls it. */
+/* Appends each work item's path to the queue `to` names (SL_WF_TO_*, at most one): the
+ * camera or light half of `next` (counters next_counter, next_counter + 1), `shadow_queue`
+ * (its counter shadow_counter) or `done_queue` (wf_push_queues, wavefront/path_state.h).
+ * Every work item of the group calls it. */
 inline void wf_mmlt_push(__global uint* next, __global uint* shadow_queue, __global uint* done_queue,
                          volatile __global uint* counts, uint next_counter, uint shadow_counter, uint capacity,
                          uint path, int to, volatile __local uint* group) {
-  /* group[0..3]: this group's entries per queue; group[4..7]: where they start */
-  if (get_local_id(0) == 0) group[0] = group[1] = group[2] = group[3] = 0;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  uint slot = to >= 0 ? atomic_inc(&group[to]) : 0;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  if (get_local_id(0) == 0) {
-    const uint counter[4] = {next_counter, next_counter + 1, shadow_counter, SL_WF_COUNT_DONE};
-    for (int q = 0; q < 4; ++q) group[4 + q] = group[q] ? atomic_add(&counts[counter[q]], group[q]) : 0;
-  }
-  barrier(CLK_LOCAL_MEM_FENCE);
-  if (to == SL_WF_TO_CAMERA) next[group[4] + slot] = path;
-  else if (to == SL_WF_TO_LIGHT) next[capacity + group[5] + slot] = path;
-  else if (to == SL_WF_TO_SHADOW) shadow_queue[group[6] + slot] = path;
-  else if (to == SL_WF_TO_DONE) done_queue[group[7] + slot] = path;
+  __global uint* const queue[4] = {next, next + capacity, shadow_queue, done_queue};
+  const uint counter[4] = {next_counter, next_counter + 1, shadow_counter, SL_WF_COUNT_DONE};
+  wf_push_queues(queue, counter, 4, counts, path, to >= 0 ? 1 << to : 0, group);
 }
 
 /* The arguments every pushing kernel takes: the queues it fills (next, shadow_queue), the
@@ -98,7 +87,7 @@ inline void wf_mmlt_push(__global uint* next, __global uint* shadow_queue, __glo
 #define SL_WF_MMLT_QUEUES                                                                                     \
   __global uint *next, __global uint *shadow_queue, __global uint *done_queue, volatile __global uint *counts, \
       uint cur, uint capacity
-/* `group` is each such kernel's __local uint group[8], declared at its outermost scope. */
+/* `group` is each such kernel's __local uint group[SL_WF_GROUP_SLOTS], declared at its outermost scope. */
 #define SL_WF_MMLT_PUSH(NEXT_COUNTER, SHADOW_COUNTER, PATH, TO) \
   wf_mmlt_push(next, shadow_queue, done_queue, counts, NEXT_COUNTER, SHADOW_COUNTER, capacity, PATH, TO, group)
 
@@ -111,6 +100,15 @@ inline MmltProposal wf_mmlt_source(__global const MmltChain* chains, __global Ps
   MmltProposal pr = mmlt_proposal(ch, large_step);
   mmlt_proposal_source(ss, x, stride, ch, pr, sigma);
   return pr;
+}
+
+/* Chain c's current proposal's sample source, and the length and strategy its path is
+ * restricted to: what every shade stage starts from. */
+inline PathSelect wf_mmlt_selected(__global const MmltChain* chains, __global PssCoord* coords, uint c,
+                                   float large_step, float sigma, SampleSource* ss) {
+  MmltChain ch;
+  wf_mmlt_source(chains, coords, c, large_step, sigma, &ch, ss);
+  return mmlt_path_select(ss, ch.length);
 }
 
 /* Starts chain ch's proposal (source ss) as path `path`, as mmlt_path_contribution starts
@@ -148,7 +146,7 @@ inline int wf_mmlt_start(const SceneData* s, __global float4* st, __global float
 __kernel void wf_mmlt_begin(SL_SCENE_PARAMS, __global const MmltChain* chains, __global PssCoord* coords,
                             __global float4* st, __global float4* shadows, __global const float* length_duty,
                             uint num_chains, uint mutations, float large_step, float sigma, SL_WF_MMLT_QUEUES) {
-  __local uint group[8];
+  __local uint group[SL_WF_GROUP_SLOTS];
   uint c = get_global_id(0);
   int to = SL_WF_TO_NOWHERE;
   if (c < num_chains) {
@@ -181,7 +179,7 @@ __kernel void wf_mmlt_step(SL_SCENE_PARAMS, __global MmltChain* chains, __global
                            __global float4* splat_direct, __global float4* splat_indirect,
                            __global float4* odd_splat_direct, __global float4* odd_splat_indirect,
                            __global const uint* shadow_in, float large_step, float sigma, SL_WF_MMLT_QUEUES) {
-  __local uint group[8];
+  __local uint group[SL_WF_GROUP_SLOTS];
   const uint j = get_global_id(0);
   const uint n_shadow = counts[SL_WF_COUNT_SHADOW(cur)], n_done = counts[SL_WF_COUNT_DONE];
   const bool shadowed = j < n_shadow, live = j < n_shadow + n_done;
@@ -253,10 +251,8 @@ __kernel void wf_mmlt_extend(SL_SCENE_PARAMS, __global float4* st, __global cons
 inline int wf_mmlt_shade_camera_path(const SceneData* s, __global const MmltChain* chains, __global PssCoord* coords,
                                      __global float4* st, __global float4* shadows, uint path, uint capacity,
                                      float large_step, float sigma) {
-  MmltChain ch;
   SampleSource ss;
-  wf_mmlt_source(chains, coords, path, large_step, sigma, &ch, &ss);
-  const PathSelect sel = mmlt_path_select(&ss, ch.length);
+  const PathSelect sel = wf_mmlt_selected(chains, coords, path, large_step, sigma, &ss);
   CameraPath p;
   wf_load_camera_path(st, path, capacity, &p);
   Hit h = wf_load_hit(&SL_WF_SLOT(SL_WF_HIT));
@@ -292,10 +288,8 @@ inline int wf_mmlt_shade_light_path(const SceneData* s, __global const MmltChain
                                     float large_step, float sigma) {
   Hit h = wf_load_hit(&SL_WF_SLOT(SL_WF_HIT));
   if (h.tri < 0) return SL_WF_TO_DONE;
-  MmltChain ch;
   SampleSource ss;
-  wf_mmlt_source(chains, coords, path, large_step, sigma, &ch, &ss);
-  const PathSelect sel = mmlt_path_select(&ss, ch.length);
+  const PathSelect sel = wf_mmlt_selected(chains, coords, path, large_step, sigma, &ss);
   LightPath p;
   wf_load_light_path(st, path, capacity, &p);
   SurfaceHit sh;
@@ -319,7 +313,7 @@ inline int wf_mmlt_shade_light_path(const SceneData* s, __global const MmltChain
   __kernel void NAME(SL_SCENE_PARAMS, __global const MmltChain* chains, __global PssCoord* coords,              \
                      __global float4* st, __global float4* shadows, __global const uint* queue, float large_step, \
                      float sigma, SL_WF_MMLT_QUEUES) {                                                          \
-    __local uint group[8];                                                                                      \
+    __local uint group[SL_WF_GROUP_SLOTS];                                                                      \
     uint j = get_global_id(0);                                                                                  \
     const uint n = counts[SL_WF_COUNT_NEXT(cur) + (KIND)];                                                      \
     uint path = j < n ? queue[(KIND) * capacity + j] : 0;                                                       \

@@ -312,27 +312,42 @@ inline void wf_load_shadow(__global const float4* sq, uint path, uint capacity, 
  * item: the group counts its own entries in local memory first (on the CPU, per-item
  * atomics on one counter shared by the cores cost more than the shading around them). The
  * order within a queue does not matter to the image, since every path's numbers come
- * from its own (pixel, sample) key; this order keeps a group's paths together, in the
- * order they came, which keeps a structure of arrays' accesses close.
- * Every work item of the group must call it (barriers); `flags`: SL_WF_PUSH_*. */
+ * from its own key; this order keeps a group's paths together, in the order they came,
+ * which keeps a structure of arrays' accesses close.
+ *
+ * wf_push_queues appends `path` to queue[q] for every bit q set in `flags` (at most
+ * SL_WF_MAX_QUEUES queues), counted by counts[counter[q]]; `group` is the work-group's
+ * __local uint[SL_WF_GROUP_SLOTS]. Every work item of the group must call it (barriers). */
+#define SL_WF_MAX_QUEUES 4
+#define SL_WF_GROUP_SLOTS (2 * SL_WF_MAX_QUEUES)
+
+inline void wf_push_queues(__global uint* const* queue, const uint* counter, int queues, volatile __global uint* counts,
+                           uint path, int flags, volatile __local uint* group) {
+  /* group[q]: this group's entries in queue q; group[SL_WF_MAX_QUEUES + q]: where they start */
+  if (get_local_id(0) == 0)
+    for (int q = 0; q < queues; ++q) group[q] = 0;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  uint slot[SL_WF_MAX_QUEUES];
+  for (int q = 0; q < queues; ++q) slot[q] = (flags >> q) & 1 ? atomic_inc(&group[q]) : 0;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  if (get_local_id(0) == 0)
+    for (int q = 0; q < queues; ++q)
+      group[SL_WF_MAX_QUEUES + q] = group[q] ? atomic_add(&counts[counter[q]], group[q]) : 0;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  for (int q = 0; q < queues; ++q)
+    if ((flags >> q) & 1) queue[q][group[SL_WF_MAX_QUEUES + q] + slot[q]] = path;
+}
+
+/* PT's and LT's two queues: SL_WF_PUSH_NEXT (counts[0]) and SL_WF_PUSH_SHADOW (counts[1]),
+ * either or both. */
 #define SL_WF_PUSH_NEXT 1
 #define SL_WF_PUSH_SHADOW 2
 
 inline void wf_push_group(__global uint* next, __global uint* shadow_queue, volatile __global uint* counts, uint path,
                           int flags, volatile __local uint* group) {
-  /* group[0], group[1]: this group's entries in each queue; group[2], group[3]: where they start */
-  if (get_local_id(0) == 0) group[0] = group[1] = 0;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  uint in_next = (flags & SL_WF_PUSH_NEXT) ? atomic_inc(&group[0]) : 0;
-  uint in_shadow = (flags & SL_WF_PUSH_SHADOW) ? atomic_inc(&group[1]) : 0;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  if (get_local_id(0) == 0) {
-    group[2] = group[0] ? atomic_add(&counts[0], group[0]) : 0;
-    group[3] = group[1] ? atomic_add(&counts[1], group[1]) : 0;
-  }
-  barrier(CLK_LOCAL_MEM_FENCE);
-  if (flags & SL_WF_PUSH_NEXT) next[group[2] + in_next] = path;
-  if (flags & SL_WF_PUSH_SHADOW) shadow_queue[group[3] + in_shadow] = path;
+  __global uint* const queue[2] = {next, shadow_queue};
+  const uint counter[2] = {0, 1};
+  wf_push_queues(queue, counter, 2, counts, path, flags, group);
 }
 
 /* A shade stage's kernel: work item j shades queued path queue[j] by SHADE_PATH, a
@@ -343,7 +358,7 @@ inline void wf_push_group(__global uint* next, __global uint* shadow_queue, vola
   __kernel void NAME(SL_SCENE_PARAMS, __global float4* st, __global float4* shadows, __global const uint* queue, \
                      uint n, __global uint* next, __global uint* shadow_queue, volatile __global uint* counts,    \
                      uint seed, uint capacity) {                                                                \
-    __local uint group[4];                                                                                      \
+    __local uint group[SL_WF_GROUP_SLOTS];                                                                      \
     uint j = get_global_id(0);                                                                                  \
     uint path = j < n ? queue[j] : 0;                                                                           \
     int push = 0;                                                                                               \
