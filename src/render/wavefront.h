@@ -1,5 +1,7 @@
 // Wavefront kernels (issue 7: megakernel against wavefront, and the path state's layout):
-// the developer knob SELMLT_KERNELS that picks the design, and the wavefront drivers.
+// the developer knob SELMLT_KERNELS that picks the design, the launches of stage kernels
+// both wavefront drivers use, and the driver of pt, lt and ibpt (MMLT's is
+// render/mmlt_wavefront.h).
 // The megakernel (one work item runs a whole path) stays the default: on PoCL's CPU device
 // the wavefront measured slower (bench/results/wavefront.md).
 #pragma once
