@@ -15,7 +15,13 @@ foreach(label unit convergence stress)
       SELMLT_SHARED_DIR="${SELMLT_SHARED_DIR}" SELMLT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
       SELMLT_BINARY="$<TARGET_FILE:selmlt>" SELMLT_MPIEXEC="${SELMLT_MPIEXEC}")
     add_dependencies(test_${label} selmlt)
-    gtest_discover_tests(test_${label} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+    # A hung test fails by its TIMEOUT instead of holding CI to its limit: ten times or
+    # more the slowest test of the label on the slowest machine of our kind.
+    set(_timeout 600)
+    if(NOT label STREQUAL "unit")
+      set(_timeout 1800)
+    endif()
+    gtest_discover_tests(test_${label} PROPERTIES LABELS ${label} TIMEOUT ${_timeout} DISCOVERY_TIMEOUT 60)
   endif()
 endforeach()
 
@@ -27,7 +33,7 @@ if(Python3_FOUND)
   add_test(NAME Scenes.GeneratorReproducesCommittedFiles
            COMMAND ${CMAKE_COMMAND} -DPYTHON=${Python3_EXECUTABLE} -DSRC=${CMAKE_SOURCE_DIR}
                    -DOUT=${CMAKE_BINARY_DIR}/regenerated-scenes -P ${CMAKE_CURRENT_SOURCE_DIR}/support/compare_scenes.cmake)
-  set_tests_properties(Scenes.CheckCommittedScenes Scenes.GeneratorReproducesCommittedFiles PROPERTIES LABELS unit)
+  set_tests_properties(Scenes.CheckCommittedScenes Scenes.GeneratorReproducesCommittedFiles PROPERTIES LABELS unit TIMEOUT 300)
 endif()
 
 # The scene loader's libFuzzer target (tests/fuzz, its own CMake project: it needs clang's
@@ -72,5 +78,5 @@ else()
   endif()
   message(STATUS "Fuzz target: skipped (${_why})")
   add_test(NAME Fuzz.SceneLoaderShortRun COMMAND ${CMAKE_COMMAND} -E echo "skipped: ${_why}")
-  set_tests_properties(Fuzz.SceneLoaderShortRun PROPERTIES LABELS unit SKIP_REGULAR_EXPRESSION "skipped:")
+  set_tests_properties(Fuzz.SceneLoaderShortRun PROPERTIES LABELS unit TIMEOUT 60 SKIP_REGULAR_EXPRESSION "skipped:")
 endif()

@@ -27,6 +27,11 @@ struct RenderSettings {
   std::string devices;
   bool progress = true;       // progress line on stderr
   double pass_seconds = 0.2;  // target length of one kernel launch (keeps GPU watchdogs away)
+  // Counts per pass (samples per pixel; MMLT: mutations per chain), or 0 to size each pass
+  // by its measured time to pass_seconds. MMLT's normalisation and the selective method's
+  // interleaving follow the passes, so a fixed size makes a seed's image the same on every
+  // run and machine (the tests' deterministic schedule); launches stay time-bounded.
+  long pass_size = 0;
   const std::atomic<bool>* stop = nullptr;  // set (e.g. by SIGINT) to end after the current pass
   // Called at checkpoints with the film so far (for --checkpoint); may be empty.
   std::function<void(const struct RenderResult&)> checkpoint;

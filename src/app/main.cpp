@@ -441,6 +441,10 @@ int RunCommand(int argc, char** argv) {
   render->add_flag("--env-white", so.env_white, "Light the scene with a uniform white environment (radiance 1)");
   render->add_option("--checkpoint", checkpoint, "Write the outputs every SECONDS while rendering")->check(CLI::PositiveNumber);
   render->add_flag("!--no-progress", st.progress, "No progress line");
+  render->add_option("--pass-size", st.pass_size,
+                     "Samples per pixel (MMLT: mutations per chain) in each pass, instead of passes sized to about "
+                     "0.2 s each: with --seed and a sample budget, the same image on every run and machine")
+      ->check(CLI::PositiveNumber);
   std::string importance;
   render->add_option("--mutations-per-pixel", st.mutations_per_pixel,
                                      "MMLT: mutations per pixel (default 16 unless --time is given; selective: as "

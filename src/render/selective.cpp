@@ -399,14 +399,16 @@ class Selective {
       if (timed) want = std::min(want, std::max(1e-3, st_.time_seconds - elapsed));
       auto t = std::chrono::steady_clock::now();
       if (run_mcmc) {
-        long count = mcmc_per_mutation > 0 ? std::clamp<long>(long(want / mcmc_per_mutation), 1, 1 << 16) : 1;
+        long count = st_.pass_size > 0        ? st_.pass_size
+                     : mcmc_per_mutation > 0 ? std::clamp<long>(long(want / mcmc_per_mutation), 1, 1 << 16)
+                                             : 1;
         if (!timed) count = std::min(count, mcmc_target_ - chains_->MutationsPerChain());
         chains_->Mutate(count);
         double dt = Seconds(t);
         mcmc_seconds_ += dt;
         mcmc_per_mutation = dt / double(count);
       } else {
-        long count = std::clamp<long>(long(want / std::max(omc_per_spp, 1e-9)), 1, 256);
+        long count = st_.pass_size > 0 ? st_.pass_size : std::clamp<long>(long(want / std::max(omc_per_spp, 1e-9)), 1, 256);
         if (!timed) count = std::min(count, spp_target - s_.spp_done);
         omc_->Run(s_.spp_done, count);
         s_.spp_done += count;
@@ -460,11 +462,13 @@ class Selective {
       if (timed) want_s = std::min(want_s, std::max(1e-3, st_.time_seconds - elapsed));
       std::vector<double> mine(kN, 0.0);
       mine[kSpp] = double(s_.spp_done);
-      mine[kOmcWant] = std::clamp(want_s / std::max(omc_per_spp, 1e-9), 1.0, 256.0);
+      const double fixed = double(st_.pass_size);
+      mine[kOmcWant] = fixed > 0 ? fixed : std::clamp(want_s / std::max(omc_per_spp, 1e-9), 1.0, 256.0);
       mine[kMcmcWork] = has_chains ? double(chains_->MutationsPerChain()) * effective : 0.0;
-      mine[kMcmcWant] = !has_chains ? 0.0
-                        : mcmc_per_mutation > 0 ? std::clamp(want_s / mcmc_per_mutation, 1.0, 65536.0) * effective
-                                                : effective;
+      mine[kMcmcWant] = !has_chains                ? 0.0
+                        : fixed > 0                ? fixed * effective
+                        : mcmc_per_mutation > 0    ? std::clamp(want_s / mcmc_per_mutation, 1.0, 65536.0) * effective
+                                                   : effective;
       mine[kEffective] = effective;
       mine[kOmcSec] = omc_seconds_;
       mine[kMcmcSec] = mcmc_seconds_;

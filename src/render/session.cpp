@@ -170,6 +170,13 @@ PassLoop::PassLoop(RenderSession& s, const char* label, PassPlan plan) : s_(s), 
   tty_ = ::isatty(2);
 }
 
+long PassLoop::NextPassSize(double seconds_per_count, double seconds_left) const {
+  if (s_.settings.pass_size > 0) return s_.settings.pass_size;
+  double want = s_.settings.pass_seconds;
+  if (seconds_left > 0) want = std::min(want, seconds_left);
+  return std::clamp<long>(long(want / std::max(seconds_per_count, 1e-9)), 1, plan_.max_per_pass);
+}
+
 bool PassLoop::Done() const {
   if (plan_.target > 0 && s_.spp_done >= plan_.target) return true;
   if (plan_.budget_seconds > 0 && s_.spp_done > 0 && s_.stats.render_seconds >= plan_.budget_seconds) return true;
@@ -214,7 +221,7 @@ namespace selmlt {
 // with no work.
 void PassLoop::RunShared(const std::function<void(long, long)>& pass) {
   enum { kDoneWork, kWant, kPerCount, kShownDone, kStop, kElapsed, kTargetWork, kShownTarget, kBudget, kCheckpoint, kN };
-  long per_pass = 1;
+  long per_pass = s_.settings.pass_size > 0 ? s_.settings.pass_size : 1;
   const double per_count = plan_.work_per_count;
   start_ = last_print_ = last_checkpoint_ = std::chrono::steady_clock::now();
   const bool checkpoints = s_.settings.checkpoint && s_.settings.checkpoint_seconds > 0;
@@ -262,7 +269,8 @@ void PassLoop::RunShared(const std::function<void(long, long)>& pass) {
       if (r.stats.job.writes_outputs) s_.settings.checkpoint(r);
       last_checkpoint_ = std::chrono::steady_clock::now();
     }
-    if (stop) {
+    // As one device: a stop ends the render after a pass, so the image holds samples.
+    if (stop && done > 0) {
       s_.stats.interrupted = true;
       break;
     }
@@ -278,10 +286,7 @@ void PassLoop::RunShared(const std::function<void(long, long)>& pass) {
     pass(s_.spp_done, count);
     const double dt = Seconds(t0);
     s_.spp_done += count;
-    const double per_sample = dt / double(count);
-    double want_s = s_.settings.pass_seconds;
-    if (lead[kBudget] > 0) want_s = std::min(want_s, std::max(0.0, lead[kBudget] - el));
-    per_pass = std::clamp<long>(long(want_s / std::max(per_sample, 1e-9)), 1, plan_.max_per_pass);
+    per_pass = NextPassSize(dt / double(count), lead[kBudget] > 0 ? std::max(1e-9, lead[kBudget] - el) : 0.0);
   }
   s_.stats.render_seconds = Seconds(start_);
   if (s_.settings.progress) {

@@ -84,6 +84,9 @@ class PassLoop {
   // The job's passes in step with the other members (scale/balance.h).
   void RunShared(const std::function<void(long, long)>& pass);
   bool Done() const;
+  // The next pass's counts: settings.pass_size, or as many as fit in pass_seconds (and in
+  // `seconds_left` when > 0) at `seconds_per_count`.
+  long NextPassSize(double seconds_per_count, double seconds_left) const;
   void Progress(bool final);
   void PrintProgress(bool final, double done, double target, double elapsed, double rate, double remaining);
   bool tty_;
@@ -98,7 +101,7 @@ double Seconds(std::chrono::steady_clock::time_point since);
 template <class F>
 void PassLoop::Run(F&& pass) {
   if (s_.team.Shared()) return RunShared(pass);
-  long per_pass = 1;
+  long per_pass = s_.settings.pass_size > 0 ? s_.settings.pass_size : 1;
   start_ = last_print_ = last_checkpoint_ = std::chrono::steady_clock::now();
   while (!Done()) {
     long count = per_pass;
@@ -108,11 +111,9 @@ void PassLoop::Run(F&& pass) {
     double dt = Seconds(t0);
     s_.spp_done += count;
     s_.stats.render_seconds = Seconds(start_);
-    // Size the next pass to the target launch length, and no longer than the time left.
-    double per_sample = dt / double(count);
-    double want = s_.settings.pass_seconds;
-    if (plan_.budget_seconds > 0) want = std::min(want, std::max(0.0, plan_.budget_seconds - s_.stats.render_seconds));
-    per_pass = std::clamp<long>(long(want / std::max(per_sample, 1e-9)), 1, plan_.max_per_pass);
+    per_pass = NextPassSize(dt / double(count), plan_.budget_seconds > 0
+                                                    ? std::max(1e-9, plan_.budget_seconds - s_.stats.render_seconds)
+                                                    : 0.0);
     if (s_.settings.progress && Seconds(last_print_) > (tty_ ? 0.5 : 5.0)) {
       Progress(false);
       last_print_ = std::chrono::steady_clock::now();
