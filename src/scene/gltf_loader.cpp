@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -286,6 +287,7 @@ class Loader {
                   bool allow_files);
   void CheckGlbLayout(const unsigned char* data, size_t size) const;
   Scene Convert();
+  void CheckAssetVersion() const;
   void CheckExtensions();
   void WalkNodes();
   void Enter(int node, const M4& parent);
@@ -461,6 +463,26 @@ void Loader::Parse() {
   std::string base = std::filesystem::path(path_).parent_path().string();
   if (base.empty()) base = ".";
   ParseBytes(bytes.data(), bytes.size(), base, true);
+}
+
+// glTF 2.0, section 3.2: a file whose asset.version has another major version, or whose
+// minVersion is above the version a loader reads, must not be loaded.
+void Loader::CheckAssetVersion() const {
+  auto parse = [](const std::string& v, int* major, int* minor) {
+    char dot = 0, rest = 0;
+    return std::sscanf(v.c_str(), "%d%c%d%c", major, &dot, minor, &rest) == 3 && dot == '.' && *major >= 0 &&
+           *minor >= 0;
+  };
+  int major = 0, minor = 0;
+  const std::string& version = model_.asset.version;
+  if (!parse(version, &major, &minor)) Fail("asset.version \"" + version + "\" is not MAJOR.MINOR (glTF 2.0 is \"2.0\")");
+  if (major != 2) Fail("is glTF " + version + " (only glTF 2.x is read)");
+  const std::string& min_version = model_.asset.minVersion;
+  if (!min_version.empty()) {
+    if (!parse(min_version, &major, &minor))
+      Fail("asset.minVersion \"" + min_version + "\" is not MAJOR.MINOR");
+    if (major != 2 || minor > 0) Fail("requires glTF " + min_version + " (asset.minVersion; this reader reads 2.0)");
+  }
 }
 
 void Loader::CheckExtensions() {
@@ -1305,13 +1327,11 @@ void Loader::BuildTriangles() {
     Warn("dropped " + std::to_string(nonfinite) +
          " triangle(s) with NaN or infinite vertices (or coordinates beyond 1e18)");
 
-  // Pass 2: drop degenerate triangles, relative to the scene's size (an area below
-  // (1e-7 r)^2 is below float resolution at the scene's scale).
-  double r2 = 0;
-  if (!kept.empty())
-    for (int k = 0; k < 3; ++k) r2 += 0.25 * (hi[k] - lo[k]) * (hi[k] - lo[k]);
-  const double min_area = std::max(1e-14 * r2, 1e-35);
+  // Pass 2: drop degenerate triangles, each relative to its own coordinates: an area
+  // below (1e-7 m)^2, m its largest coordinate, is below float resolution where it is
+  // (relative to the scene's bounds, a few stray far vertices dropped real geometry).
   size_t degenerate = 0, degenerate_emitters = 0;
+  const size_t candidates = kept.size();
   lo[0] = lo[1] = lo[2] = 1e300;
   hi[0] = hi[1] = hi[2] = -1e300;
   scene_.triangles.reserve(kept.size());
@@ -1326,6 +1346,9 @@ void Loader::BuildTriangles() {
     tri.e1 = {float(e1.x), float(e1.y), float(e1.z), 0};
     tri.e2 = {float(e2.x), float(e2.y), float(e2.z), 0};
     V3 e1f{tri.e1.x, tri.e1.y, tri.e1.z}, e2f{tri.e2.x, tri.e2.y, tri.e2.z};
+    double m = 0;
+    for (const V3& p : {v0, v1, v2}) m = std::max({m, std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)});
+    const double min_area = std::max(1e-14 * m * m, 1e-35);
     const double area = 0.5 * Length(Cross(e1f, e2f));
     if (!(area > min_area) || !std::isfinite(float(area))) {
       ++degenerate;
@@ -1344,10 +1367,13 @@ void Loader::BuildTriangles() {
     scene_.triangles.push_back(tri);
     scene_.triangle_info.push_back(info);
   }
-  if (degenerate)
+  if (degenerate) {
+    char share[32];
+    std::snprintf(share, sizeof share, "%.3g %%", 100.0 * double(degenerate) / double(std::max<size_t>(candidates, 1)));
     Warn("dropped " + std::to_string(degenerate) + " degenerate (zero-area) triangle(s)" +
-         (degenerate_emitters ? ", " + std::to_string(degenerate_emitters) + " of them emissive"
-                              : std::string()));
+         (degenerate_emitters ? ", " + std::to_string(degenerate_emitters) + " of them emissive" : std::string()) +
+         " (" + share + " of the triangles)");
+  }
   if (scene_.triangles.empty()) Fail("no triangles");
   for (int k = 0; k < 3; ++k) {
     scene_.bounds_min[k] = float(lo[k]);
@@ -1591,6 +1617,7 @@ Scene Loader::RunFromMemory(const unsigned char* data, size_t size, const std::s
 }
 
 Scene Loader::Convert() {
+  CheckAssetVersion();
   CheckExtensions();
   WalkNodes();
   ConvertMaterials();
