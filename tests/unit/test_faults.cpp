@@ -10,8 +10,10 @@
 #include <selmlt/render.h>
 #include <selmlt/scene.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -20,7 +22,7 @@
 #include <string>
 #include <thread>
 
-#include <sys/wait.h>
+#include <signal.h>
 
 #include "cl/device_calls.h"
 #include "test_support.h"
@@ -49,19 +51,18 @@ void ExpectNoImages(const std::string& dir, const std::string& context) {
   }
 }
 
-// A render started in the background, signalled after `wait_s`, then waited for.
-struct Background {
-  int code = -1;
-  std::string err;
+// The largest |a - b| / (|b| + floor) over every pixel's channels, and where it is.
+struct Worst {
+  double rel = 0;
+  size_t at = 0;
 };
-Background SignalledRender(const std::string& args, const std::string& signal, int wait_s, const std::string& dir) {
-  std::string cmd = "(" + test::SelmltBinary() + " " + args + " 2>" + dir + "/err.txt & pid=$!; sleep " +
-                    std::to_string(wait_s) + "; kill -" + signal + " $pid; wait $pid)";
-  int st = std::system(cmd.c_str());
-  std::ifstream ef(dir + "/err.txt");
-  std::stringstream es;
-  es << ef.rdbuf();
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, es.str()};
+Worst WorstRelative(const Image& a, const Image& b, double floor) {
+  Worst w;
+  for (size_t i = 0; i < a.data.size() && i < b.data.size(); ++i) {
+    const double r = std::abs(double(a.data[i]) - b.data[i]) / (std::abs(double(b.data[i])) + floor);
+    if (r > w.rel) w = {r, i};
+  }
+  return w;
 }
 
 }  // namespace
@@ -154,55 +155,74 @@ TEST(Faults, EveryLaunchFailureIsReported) {
 }
 
 TEST(Faults, SigintAndSigtermWriteTheImageSoFarWithItsSampleCount) {
-  for (const char* sig : {"INT", "TERM"}) {
+  for (int sig : {SIGINT, SIGTERM}) {
+    const std::string name = sig == SIGINT ? "SIGINT" : "SIGTERM";
     std::string dir = test::TempDir();
-    Background r = SignalledRender("render " + CornellBox() + " -o " + dir + "/i.exr --time 60 --width 32 --height 32",
-                                   sig, 3, dir);
-    EXPECT_EQ(r.code, std::string(sig) == "INT" ? 130 : 143) << sig << "\n" << r.err;
+    // Checkpoints every 0.2 s: the file exists only once a pass is in the film, so the
+    // signal comes mid-render with samples taken, however slow the machine.
+    test::BackgroundSelmlt bg("render " + CornellBox() + " -o " + dir + "/i.exr --time 600 --checkpoint 0.2 " +
+                              "--width 32 --height 32 --no-progress");
+    ASSERT_TRUE(bg.WaitForFile(dir + "/i.exr")) << name << "\n" << bg.Stderr();
+    bg.Signal(sig);
+    test::CliRun r = bg.Wait();
+    EXPECT_EQ(r.code, 128 + sig) << name << "\n" << r.err;
     ASSERT_TRUE(fs::exists(dir + "/i.exr")) << r.err;
-    Image img = ReadImage(dir + "/i.exr");
-    double sum = 0;
-    for (float v : img.data) sum += v;
-    EXPECT_GT(sum, 0) << sig;
     EXPECT_NE(r.err.find("interrupted"), std::string::npos) << r.err;
-    EXPECT_EQ(test::HeaderAttribute(dir + "/i.exr", "selmlt:interrupted"), "yes") << sig;
+    EXPECT_EQ(test::HeaderAttribute(dir + "/i.exr", "selmlt:interrupted"), "yes") << name;
     long spp = std::atol(test::HeaderAttribute(dir + "/i.exr", "selmlt:spp").c_str());
-    EXPECT_GT(spp, 0) << sig;
-    // The image is the mean of those samples: its brightness matches a render of exactly
-    // that many samples (within the noise of a few dozen samples per pixel).
+    ASSERT_GT(spp, 0) << name;
+    // The image is the mean of samples 0 .. spp-1: a render of exactly that many samples
+    // at the same seed has the same sample indices, so the same pixels up to float sums
+    // in another order (other passes).
     std::string ref = dir + "/ref.exr";
     ASSERT_EQ(test::RunSelmlt("render " + CornellBox() + " -o " + ref + " --spp " + std::to_string(spp) +
-                              " --width 32 --height 32").code, 0);
-    Image rimg = ReadImage(ref);
-    double rsum = 0;
-    for (float v : rimg.data) rsum += v;
-    EXPECT_NEAR(sum / rsum, 1.0, 0.1) << sig << ": " << spp << " spp";
+                              " --width 32 --height 32 --no-progress").code, 0);
+    Image img = ReadImage(dir + "/i.exr"), rimg = ReadImage(ref);
+    ASSERT_EQ(img.data.size(), rimg.data.size());
+    const Worst w = WorstRelative(img, rimg, 1e-3);
+    std::printf("%s: %ld spp, largest relative pixel difference to --spp %ld: %.2e\n", name.c_str(), spp, spp, w.rel);
+    // Measured 2.6e-7 to 4.0e-7 in 10 runs (float rounding); a reference of one sample more or fewer: 0.17 to 0.29.
+    EXPECT_LT(w.rel, 1e-5) << name << ": " << spp << " spp, value " << w.at;
   }
 }
 
 TEST(Faults, CheckpointsAreWrittenWhileRenderingAndAreWholeFiles) {
   std::string dir = test::TempDir();
-  // 1 s checkpoints in a 60 s render: after 5 s a complete image must be there, marked
-  // not interrupted, with the samples so far; then SIGTERM ends it.
-  std::string cmd = "(" + test::SelmltBinary() + " render " + CornellBox() + " -o " + dir +
-                    "/c.exr --time 60 --checkpoint 1 --width 32 --height 32 2>" + dir + "/err.txt & pid=$!; " +
-                    "sleep 5; cp " + dir + "/c.exr " + dir + "/snapshot.exr; kill -TERM $pid; wait $pid)";
-  int st = std::system(cmd.c_str());
-  EXPECT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 143);
-  ASSERT_TRUE(fs::exists(dir + "/snapshot.exr"));
-  Image snap = ReadImage(dir + "/snapshot.exr");
-  EXPECT_EQ(snap.width, 32);
-  double sum = 0;
-  for (float v : snap.data) {
-    ASSERT_TRUE(std::isfinite(v));
-    sum += v;
+  // 0.2 s checkpoints in a long render: each is a complete image, marked not interrupted,
+  // with the samples so far; a later one holds more; then SIGTERM ends it.
+  const std::string out = dir + "/c.exr";
+  test::BackgroundSelmlt bg("render " + CornellBox() + " -o " + out +
+                            " --time 600 --checkpoint 0.2 --width 32 --height 32 --no-progress");
+  ASSERT_TRUE(bg.WaitForFile(out)) << bg.Stderr();
+  const std::string snap1 = dir + "/snapshot1.exr", snap2 = dir + "/snapshot2.exr";
+  fs::copy_file(out, snap1);
+  const long spp1 = std::atol(test::HeaderAttribute(snap1, "selmlt:spp").c_str());
+  // The next checkpoint: the file replaced by one with more samples (generous limit).
+  long spp2 = spp1;
+  for (auto t0 = std::chrono::steady_clock::now();
+       spp2 <= spp1 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(300);) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    fs::copy_file(out, snap2, fs::copy_options::overwrite_existing);
+    spp2 = std::atol(test::HeaderAttribute(snap2, "selmlt:spp").c_str());
   }
-  EXPECT_GT(sum, 0);
-  EXPECT_EQ(test::HeaderAttribute(dir + "/snapshot.exr", "selmlt:interrupted"), "no");
-  long snap_spp = std::atol(test::HeaderAttribute(dir + "/snapshot.exr", "selmlt:spp").c_str());
-  long final_spp = std::atol(test::HeaderAttribute(dir + "/c.exr", "selmlt:spp").c_str());
-  EXPECT_GT(snap_spp, 0);
-  EXPECT_GE(final_spp, snap_spp);
+  bg.Signal(SIGTERM);
+  test::CliRun r = bg.Wait();
+  EXPECT_EQ(r.code, 143) << r.err;
+  EXPECT_GT(spp1, 0);
+  EXPECT_GT(spp2, spp1) << "no second checkpoint";
+  for (const std::string& snap : {snap1, snap2}) {
+    Image im = ReadImage(snap);
+    EXPECT_EQ(im.width, 32);
+    double sum = 0;
+    for (float v : im.data) {
+      ASSERT_TRUE(std::isfinite(v)) << snap;
+      sum += v;
+    }
+    EXPECT_GT(sum, 0) << snap;
+    EXPECT_EQ(test::HeaderAttribute(snap, "selmlt:interrupted"), "no") << snap;
+  }
+  EXPECT_EQ(test::HeaderAttribute(out, "selmlt:interrupted"), "yes");
+  EXPECT_GE(std::atol(test::HeaderAttribute(out, "selmlt:spp").c_str()), spp2);
   // Written beside the target and renamed: no temporary file is left.
   for (auto& e : fs::directory_iterator(dir))
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
@@ -235,6 +255,26 @@ TEST(BoundedLaunches, NextChunkAimsAtTheTargetInWholeGroupsWithinAFactorOfTwo) {
   EXPECT_EQ(BoundedLaunches::NextChunk(100, 0.0, 0.25, 64, 65536), 192u);
 }
 
+namespace {
+
+// The launches BoundedLaunches::Run makes for `passes` runs over `items` work items
+// when every launch takes longer than the target: each full-size launch halves the next.
+long LaunchesWhenEveryLaunchIsTooLong(size_t items, size_t local, int passes) {
+  items = (items + local - 1) / local * local;
+  size_t chunk = items;
+  long launches = 0;
+  for (int p = 0; p < passes; ++p)
+    for (size_t first = 0; first < items;) {
+      const size_t n = std::min(chunk, items - first);
+      ++launches;
+      if (n == chunk) chunk = BoundedLaunches::NextChunk(chunk, 1.0, 1e-7, local, items);
+      first += n;
+    }
+  return launches;
+}
+
+}  // namespace
+
 // Launches cut into pieces of a few work-groups give the same image as whole-image
 // launches: the work items are the same, only their launches differ.
 TEST(BoundedLaunches, ShortLaunchesRenderTheSameImage) {
@@ -244,24 +284,27 @@ TEST(BoundedLaunches, ShortLaunchesRenderTheSameImage) {
     RenderSettings st;
     st.method = method;
     st.spp = 4;
+    st.pass_size = 1;  // four passes of one sample per pixel, on any machine
     st.progress = false;
+    st.pass_seconds = 1e9;  // no launch is cut: one launch per pass
     Scene a = LoadScene(CornellBox(), lo);
     RenderResult whole = Render(a, st);
-    st.pass_seconds = 1e-7;  // every launch too long: one work-group per launch, soon
+    st.pass_seconds = 1e-7;  // every launch too long: each halves the next, down to one work-group
     Scene b = LoadScene(CornellBox(), lo);
     RenderResult cut = Render(b, st);
-    EXPECT_EQ(whole.stats.spp, cut.stats.spp);
-    const long groups = (48 * 48 + 63) / 64;
-    EXPECT_GT(cut.stats.launches, 4 * groups / 2) << method;
-    EXPECT_LE(whole.stats.launches, 4) << method;
+    EXPECT_EQ(whole.stats.spp, 4) << method;
+    EXPECT_EQ(cut.stats.spp, 4) << method;
+    EXPECT_EQ(whole.stats.launches, 4) << method;
+    EXPECT_EQ(cut.stats.launches, LaunchesWhenEveryLaunchIsTooLong(48 * 48, 64, 4)) << method;
     double worst = 0;
     for (const Image* im : {&whole.direct, &whole.indirect}) {
       const Image& other = im == &whole.direct ? cut.direct : cut.indirect;
       ASSERT_EQ(im->data.size(), other.data.size());
-      for (size_t i = 0; i < im->data.size(); ++i)
-        worst = std::max(worst, std::abs(double(im->data[i]) - other.data[i]) / (std::abs(double(im->data[i])) + 1e-3));
+      worst = std::max(worst, WorstRelative(other, *im, 1e-3).rel);
     }
-    // Float sums in another order (IBPT's splats are atomic adds): a few ulps.
-    EXPECT_LT(worst, 1e-4) << method;
+    std::printf("%s: %ld launches against %ld, largest relative pixel difference %.2e\n", method,
+                long(cut.stats.launches), long(whole.stats.launches), worst);
+    // Float sums in another order (IBPT's splats are atomic adds): measured 0 (pt), 3.2e-7 to 5.3e-7 (ibpt, 5 runs).
+    EXPECT_LT(worst, 1e-5) << method;
   }
 }
