@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cstdlib>
 #include <sstream>
+#include <stdexcept>
 
 namespace selmlt {
 
@@ -101,10 +102,12 @@ std::vector<DeviceInfo> ChooseDevices(const std::string& spec) {
   while (start <= spec.size()) {
     size_t comma = spec.find(',', start);
     std::string one = spec.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-    if (one.empty()) throw DeviceError("--devices " + spec + ": an empty device in the list");
+    // A malformed list is a bad option (exit 2), not a device failure.
+    if (one.empty()) throw std::invalid_argument("--devices " + spec + ": an empty device in the list");
     DeviceInfo d = ChooseDevice(one);
     for (const DeviceInfo& o : out)
-      if (o.index == d.index) throw DeviceError("--devices " + spec + ": device " + std::to_string(d.index) + " is named twice");
+      if (o.index == d.index)
+        throw std::invalid_argument("--devices " + spec + ": device " + std::to_string(d.index) + " is named twice");
     out.push_back(d);
     if (comma == std::string::npos) break;
     start = comma + 1;

@@ -31,8 +31,8 @@ std::vector<DeviceInfo> ListDevices();
 // exists.
 DeviceInfo ChooseDevice(const std::string& spec);
 // The devices of --devices: "all", or a comma-separated list of specs as above ("" = the
-// one device ChooseDevice("") gives). Throws DeviceError naming a spec that matches none
-// or a device named twice.
+// one device ChooseDevice("") gives). Throws DeviceError naming a spec that matches none,
+// std::invalid_argument for an empty entry or a device named twice (a bad option).
 std::vector<DeviceInfo> ChooseDevices(const std::string& spec);
 int DefaultDeviceIndex(const std::vector<DeviceInfo>& devices);
 
