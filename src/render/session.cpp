@@ -264,7 +264,9 @@ void PassLoop::RunShared(const std::function<void(long, long)>& pass) {
                     lead[kBudget] > 0 ? std::max(0.0, lead[kBudget] - el) : target > done && done > 0 ? el * (target - done) / done : 0);
       last_print_ = std::chrono::steady_clock::now();
     }
-    if (lead[kCheckpoint] > 0) {
+    // As one device: a checkpoint holds a pass (the leader's clock may pass the period
+    // before the first, on a loaded machine); `done` is the job's, so all decide alike.
+    if (lead[kCheckpoint] > 0 && done > 0) {
       RenderResult r = s_.JobResult();
       if (r.stats.job.writes_outputs) s_.settings.checkpoint(r);
       last_checkpoint_ = std::chrono::steady_clock::now();
