@@ -126,29 +126,41 @@ TEST(ScaleTeam, SumGatherAndBroadcastAcrossThreads) {
 }
 
 TEST(ScaleTeam, AMemberThatLeavesDoesNotHoldTheOthersUp) {
-  auto hub = MakeTeamHub(3);
-  std::vector<std::vector<double>> got(3);
-  std::vector<int> leader(3, -1);
-  std::vector<std::thread> threads;
-  for (int i = 0; i < 3; ++i)
-    threads.emplace_back([&, i] {
-      Team t(hub, i);
-      if (i == 0) {  // fails before its first collective, while the others wait in one
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        t.Leave();
-        return;
-      }
-      got[i] = t.Gather({double(i)});
-      leader[i] = t.LeaderIndex();
-      std::vector<double> v = {1.0};
-      t.SumAll(v);
-      got[i].push_back(v[0]);
-    });
-  for (auto& t : threads) t.join();
-  for (int i = 1; i < 3; ++i) {
-    // Member 0's slot reads as zero, the sum counts the two left, the leader is member 1.
-    EXPECT_EQ(got[i], (std::vector<double>{0.0, 1.0, 2.0, 2.0})) << i;
-    EXPECT_EQ(leader[i], 1) << i;
+  // Member 0 fails before its first collective: before the others reach it (made
+  // certain: they start once it has left), or while they wait in it (they announce
+  // themselves just before; the order inside the hub is the scheduler's, and every order
+  // must give the same result). Many rounds, so each order happens.
+  for (int round = 0; round < 200; ++round) {
+    const bool leave_first = round % 2 == 0;
+    auto hub = MakeTeamHub(3);
+    std::vector<std::vector<double>> got(3);
+    std::vector<int> leader(3, -1);
+    std::atomic<bool> left{false};
+    std::atomic<int> entering{0};
+    std::vector<std::thread> threads;
+    for (int i = 0; i < 3; ++i)
+      threads.emplace_back([&, i] {
+        Team t(hub, i);
+        if (i == 0) {
+          while (!leave_first && entering.load() < 2) std::this_thread::yield();
+          t.Leave();
+          left = true;
+          return;
+        }
+        while (leave_first && !left.load()) std::this_thread::yield();
+        ++entering;
+        got[i] = t.Gather({double(i)});
+        leader[i] = t.LeaderIndex();
+        std::vector<double> v = {1.0};
+        t.SumAll(v);
+        got[i].push_back(v[0]);
+      });
+    for (auto& t : threads) t.join();
+    for (int i = 1; i < 3; ++i) {
+      // Member 0's slot reads as zero, the sum counts the two left, the leader is member 1.
+      ASSERT_EQ(got[i], (std::vector<double>{0.0, 1.0, 2.0, 2.0})) << i << ", round " << round;
+      ASSERT_EQ(leader[i], 1) << i << ", round " << round;
+    }
   }
 }
 
