@@ -7,10 +7,13 @@
 #include <gtest/gtest.h>
 
 #include <selmlt/image.h>
+#include <selmlt/render.h>
+#include <selmlt/scene.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <set>
@@ -21,6 +24,9 @@
 
 #include <sys/wait.h>
 
+#include "accel/bvh.h"
+#include "cl/device.h"
+#include "render/session.h"
 #include "scale/balance.h"
 #include "scale/streams.h"
 #include "scale/team.h"
@@ -208,14 +214,14 @@ std::pair<double, double> MmltB(const std::string& err) {
   return {b, e};
 }
 
-struct Render {
+struct Rendered {
   test::CliRun run;
   std::string exr;
 };
 
-Render RenderWith(const std::string& dir, const std::string& name, const std::string& args, const std::string& env,
-                  const std::string& launcher = "") {
-  Render r;
+Rendered RenderWith(const std::string& dir, const std::string& name, const std::string& args, const std::string& env,
+                    const std::string& launcher = "") {
+  Rendered r;
   r.exr = dir + "/" + name + ".exr";
   std::string cmd = "render " + Cornell() + " -o " + r.exr + " --width 64 --height 64 " + args;
   r.run = test::RunSelmlt(cmd, env, launcher);
@@ -259,9 +265,9 @@ TEST(ScaleOut, TwoDevicesAgreeWithOneForEveryMethod) {
                         Case{"mmlt", "--mutations-per-pixel 64", 2.5},
                         Case{"selective", "--spp 32 --mutations-per-pixel 32", 2.5}}) {
     const std::string m = std::string("--method ") + c.method + " " + c.budget + " --no-progress";
-    Render d = RenderWith(dir, std::string(c.method) + "-d", m + " --devices all --seed 1", kTwoDevices);
-    Render s1 = RenderWith(dir, std::string(c.method) + "-s1", m + " --seed 2", kTwoDevices);
-    Render s2 = RenderWith(dir, std::string(c.method) + "-s2", m + " --seed 3", kTwoDevices);
+    Rendered d = RenderWith(dir, std::string(c.method) + "-d", m + " --devices all --seed 1", kTwoDevices);
+    Rendered s1 = RenderWith(dir, std::string(c.method) + "-s1", m + " --seed 2", kTwoDevices);
+    Rendered s2 = RenderWith(dir, std::string(c.method) + "-s2", m + " --seed 3", kTwoDevices);
     ASSERT_EQ(d.run.code, 0) << d.run.err;
     ASSERT_EQ(s1.run.code, 0) << s1.run.err;
     ASSERT_EQ(s2.run.code, 0) << s2.run.err;
@@ -279,9 +285,9 @@ TEST(ScaleOut, TheSecondDeviceRendersNewSamples) {
   // Device 0 of two uses the sample indices of a one-device render (0, 1, ...), device 1
   // others: were its streams the same, 32 spp on two devices would be 16 spp on one.
   const std::string dir = test::TempDir();
-  Render d = RenderWith(dir, "d", "--spp 32 --no-progress --devices all", kTwoDevices);
-  Render half = RenderWith(dir, "half", "--spp 16 --no-progress", kTwoDevices);
-  Render full = RenderWith(dir, "full", "--spp 32 --no-progress", kTwoDevices);
+  Rendered d = RenderWith(dir, "d", "--spp 32 --no-progress --devices all", kTwoDevices);
+  Rendered half = RenderWith(dir, "half", "--spp 16 --no-progress", kTwoDevices);
+  Rendered full = RenderWith(dir, "full", "--spp 32 --no-progress", kTwoDevices);
   ASSERT_EQ(d.run.code, 0) << d.run.err;
   ASSERT_EQ(half.run.code, 0) << half.run.err;
   ASSERT_EQ(full.run.code, 0) << full.run.err;
@@ -296,8 +302,8 @@ TEST(ScaleOut, TheSecondDeviceRendersNewSamples) {
 TEST(ScaleOut, MergedNormalisationEqualsOneDevicesWithinItsError) {
   const std::string dir = test::TempDir();
   const std::string m = "--method mmlt --mutations-per-pixel 16 --no-progress --seed 5";
-  Render d = RenderWith(dir, "d", m + " --devices all", kTwoDevices);
-  Render s = RenderWith(dir, "s", m, kTwoDevices);
+  Rendered d = RenderWith(dir, "d", m + " --devices all", kTwoDevices);
+  Rendered s = RenderWith(dir, "s", m, kTwoDevices);
   ASSERT_EQ(d.run.code, 0) << d.run.err;
   ASSERT_EQ(s.run.code, 0) << s.run.err;
   auto [bd, ed] = MmltB(d.run.err);
@@ -310,24 +316,64 @@ TEST(ScaleOut, MergedNormalisationEqualsOneDevicesWithinItsError) {
 }
 
 TEST(ScaleOut, AFasterDeviceTakesTheLargerShare) {
-  // PoCL's "basic" device runs one thread, "pthread" one per core: on a machine of two
-  // cores or more the second renders faster and, balanced by rate, takes more samples.
-  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two cores";
+  // The job's pass loop with two members whose passes take 4 and 1 ms per count: sleeps
+  // stand in for devices of those rates, the same on any machine and under any load (an
+  // oversleep lengthens both members' passes alike). Each sizes its passes to
+  // pass_seconds by its own measured rate and the rest near the target goes by rate, so
+  // the faster does four times the counts of the slower.
+  LoadOptions lo;
+  lo.width = lo.height = 8;
+  Scene scene = LoadScene(Cornell(), lo);
+  const Bvh bvh = BuildBvh(scene.triangles);
+  ApplyBvhOrder(scene, bvh);
+  RenderSettings st;
+  st.spp = 1200;
+  st.pass_seconds = 0.2;
+  st.progress = false;
+  const DeviceInfo device = ChooseDevice("");
+  auto hub = MakeTeamHub(2);
+  std::vector<long> done(2, 0), passes(2, 0);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 2; ++i)
+    threads.emplace_back([&, i] {
+      RenderSession s(scene, st, FilmLayers{}, device, bvh, Team(hub, i));
+      PassLoop loop(s, "test");
+      const auto per_count = std::chrono::microseconds(i == 0 ? 4000 : 1000);
+      loop.Run([&](long, long count) {
+        std::this_thread::sleep_for(per_count * count);
+        ++passes[size_t(i)];
+      });
+      done[size_t(i)] = s.spp_done;
+    });
+  for (auto& t : threads) t.join();
+  EXPECT_EQ(done[0] + done[1], 1200);
+  const double fast = double(done[1]) / 1200.0;
+  std::printf("the faster member's share: %.3f (%ld and %ld passes)\n", fast, passes[0], passes[1]);
+  // Measured 0.797..0.802 in 6 runs at load 10 on 2 cores; +-0.05 holds a 50 ms oversleep of
+  // one member's 0.2 s pass; equal shares (no balancing by rate, planted) give 0.500.
+  EXPECT_NEAR(fast, 0.8, 0.05) << done[0] << " and " << done[1];
+}
+
+TEST(ScaleOut, DevicesOfTwoKindsShareAJob) {
+  // PoCL's "basic" device (one thread) and "pthread" (one per core): each takes part, the
+  // shares cover the job and the sample count is the one asked for, whatever their rates.
   const std::string dir = test::TempDir();
-  Render d = RenderWith(dir, "d", "--spp 256 --no-progress --devices all", "POCL_DEVICES='basic pthread'");
+  Rendered d = RenderWith(dir, "d", "--spp 32 --no-progress --devices all", "POCL_DEVICES='basic pthread'");
   ASSERT_EQ(d.run.code, 0) << d.run.err;
+  EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:devices"), "2") << d.run.err;
   std::istringstream shares(test::HeaderAttribute(d.exr, "selmlt:work_shares"));
   double basic = -1, pthread = -1;
   shares >> basic >> pthread;
-  EXPECT_NEAR(basic + pthread, 1.0, 1e-3) << d.run.err;
-  EXPECT_GT(pthread, basic) << d.run.err;
-  EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:spp"), "256");
+  EXPECT_NEAR(basic + pthread, 1.0, 1e-5) << d.run.err;  // six decimals in the header
+  EXPECT_GT(basic, 0) << d.run.err;
+  EXPECT_GT(pthread, 0) << d.run.err;
+  EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:spp"), "32");
 }
 
 TEST(ScaleOut, CheckpointsAndInterruptionsAreTheJobs) {
   const std::string dir = test::TempDir();
   // Checkpoints under a time budget: the merged film, written by one device.
-  Render d = RenderWith(dir, "c", "--time 1.5 --checkpoint 0.3 --devices all", kTwoDevices);
+  Rendered d = RenderWith(dir, "c", "--time 1.5 --checkpoint 0.3 --devices all", kTwoDevices);
   ASSERT_EQ(d.run.code, 0) << d.run.err;
   EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:devices"), "2");
   EXPECT_GT(std::atol(test::HeaderAttribute(d.exr, "selmlt:spp").c_str()), 0);
@@ -373,7 +419,7 @@ TEST(ScaleOut, ADeviceWhoseBootstrapFoundNoLightTakesPartWithNoWork) {
 
 TEST(ScaleOut, TheProgressLineCountsTheWholeJob) {
   const std::string dir = test::TempDir();
-  Render d = RenderWith(dir, "d", "--spp 24 --devices all", kTwoDevices);
+  Rendered d = RenderWith(dir, "d", "--spp 24 --devices all", kTwoDevices);
   ASSERT_EQ(d.run.code, 0) << d.run.err;
   EXPECT_NE(d.run.err.find("pt [2 devices]  24/24 spp"), std::string::npos) << d.run.err;
 }
@@ -381,7 +427,7 @@ TEST(ScaleOut, TheProgressLineCountsTheWholeJob) {
 TEST(ScaleOut, AFailedDeviceIsNamedAndTheOthersFinishTheJob) {
   const std::string dir = test::TempDir();
   // The 6th launch of the process fails: one device's, after both have started.
-  Render d = RenderWith(dir, "d", "--spp 32 --no-progress --devices all", std::string(kTwoDevices) +
+  Rendered d = RenderWith(dir, "d", "--spp 32 --no-progress --devices all", std::string(kTwoDevices) +
                         " SELMLT_FAULT=launch:6");
   ASSERT_EQ(d.run.code, 0) << d.run.err;
   EXPECT_NE(d.run.err.find("warning: device "), std::string::npos) << d.run.err;
@@ -395,13 +441,13 @@ TEST(ScaleOut, AFailedDeviceIsNamedAndTheOthersFinishTheJob) {
 
 TEST(ScaleOut, DeviceListsAreChecked) {
   const std::string dir = test::TempDir();
-  Render twice = RenderWith(dir, "t", "--spp 1 --devices 0,0", kTwoDevices);
+  Rendered twice = RenderWith(dir, "t", "--spp 1 --devices 0,0", kTwoDevices);
   EXPECT_NE(twice.run.code, 0);
   EXPECT_NE(twice.run.err.find("named twice"), std::string::npos) << twice.run.err;
-  Render none = RenderWith(dir, "n", "--spp 1 --devices 0,7", kTwoDevices);
+  Rendered none = RenderWith(dir, "n", "--spp 1 --devices 0,7", kTwoDevices);
   EXPECT_NE(none.run.code, 0);
   EXPECT_NE(none.run.err.find("no OpenCL device with index 7"), std::string::npos) << none.run.err;
-  Render both = RenderWith(dir, "b", "--spp 1 --devices all --device 0", kTwoDevices);
+  Rendered both = RenderWith(dir, "b", "--spp 1 --devices all --device 0", kTwoDevices);
   EXPECT_NE(both.run.code, 0);
   EXPECT_FALSE(std::filesystem::exists(dir + "/t.exr") || std::filesystem::exists(dir + "/n.exr") ||
                std::filesystem::exists(dir + "/b.exr"));
@@ -426,9 +472,9 @@ TEST(ScaleOutMpi, TwoRanksAgreeWithOneProcess) {
                                : std::string(method) == "mmlt" ? " --mutations-per-pixel 32"
                                                                : " --spp 32 --mutations-per-pixel 32";
     const std::string m = std::string("--method ") + method + budget + " --no-progress";
-    Render d = RenderWith(dir, std::string(method) + "-mpi", m + " --seed 1", env, Mpirun() + " -np 2");
-    Render s1 = RenderWith(dir, std::string(method) + "-s1", m + " --seed 2", "");
-    Render s2 = RenderWith(dir, std::string(method) + "-s2", m + " --seed 3", "");
+    Rendered d = RenderWith(dir, std::string(method) + "-mpi", m + " --seed 1", env, Mpirun() + " -np 2");
+    Rendered s1 = RenderWith(dir, std::string(method) + "-s1", m + " --seed 2", "");
+    Rendered s2 = RenderWith(dir, std::string(method) + "-s2", m + " --seed 3", "");
     ASSERT_EQ(d.run.code, 0) << d.run.err;
     ASSERT_EQ(s1.run.code, 0) << s1.run.err;
     ASSERT_EQ(s2.run.code, 0) << s2.run.err;
