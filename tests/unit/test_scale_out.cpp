@@ -22,7 +22,7 @@
 #include <thread>
 #include <vector>
 
-#include <sys/wait.h>
+#include <signal.h>
 
 #include "accel/bvh.h"
 #include "cl/device.h"
@@ -372,23 +372,38 @@ TEST(ScaleOut, DevicesOfTwoKindsShareAJob) {
 
 TEST(ScaleOut, CheckpointsAndInterruptionsAreTheJobs) {
   const std::string dir = test::TempDir();
-  // Checkpoints under a time budget: the merged film, written by one device.
-  Rendered d = RenderWith(dir, "c", "--time 1.5 --checkpoint 0.3 --devices all", kTwoDevices);
-  ASSERT_EQ(d.run.code, 0) << d.run.err;
-  EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:devices"), "2");
-  EXPECT_GT(std::atol(test::HeaderAttribute(d.exr, "selmlt:spp").c_str()), 0);
-  for (const auto& e : std::filesystem::directory_iterator(dir))
-    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << e.path();
-  // SIGINT: both devices stop after their pass, the merged film so far is written.
-  const std::string exr = dir + "/i.exr";
-  const std::string cmd = std::string(kTwoDevices) + " " + test::SelmltBinary() + " render " + Cornell() + " -o " + exr +
-                          " --width 64 --height 64 --time 60 --no-progress --devices all 2>" + dir +
-                          "/i.txt & pid=$!; sleep 2; kill -INT $pid; wait $pid";
-  const int st = std::system(("bash -c '" + cmd + "'").c_str());
-  EXPECT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 130);
+  // A time budget ends the job: both devices' samples, written once.
+  Rendered t = RenderWith(dir, "t", "--time 0.5 --no-progress --devices all", kTwoDevices);
+  ASSERT_EQ(t.run.code, 0) << t.run.err;
+  EXPECT_EQ(test::HeaderAttribute(t.exr, "selmlt:devices"), "2");
+  EXPECT_GT(std::atol(test::HeaderAttribute(t.exr, "selmlt:spp").c_str()), 0);
+  EXPECT_GE(std::atof(test::HeaderAttribute(t.exr, "selmlt:seconds").c_str()), 0.5);
+  // Checkpoints while rendering: the merged film of both devices, written by one. The
+  // first one's file is the event to signal on: SIGINT, and both stop after their pass
+  // with the merged film so far written.
+  const std::string exr = dir + "/i.exr", snap = dir + "/snapshot.exr";
+  test::BackgroundSelmlt bg("render " + Cornell() + " -o " + exr +
+                            " --width 64 --height 64 --time 600 --checkpoint 0.2 --no-progress --devices all",
+                            kTwoDevices);
+  ASSERT_TRUE(bg.WaitForFile(exr)) << bg.Stderr();
+  std::filesystem::copy_file(exr, snap);
+  bg.Signal(SIGINT);
+  const test::CliRun r = bg.Wait();
+  EXPECT_EQ(r.code, 130) << r.err;
+  EXPECT_EQ(test::HeaderAttribute(snap, "selmlt:interrupted"), "no");
+  EXPECT_EQ(test::HeaderAttribute(snap, "selmlt:devices"), "2");
+  const long snap_spp = std::atol(test::HeaderAttribute(snap, "selmlt:spp").c_str());
+  EXPECT_GT(snap_spp, 0);
+  std::istringstream shares(test::HeaderAttribute(snap, "selmlt:work_shares"));
+  double a = -1, b = -1;
+  shares >> a >> b;
+  EXPECT_GT(a, 0) << "both devices' samples in the checkpoint";
+  EXPECT_GT(b, 0) << "both devices' samples in the checkpoint";
   EXPECT_EQ(test::HeaderAttribute(exr, "selmlt:interrupted"), "yes");
   EXPECT_EQ(test::HeaderAttribute(exr, "selmlt:devices"), "2");
-  EXPECT_GT(std::atol(test::HeaderAttribute(exr, "selmlt:spp").c_str()), 0);
+  EXPECT_GE(std::atol(test::HeaderAttribute(exr, "selmlt:spp").c_str()), snap_spp);
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << e.path();
 }
 
 TEST(ScaleOut, ADeviceWhoseBootstrapFoundNoLightTakesPartWithNoWork) {
@@ -441,16 +456,22 @@ TEST(ScaleOut, AFailedDeviceIsNamedAndTheOthersFinishTheJob) {
 
 TEST(ScaleOut, DeviceListsAreChecked) {
   const std::string dir = test::TempDir();
-  Rendered twice = RenderWith(dir, "t", "--spp 1 --devices 0,0", kTwoDevices);
-  EXPECT_NE(twice.run.code, 0);
-  EXPECT_NE(twice.run.err.find("named twice"), std::string::npos) << twice.run.err;
-  Rendered none = RenderWith(dir, "n", "--spp 1 --devices 0,7", kTwoDevices);
-  EXPECT_NE(none.run.code, 0);
-  EXPECT_NE(none.run.err.find("no OpenCL device with index 7"), std::string::npos) << none.run.err;
-  Rendered both = RenderWith(dir, "b", "--spp 1 --devices all --device 0", kTwoDevices);
-  EXPECT_NE(both.run.code, 0);
-  EXPECT_FALSE(std::filesystem::exists(dir + "/t.exr") || std::filesystem::exists(dir + "/n.exr") ||
-               std::filesystem::exists(dir + "/b.exr"));
+  // Bad options exit 2, a device that is not there 1 (README): the exact code and message, no image.
+  struct Case {
+    const char* name;
+    const char* devices;
+    int code;
+    const char* message;
+  };
+  for (const Case& c : {Case{"t", "--devices 0,0", 2, "error: --devices 0,0: device 0 is named twice"},
+                        Case{"e", "--devices 0,", 2, "error: --devices 0,: an empty device in the list"},
+                        Case{"n", "--devices 0,7", 1, "error: no OpenCL device with index 7 (there are 2"},
+                        Case{"b", "--devices all --device 0", 2, "error: --device and --devices cannot both be given"}}) {
+    Rendered r = RenderWith(dir, c.name, std::string("--spp 1 ") + c.devices, kTwoDevices);
+    EXPECT_EQ(r.run.code, c.code) << c.devices << "\n" << r.run.err;
+    EXPECT_NE(r.run.err.find(c.message), std::string::npos) << c.devices << "\n" << r.run.err;
+    EXPECT_FALSE(std::filesystem::exists(r.exr)) << c.devices;
+  }
 }
 
 // ---- MPI ranks ------------------------------------------------------------------------------
