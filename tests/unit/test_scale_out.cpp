@@ -178,27 +178,6 @@ const char* kTwoDevices = "POCL_DEVICES=\"pthread pthread\"";
 
 std::string Cornell() { return test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf"; }
 
-// 4x4 block means of the combined image's luminance.
-std::vector<double> Blocks(const std::string& path) {
-  Image im = ReadImage(path);
-  std::vector<double> b;
-  for (int by = 0; by + 4 <= im.height; by += 4)
-    for (int bx = 0; bx + 4 <= im.width; bx += 4) {
-      double s = 0;
-      for (int y = by; y < by + 4; ++y)
-        for (int x = bx; x < bx + 4; ++x)
-          s += 0.2126 * im.at(x, y, 0) + 0.7152 * im.at(x, y, 1) + 0.0722 * im.at(x, y, 2);
-      b.push_back(s / 16);
-    }
-  return b;
-}
-
-double MeanSquaredDifference(const std::vector<double>& a, const std::vector<double>& b) {
-  double s = 0;
-  for (size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
-  return s / double(a.size());
-}
-
 double Mean(const std::vector<double>& a) {
   double s = 0;
   for (double v : a) s += v;
@@ -228,10 +207,59 @@ Rendered RenderWith(const std::string& dir, const std::string& name, const std::
   return r;
 }
 
+// Per-pixel luminance of the combined image.
+std::vector<double> Luminance(const std::string& path) {
+  Image im = ReadImage(path);
+  std::vector<double> l;
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x)
+      l.push_back(0.2126 * im.at(x, y, 0) + 0.7152 * im.at(x, y, 1) + 0.0722 * im.at(x, y, 2));
+  return l;
+}
+
+// The median over pixels of |a - b|: the typical difference of two images, which the few
+// bright outliers of a render do not move (their mean squared difference over 4x4 blocks,
+// the statistic before, ranged 0.25 to 5.5 times its mean over pairs of pt renders).
+double MedianAbsDifference(const std::vector<double>& a, const std::vector<double>& b) {
+  std::vector<double> d(a.size());
+  for (size_t i = 0; i < a.size(); ++i) d[i] = std::abs(a[i] - b[i]);
+  std::nth_element(d.begin(), d.begin() + long(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
+
+// A method and budget whose two-device (or two-rank) image is compared with one device's,
+// and the bounds of the comparison from its statistics measured over seeds 0..11 (24
+// triples of distinct seeds: two devices, one, one; and 360 of one device only, seeds 0..9).
+struct AgreementCase {
+  const char* method;
+  const char* budget;
+  double lo, hi;     // of the noise ratio: 1 for independent renders of the same noise
+  double max_noise;  // of one device's relative noise, median |s1 - s2| / mean
+  double mean_sd;    // one render's image mean: its relative standard deviation over seeds
+};
+
+// Fixed passes: each member's share and MMLT's normalisation updates, so each seed's
+// image, are the same on every run; MMLT's chains as on two cores, on any machine.
+// Ratio bounds: 4 (selective 4.7) or more measured standard deviations from 1.
+const AgreementCase kAgreement[] = {
+    // ratio 0.87..1.15 (sd 0.062); half the samples: 1.28..1.60. Noise 0.061..0.066.
+    {"pt", "--spp 32 --pass-size 8", 0.75, 1.25, 0.08, 0.0063},
+    // ratio 0.84..1.05 (sd 0.052; one device only 0.88..1.19, sd 0.050). Noise 0.060..0.065.
+    {"lt", "--spp 32 --pass-size 8", 0.75, 1.25, 0.08, 0.0015},
+    // ratio 0.92..1.13 (sd 0.050; one device only 0.85..1.14, sd 0.059). Noise 0.056..0.060.
+    {"ibpt", "--spp 16 --pass-size 8", 0.75, 1.25, 0.075, 0.0013},
+    // ratio 0.90..1.15 (sd 0.051; one device only 0.87..1.22, sd 0.059). Noise 0.148..0.160.
+    {"mmlt", "--mutations-per-pixel 64 --chains 2048 --pass-size 8", 0.70, 1.30, 0.2, 0.0076},
+    // ratio 0.89..1.07 (sd 0.051; one device only 0.83..1.26, sd 0.075). Noise 0.083..0.089.
+    {"selective", "--spp 32 --mutations-per-pixel 32 --chains 2048 --pass-size 8", 0.65, 1.35, 0.11, 0.0066},
+};
+
 // The two-device image `d` against one-device renders `s1` and `s2` of other seeds (of
-// the same budget): d's distance to s2 is the noise of two independent renders (the
-// distance between s1 and s2), not more; the means agree within a few of their errors.
-void ExpectWithinNoise(const std::string& d, const std::string& s1, const std::string& s2, double slack,
+// the same budget): d differs from s2 as s1 does (the noise ratio, squared medians of
+// the pixels' differences, near 1; half the samples give 1.5), the one-device noise is
+// what it was measured (so that noisy renders do not pass anything), and the means agree
+// within their errors.
+void ExpectWithinNoise(const std::string& d, const std::string& s1, const std::string& s2, const AgreementCase& c,
                        const std::string& what) {
   // Merged films hold only finite, non-negative values (every layer, not just the image).
   for (const char* layer : {"", "direct", "indirect"}) {
@@ -239,31 +267,29 @@ void ExpectWithinNoise(const std::string& d, const std::string& s1, const std::s
     ASSERT_FALSE(im.data.empty()) << what << " " << layer;
     for (float v : im.data) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f) << what << " layer '" << layer << "': " << v;
   }
-  const std::vector<double> bd = Blocks(d), b1 = Blocks(s1), b2 = Blocks(s2);
-  ASSERT_EQ(bd.size(), b1.size());
-  const double noise = MeanSquaredDifference(b1, b2);  // 2 x one render's block variance
-  const double dist = MeanSquaredDifference(bd, b2);
+  const std::vector<double> ld = Luminance(d), l1 = Luminance(s1), l2 = Luminance(s2);
+  ASSERT_EQ(ld.size(), l1.size());
+  const double noise = MedianAbsDifference(l1, l2), dist = MedianAbsDifference(ld, l2);
   ASSERT_GT(noise, 0) << what;
-  std::printf("%s: two devices against one seed / two seeds of one device: %.3f (below %.1f)\n", what.c_str(),
-              dist / noise, slack);
-  EXPECT_LT(dist / noise, slack) << what << ": two devices against one differ by " << dist << ", two seeds by " << noise;
-  // The image mean: its error from the block spread (blocks are nearly independent).
-  const double mean_err = std::sqrt(noise / 2 / double(b1.size()));
-  EXPECT_NEAR(Mean(bd), Mean(b2), 5 * std::sqrt(2.0) * mean_err + 1e-3 * Mean(b2)) << what;
+  const double ratio = (dist / noise) * (dist / noise), rel_noise = noise / Mean(l2);
+  std::printf("%s: noise ratio %.3f (bounds %.2f..%.2f); one device's relative noise %.4f (at most %.4f)\n",
+              what.c_str(), ratio, c.lo, c.hi, rel_noise, c.max_noise);
+  EXPECT_GT(ratio, c.lo) << what << ": two devices against one differ by " << dist << ", two seeds by " << noise;
+  EXPECT_LT(ratio, c.hi) << what << ": two devices against one differ by " << dist << ", two seeds by " << noise;
+  EXPECT_LT(rel_noise, c.max_noise) << what;
+  // The image means: within 5 of their difference's standard deviations (from one
+  // render's, measured; the 4x4 blocks' spread, the estimate before, misses the selective
+  // method's correlated error: 5.5 of it between one-device renders).
+  const double mean_tol = 5 * std::sqrt(2.0) * c.mean_sd * Mean(l2);
+  std::printf("%s: means %.5f and %.5f (within %.5f)\n", what.c_str(), Mean(ld), Mean(l2), mean_tol);
+  EXPECT_NEAR(Mean(ld), Mean(l2), mean_tol) << what;
 }
 
 }  // namespace
 
 TEST(ScaleOut, TwoDevicesAgreeWithOneForEveryMethod) {
   const std::string dir = test::TempDir();
-  struct Case {
-    const char* method;
-    const char* budget;
-    double slack;  // MMLT's block errors are correlated and heavy-tailed: more room
-  };
-  for (const Case& c : {Case{"pt", "--spp 32", 1.6}, Case{"lt", "--spp 32", 1.6}, Case{"ibpt", "--spp 16", 1.6},
-                        Case{"mmlt", "--mutations-per-pixel 64", 2.5},
-                        Case{"selective", "--spp 32 --mutations-per-pixel 32", 2.5}}) {
+  for (const AgreementCase& c : kAgreement) {
     const std::string m = std::string("--method ") + c.method + " " + c.budget + " --no-progress";
     Rendered d = RenderWith(dir, std::string(c.method) + "-d", m + " --devices all --seed 1", kTwoDevices);
     Rendered s1 = RenderWith(dir, std::string(c.method) + "-s1", m + " --seed 2", kTwoDevices);
@@ -273,10 +299,11 @@ TEST(ScaleOut, TwoDevicesAgreeWithOneForEveryMethod) {
     ASSERT_EQ(s2.run.code, 0) << s2.run.err;
     EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:devices"), "2") << c.method;
     EXPECT_NE(d.run.err.find("device: 2 devices:"), std::string::npos) << d.run.err;
-    ExpectWithinNoise(d.exr, s1.exr, s2.exr, c.slack, c.method);
+    ExpectWithinNoise(d.exr, s1.exr, s2.exr, c, c.method);
     if (std::string(c.method) == "pt") {
-      // The job's sample count is the one asked for, over both devices.
+      // The job's sample count is the one asked for, over both devices, in equal shares.
       EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:spp"), "32");
+      EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:work_shares"), "0.500000 0.500000");
     }
   }
 }
@@ -284,24 +311,30 @@ TEST(ScaleOut, TwoDevicesAgreeWithOneForEveryMethod) {
 TEST(ScaleOut, TheSecondDeviceRendersNewSamples) {
   // Device 0 of two uses the sample indices of a one-device render (0, 1, ...), device 1
   // others: were its streams the same, 32 spp on two devices would be 16 spp on one.
+  // Fixed passes: the devices do 16 each, so device 0's are the 16-spp image's.
   const std::string dir = test::TempDir();
-  Rendered d = RenderWith(dir, "d", "--spp 32 --no-progress --devices all", kTwoDevices);
-  Rendered half = RenderWith(dir, "half", "--spp 16 --no-progress", kTwoDevices);
-  Rendered full = RenderWith(dir, "full", "--spp 32 --no-progress", kTwoDevices);
+  Rendered d = RenderWith(dir, "d", "--spp 32 --pass-size 8 --no-progress --devices all", kTwoDevices);
+  Rendered half = RenderWith(dir, "half", "--spp 16 --pass-size 8 --no-progress", kTwoDevices);
+  Rendered full = RenderWith(dir, "full", "--spp 32 --pass-size 8 --no-progress", kTwoDevices);
   ASSERT_EQ(d.run.code, 0) << d.run.err;
   ASSERT_EQ(half.run.code, 0) << half.run.err;
   ASSERT_EQ(full.run.code, 0) << full.run.err;
-  const std::vector<double> bd = Blocks(d.exr), bh = Blocks(half.exr), bf = Blocks(full.exr);
-  // Disjoint streams: d differs from the 16-spp image by about the noise of 16 spp more
-  // (as the 32-spp one-device image does), and is not it.
-  const double to_half = MeanSquaredDifference(bd, bh), full_to_half = MeanSquaredDifference(bf, bh);
-  EXPECT_GT(to_half, 0.3 * full_to_half);
-  EXPECT_LT(to_half, 3.0 * full_to_half);
+  EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:work_shares"), "0.500000 0.500000");
+  const std::vector<double> ld = Luminance(d.exr), lh = Luminance(half.exr), lf = Luminance(full.exr);
+  // Disjoint streams: d differs from the 16-spp image by half the difference of 16 new
+  // samples from it, as the 32-spp one-device image does (ratio 1), and is not it (0).
+  const double to_half = MedianAbsDifference(ld, lh), full_to_half = MedianAbsDifference(lf, lh);
+  ASSERT_GT(full_to_half, 0);
+  const double ratio = (to_half / full_to_half) * (to_half / full_to_half);
+  std::printf("two devices to 16 spp / 32 spp to 16 spp: %.3f\n", ratio);
+  // Measured 0.93..1.09 (sd 0.049) over seeds 0..11 (5 sd); the same streams on both devices give 0.
+  EXPECT_GT(ratio, 0.75);
+  EXPECT_LT(ratio, 1.25);
 }
 
 TEST(ScaleOut, MergedNormalisationEqualsOneDevicesWithinItsError) {
   const std::string dir = test::TempDir();
-  const std::string m = "--method mmlt --mutations-per-pixel 16 --no-progress --seed 5";
+  const std::string m = "--method mmlt --mutations-per-pixel 16 --chains 2048 --pass-size 8 --no-progress --seed 5";
   Rendered d = RenderWith(dir, "d", m + " --devices all", kTwoDevices);
   Rendered s = RenderWith(dir, "s", m, kTwoDevices);
   ASSERT_EQ(d.run.code, 0) << d.run.err;
@@ -310,8 +343,14 @@ TEST(ScaleOut, MergedNormalisationEqualsOneDevicesWithinItsError) {
   auto [bs, es] = MmltB(s.run.err);
   ASSERT_GT(bd, 0) << d.run.err;
   ASSERT_GT(bs, 0) << s.run.err;
-  EXPECT_NEAR(bd, bs, 3 * std::sqrt(ed * ed + es * es));
-  // Pooled over twice the samples, the merged estimate is the tighter one.
+  const double z = (bd - bs) / std::sqrt(ed * ed + es * es);
+  std::printf("b: two devices %.6g +- %.2g, one %.6g +- %.2g: %.2f of their errors apart; errors' ratio %.3f\n", bd,
+              ed, bs, es, z, ed / es);
+  // Measured over seeds 0..11: -0.58..1.38 (sd 0.61: device 0 shares the one device's
+  // bootstrap paths), so 3 is 4.9 sd.
+  EXPECT_LT(std::abs(z), 3.0);
+  // Pooled over both devices' bootstraps, the merged estimate is the tighter one: measured
+  // 0.857..0.926 (sd 0.021).
   EXPECT_LT(ed, es);
 }
 
@@ -489,23 +528,36 @@ TEST(ScaleOutMpi, TwoRanksAgreeWithOneProcess) {
   const std::string dir = test::TempDir();
   const std::string env = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1";
   for (const char* method : {"pt", "mmlt", "selective"}) {
-    const std::string budget = std::string(method) == "pt"     ? " --spp 32"
-                               : std::string(method) == "mmlt" ? " --mutations-per-pixel 32"
-                                                               : " --spp 32 --mutations-per-pixel 32";
-    const std::string m = std::string("--method ") + method + budget + " --no-progress";
-    Rendered d = RenderWith(dir, std::string(method) + "-mpi", m + " --seed 1", env, Mpirun() + " -np 2");
-    Rendered s1 = RenderWith(dir, std::string(method) + "-s1", m + " --seed 2", "");
-    Rendered s2 = RenderWith(dir, std::string(method) + "-s2", m + " --seed 3", "");
+    // Two ranks are a job of two members as two devices of one process are: with fixed
+    // passes, the same streams and chains, the same image (TwoDevicesAgreeWithOneForEvery-
+    // Method holds that one to one device's), up to float sums in another order.
+    const std::string budget = std::string(method) == "pt"     ? "--spp 16"
+                               : std::string(method) == "mmlt" ? "--mutations-per-pixel 16 --chains 2048"
+                                                               : "--spp 16 --mutations-per-pixel 16 --chains 2048";
+    const std::string m = std::string("--method ") + method + " " + budget + " --pass-size 4 --no-progress --seed 1";
+    Rendered d = RenderWith(dir, std::string(method) + "-mpi", m, env, Mpirun() + " -np 2");
+    Rendered j = RenderWith(dir, std::string(method) + "-job", m + " --devices all", kTwoDevices);
     ASSERT_EQ(d.run.code, 0) << d.run.err;
-    ASSERT_EQ(s1.run.code, 0) << s1.run.err;
-    ASSERT_EQ(s2.run.code, 0) << s2.run.err;
+    ASSERT_EQ(j.run.code, 0) << j.run.err;
     EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:ranks"), "2") << d.run.err;
+    EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:devices"), "2") << d.run.err;
     EXPECT_NE(d.run.err.find("rank 1 ("), std::string::npos) << d.run.err;
     // One rank wrote, once.
     size_t wrote = 0;
     for (size_t p = d.run.err.find("wrote "); p != std::string::npos; p = d.run.err.find("wrote ", p + 1)) ++wrote;
     EXPECT_EQ(wrote, 1u) << d.run.err;
-    ExpectWithinNoise(d.exr, s1.exr, s2.exr, std::string(method) == "pt" ? 1.6 : 2.5, method);
+    double worst = 0;
+    for (const char* layer : {"direct", "indirect"}) {
+      const Image a = ReadImage(d.exr, layer), b = ReadImage(j.exr, layer);
+      ASSERT_EQ(a.data.size(), b.data.size()) << method << " " << layer;
+      for (size_t i = 0; i < a.data.size(); ++i) {
+        ASSERT_TRUE(std::isfinite(a.data[i]) && a.data[i] >= 0.0f) << method << " " << layer << ": " << a.data[i];
+        worst = std::max(worst, std::abs(double(a.data[i]) - b.data[i]) / (std::abs(double(b.data[i])) + 1e-3));
+      }
+    }
+    std::printf("%s: two ranks against two devices, largest relative pixel difference %.2e\n", method, worst);
+    // Measured 0 (pt), 2.3e-7 (mmlt), 3.3e-7 (selective): float rounding; ranks not summing (planted): 1 or more.
+    EXPECT_LT(worst, 1e-5) << method;
   }
 }
 
