@@ -9,16 +9,20 @@
 #include "cl/program.h"
 #include "scale/team.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <map>
 #include <sstream>
 #include <string>
 
+#include <fcntl.h>
 #include <unistd.h>
 
 using namespace selmlt;
@@ -39,16 +43,25 @@ void OnSignal(int sig) {
   if (g_stop.exchange(true)) std::_Exit(128 + sig);
 }
 
-// Fails early, before any work, when `path` cannot be written: its directory must exist
-// and be writable.
-void CheckWritable(const std::string& path) {
+// Fails early, before any work, when `path` cannot be written: a file name, in a
+// directory that exists and where a file can be made. Made and removed to know: access()
+// says yes to root on a read-only or virtual file system (/proc), which would fail only
+// after the render.
+void CheckWritable(const std::string& path, const char* option) {
   namespace fs = std::filesystem;
+  if (path.empty()) throw ImageError(std::string(option) + ": no file name given");
   fs::path p(path);
   fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw ImageError(path + ": cannot write: directory '" + dir.string() + "' does not exist");
-  if (::access(dir.c_str(), W_OK) != 0) throw ImageError(path + ": cannot write: directory '" + dir.string() + "' is not writable");
   if (fs::is_directory(p, ec)) throw ImageError(path + ": cannot write: it is a directory");
+  if (!fs::exists(dir, ec)) throw ImageError(path + ": cannot write: directory '" + dir.string() + "' does not exist");
+  if (!fs::is_directory(dir, ec)) throw ImageError(path + ": cannot write: '" + dir.string() + "' is not a directory");
+  const fs::path probe = dir / ("." + p.filename().string() + ".probe-" + std::to_string(::getpid()));
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0600);
+  if (fd < 0)
+    throw ImageError(path + ": cannot write: cannot make a file in '" + dir.string() + "' (" + std::strerror(errno) + ")");
+  ::close(fd);
+  ::unlink(probe.c_str());
 }
 
 void PrintWarnings(const Scene& scene) {
@@ -226,9 +239,11 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
   const std::string& png = out.png;
   const std::string& mask_png = out.mask_png;
   const bool rank0 = World().rank == 0;
-  if (!mask_png.empty()) CheckWritable(mask_png);
-  CheckWritable(out.exr);
-  if (!png.empty()) CheckWritable(png);
+  if (!mask_png.empty()) CheckWritable(mask_png, "--mask-png");
+  CheckWritable(out.exr, "--output");
+  if (!png.empty()) CheckWritable(png, "--png");
+  // A device that is not there fails before the scene is read: one line, no scene summary.
+  ChooseDevices(st.devices.empty() ? st.device : st.devices);
   LoadOptions lo;
   lo.env_white = so.env_white;
   lo.camera = so.camera;
@@ -381,6 +396,11 @@ int CmdInfo(const std::string& path, bool env_white) {
 
 int CmdCompare(const std::string& a, const std::string& b, int block) {
   Image ta = ReadImage(a), tb = ReadImage(b);
+  const auto size = [](const Image& i) { return std::to_string(i.width) + "x" + std::to_string(i.height); };
+  if (ta.width != tb.width || ta.height != tb.height)
+    throw ImageError(a + " is " + size(ta) + " but " + b + " is " + size(tb) + ": compare needs images of one size");
+  if (block > std::min(ta.width, ta.height))
+    throw std::invalid_argument("--block " + std::to_string(block) + " is larger than the images (" + size(ta) + ")");
   if (block > 1) {
     ta = BlockMean(ta, block);
     tb = BlockMean(tb, block);
@@ -436,7 +456,7 @@ int RunCommand(int argc, char** argv) {
   render->add_option("--devices", st.devices,
                      "Render on several devices at once: 'all' or a comma-separated list of indices or names; each "
                      "renders its own share (samples, chains) and the films are merged. Under mpirun, per rank");
-  render->add_option("--camera", so.camera, "Index of the glTF camera")->check(CLI::NonNegativeNumber)->capture_default_str();
+  render->add_option("--camera", so.camera, "Index of the glTF camera")->check(CLI::Range(0, 1 << 20))->capture_default_str();
   render->add_option("--exposure", out.exposure, "Exposure in EV for the PNG")->capture_default_str();
   render->add_flag("--env-white", so.env_white, "Light the scene with a uniform white environment (radiance 1)");
   render->add_option("--checkpoint", checkpoint, "Write the outputs every SECONDS while rendering")->check(CLI::PositiveNumber);

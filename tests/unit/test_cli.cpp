@@ -3,15 +3,27 @@
 
 #include <selmlt/image.h>
 
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <vector>
 
+#include <fcntl.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include "mini_gltf.h"
 #include "test_support.h"
 
 using namespace selmlt;
@@ -19,9 +31,190 @@ namespace fs = std::filesystem;
 
 namespace {
 using test::CliRun;
-CliRun Selmlt(const std::string& args) { return test::RunSelmlt(args); }
+CliRun Selmlt(const std::string& args, const std::string& env = "") { return test::RunSelmlt(args, env); }
 
 std::string CornellBox() { return test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf"; }
+std::string Spheres() { return test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf"; }
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  return lines;
+}
+
+// The number after `key` in `text` (NaN when `key` is not there).
+double NumberAfter(const std::string& text, const std::string& key) {
+  size_t at = text.find(key);
+  return at == std::string::npos ? std::nan("") : std::atof(text.c_str() + at + key.size());
+}
+
+// An 8-bit image file as its bytes (channels interleaved); width 0 when unreadable.
+struct Bytes8 {
+  int width = 0, height = 0, channels = 0;
+  std::vector<unsigned char> px;
+};
+Bytes8 ReadBytes8(const std::string& path) {
+  Bytes8 b;
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) return b;
+  const OIIO::ImageSpec& s = in->spec();
+  b.px.resize(size_t(s.width) * s.height * s.nchannels);
+  if (!in->read_image(0, 0, 0, s.nchannels, OIIO::TypeDesc::UINT8, b.px.data())) return b;
+  b.width = s.width, b.height = s.height, b.channels = s.nchannels;
+  return b;
+}
+
+// The named channel of an EXR ("gbuffer.depth"), row by row; empty when absent.
+std::vector<float> ExrChannel(const std::string& path, const std::string& name) {
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) return {};
+  const OIIO::ImageSpec& s = in->spec();
+  int c = -1;
+  for (int i = 0; i < s.nchannels; ++i)
+    if (s.channel_name(i) == name) c = i;
+  if (c < 0) return {};
+  std::vector<float> v(size_t(s.width) * s.height);
+  if (!in->read_image(0, 0, c, c + 1, OIIO::TypeDesc::FLOAT, v.data())) return {};
+  return v;
+}
+
+// The PNG byte the README's tone map gives a linear value: 8-bit sRGB of value x 2^EV,
+// clamped to [0, 1]; written out here anew, as ToneMapSrgb and WritePngSrgb round.
+float ToneMappedFloat(float linear, double ev) {
+  const double v = double(linear) * std::exp2(ev);
+  return float(!(v > 0) ? 0 : v >= 1 ? 1 : v < 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055);
+}
+int To8(float v) { return int(std::lround(255.0 * double(std::clamp(v, 0.0f, 1.0f)))); }
+int ToneMapped8(float linear, double ev) { return To8(ToneMappedFloat(linear, ev)); }
+
+// How many bytes of `png` differ from the tone-mapped `img` (RGB both), at `ev`.
+size_t ToneMapMismatches(const Bytes8& png, const Image& img, double ev) {
+  size_t bad = 0;
+  for (size_t k = 0; k < img.data.size() && k < png.px.size(); ++k) bad += png.px[k] != ToneMapped8(img.data[k], ev);
+  return bad;
+}
+
+// The default device as `selmlt devices` describes it (its line marked *).
+std::string DefaultDeviceDescription() {
+  CliRun r = Selmlt("devices");
+  for (const std::string& l : Lines(r.out))
+    if (l.rfind("* ", 0) == 0 && l.find(": ") != std::string::npos) return l.substr(l.find(": ") + 2);
+  return "";
+}
+
+// selmlt in the background with its stderr on a pipe whose both ends this test holds:
+// filling the pipe holds the process at its next line on stderr, so that a signal is
+// sure to arrive before the process can finish what the signal before it began.
+class PipedSelmlt {
+ public:
+  explicit PipedSelmlt(const std::vector<std::string>& args) {
+    // Everything the child needs made before fork(): between fork and exec only calls
+    // that are safe in a copy of a threaded process.
+    const std::string bin = test::SelmltBinary();
+    std::vector<char*> argv = {const_cast<char*>(bin.c_str())};
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    int p[2];
+    if (::pipe(p) != 0) return;
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::dup2(p[1], 2);
+      const int null = ::open("/dev/null", O_WRONLY);
+      ::dup2(null, 1);
+      ::execv(bin.c_str(), argv.data());
+      ::_exit(127);
+    }
+    ::close(p[1]);
+    read_ = p[0];
+    ::fcntl(read_, F_SETFL, O_NONBLOCK);
+    // A second open of the same pipe: O_NONBLOCK here must not reach selmlt's stderr,
+    // which shares the first one's file description.
+    write_ = ::open(("/proc/" + std::to_string(::getpid()) + "/fd/" + std::to_string(read_)).c_str(),
+                    O_WRONLY | O_NONBLOCK);
+  }
+  ~PipedSelmlt() {
+    if (pid_ > 0 && !ended_) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+    if (read_ >= 0) ::close(read_);
+    if (write_ >= 0) ::close(write_);
+  }
+  bool Started() const { return pid_ > 0 && read_ >= 0 && write_ >= 0; }
+  // What it wrote on stderr so far (the filler left out).
+  const std::string& Text() {
+    char buf[4096];
+    for (ssize_t n; (n = ::read(read_, buf, sizeof buf)) > 0;)
+      for (ssize_t i = 0; i < n; ++i)
+        if (buf[i] != '\0') text_ += buf[i];
+    return text_;
+  }
+  // Until its stderr holds `s`; false when it ended first or after `timeout_s`.
+  bool WaitForText(const std::string& s, double timeout_s) {
+    return Poll([&] { return Text().find(s) != std::string::npos; }, timeout_s);
+  }
+  // Fills the pipe: selmlt's next write to stderr blocks until the test reads.
+  void Fill() {
+    const std::vector<char> zeros(4096, '\0');
+    while (::write(write_, zeros.data(), zeros.size()) > 0) {
+    }
+    while (::write(write_, zeros.data(), 1) > 0) {
+    }
+  }
+  // Until `sig` sent to it has been delivered (no longer pending for the process or any
+  // of its threads): a second signal then is a second delivery, not merged with it.
+  bool WaitDelivered(int sig, double timeout_s) {
+    const unsigned long long bit = 1ull << (sig - 1);
+    auto pending = [&](const std::string& status, const char* key) {
+      std::ifstream f(status);
+      for (std::string l; std::getline(f, l);)
+        if (l.rfind(key, 0) == 0) return (std::stoull(l.substr(std::strlen(key)), nullptr, 16) & bit) != 0;
+      return false;
+    };
+    const std::string proc = "/proc/" + std::to_string(pid_);
+    return Poll(
+        [&] {
+          std::error_code ec;
+          if (pending(proc + "/status", "ShdPnd:")) return false;
+          for (auto& t : fs::directory_iterator(proc + "/task", ec))
+            if (pending(t.path().string() + "/status", "SigPnd:")) return false;
+          return !ec;
+        },
+        timeout_s);
+  }
+  void Signal(int sig) { ::kill(pid_, sig); }
+  // Its exit code (-1 killed by a signal), reading stderr meanwhile; -2 after `timeout_s`.
+  int Wait(double timeout_s) {
+    int code = -2;
+    Poll(
+        [&] {
+          Text();
+          int status = 0;
+          if (::waitpid(pid_, &status, WNOHANG) != pid_) return false;
+          ended_ = true;
+          code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+          Text();
+          return true;
+        },
+        timeout_s);
+    return code;
+  }
+
+ private:
+  template <class F>
+  bool Poll(F event, double timeout_s) {
+    const auto t0 = std::chrono::steady_clock::now();
+    for (;;) {
+      if (event()) return true;
+      if (ended_ || std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > timeout_s) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
+  int pid_ = -1, read_ = -1, write_ = -1;
+  bool ended_ = false;
+  std::string text_;
+};
 }  // namespace
 
 TEST(Cli, RendersTheDefaultSceneToExrLayersAndPng) {
@@ -38,8 +231,191 @@ TEST(Cli, RendersTheDefaultSceneToExrLayersAndPng) {
     sum += img.data[k];
   }
   EXPECT_GT(sum, 0);
-  EXPECT_TRUE(fs::exists(dir + "/a.png"));
   EXPECT_NE(r.err.find("M paths/s"), std::string::npos) << r.err;
+  // The PNG is the image under the README's tone map, byte for byte (planted: a gamma of
+  // 2.2 instead of the sRGB curve moved 1,341 of 2,304 bytes); the box lights most pixels.
+  Bytes8 png = ReadBytes8(dir + "/a.png");
+  ASSERT_EQ(png.width, 32);
+  ASSERT_EQ(png.height, 24);
+  ASSERT_EQ(png.channels, 3);
+  EXPECT_EQ(ToneMapMismatches(png, img, 0), 0u);
+  size_t lit = 0;
+  for (unsigned char b : png.px) lit += b > 0;
+  EXPECT_GT(lit, png.px.size() / 2);
+}
+
+// --exposure EV scales the PNG's linear values by 2^EV before the tone map; the EXR is
+// not scaled (the same render at the same seed with and without it).
+TEST(Cli, ExposureScalesThePngByTwoToTheEv) {
+  std::string dir = test::TempDir();
+  // A fixed pass size: the same EXR on both runs, bit for bit.
+  const std::string base = "render " + CornellBox() + " --spp 2 --pass-size 1 --width 24 --height 24 --no-progress";
+  ASSERT_EQ(Selmlt(base + " -o " + dir + "/a.exr --png " + dir + "/a.png").code, 0);
+  for (double ev : {1.0, -1.5}) {
+    CliRun r = Selmlt(base + " -o " + dir + "/b.exr --png " + dir + "/b.png --exposure " + std::to_string(ev));
+    ASSERT_EQ(r.code, 0) << r.err;
+    Image a = ReadImage(dir + "/a.exr"), b = ReadImage(dir + "/b.exr");
+    double mean_a = 0, mean_b = 0;
+    for (size_t k = 0; k < a.data.size(); ++k) mean_a += a.data[k], mean_b += b.data[k];
+    EXPECT_EQ(mean_a, mean_b) << "the EXR changed with --exposure " << ev;
+    Bytes8 pa = ReadBytes8(dir + "/a.png"), pb = ReadBytes8(dir + "/b.png");
+    ASSERT_EQ(pb.width, 24);
+    // Planted: e^EV instead of 2^EV moved 1,489 (EV 1) and 1,544 (EV -1.5) of 1,728 bytes.
+    EXPECT_EQ(ToneMapMismatches(pb, b, ev), 0u) << ev;
+    long sa = 0, sb = 0;
+    for (size_t k = 0; k < pa.px.size(); ++k) sa += pa.px[k], sb += pb.px[k];
+    if (ev > 0) EXPECT_GT(sb, sa);
+    else EXPECT_LT(sb, sa);
+  }
+}
+
+// The header as main.cpp writes it, and the G-buffer layer of the first hit through each
+// pixel centre, at pixels whose hit follows from the Cornell box's geometry (walls at
+// x = +-0.5, back wall z = -0.5, floor y = 0; camera at (0, 0.5, 1.92) looking down -z,
+// yfov 0.69 rad): the back wall above the tall block, the floor in front of both
+// blocks, the middle of the left and right walls.
+TEST(Cli, ExrHeaderAndGBufferAsTheCliWritesThem) {
+  std::string dir = test::TempDir();
+  const int n = 33;  // odd: the middle column's rays lie in the plane x = 0
+  const std::string f = dir + "/g.exr";
+  CliRun r = Selmlt("render " + CornellBox() + " -o " + f + " --spp 3 --seed 7 --max-depth 5 --no-progress --width " +
+                    std::to_string(n) + " --height " + std::to_string(n));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:scene"), CornellBox());
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:method"), "pt");
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:spp"), "3");
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:seed"), "7");
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:max_depth"), "5");
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:interrupted"), "no");
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:device"), DefaultDeviceDescription());
+  EXPECT_GE(std::atol(test::HeaderAttribute(f, "selmlt:launches").c_str()), 1);
+  const double seconds = std::atof(test::HeaderAttribute(f, "selmlt:seconds").c_str());
+  EXPECT_NEAR(seconds, NumberAfter(r.err, "; render "), 0.0051) << r.err;  // the log's, to its 2 decimals
+  EXPECT_FALSE(test::HeaderAttribute(f, "selmlt:longest_launch_seconds").empty());
+  EXPECT_TRUE(test::HeaderAttribute(f, "selmlt:mmlt_b").empty()) << "an MMLT attribute on a pt render";
+
+  std::map<std::string, std::vector<float>> g;
+  for (const char* c : {"object", "material", "depth", "nx", "ny", "nz", "flags"}) {
+    g[c] = ExrChannel(f, std::string("gbuffer.") + c);
+    ASSERT_EQ(g[c].size(), size_t(n * n)) << c;
+  }
+  const double t = std::tan(0.5 * 0.69);
+  struct Expect {
+    const char* what;
+    int x, y;
+    int object, material;  // node order (walls, left-wall, right-wall, ...), material order (white, red, green, light)
+    double nx, ny, nz;
+    // The plane hit: its distance from the camera along the axis it is normal to.
+    int axis;
+    double along;
+  };
+  for (const Expect& e : {Expect{"back wall", 16, 9, 0, 0, 0, 0, 1, 2, 2.42},
+                          Expect{"floor", 16, 31, 0, 0, 0, 1, 0, 1, 0.5},
+                          Expect{"left wall", 1, 16, 1, 1, 1, 0, 0, 0, 0.5},
+                          Expect{"right wall", 31, 16, 2, 2, -1, 0, 0, 0, 0.5}}) {
+    const double sx = (2.0 * (e.x + 0.5) / n - 1) * t, sy = (1 - 2.0 * (e.y + 0.5) / n) * t;
+    const double dir[3] = {sx, sy, -1};
+    const double depth = e.along / std::fabs(dir[e.axis]) * std::sqrt(sx * sx + sy * sy + 1);
+    const size_t p = size_t(e.y) * n + e.x;
+    EXPECT_EQ(g["object"][p], float(e.object)) << e.what;
+    EXPECT_EQ(g["material"][p], float(e.material)) << e.what;
+    EXPECT_EQ(g["flags"][p], 0.0f) << e.what;
+    // Float ray-plane distances against these in double: measured within 1.3e-7 relative,
+    // the normals exact; bound 1e-6 (planted: nx and ny swapped in main.cpp failed 6).
+    EXPECT_NEAR(g["depth"][p], depth, 1e-6 * depth) << e.what;
+    EXPECT_NEAR(g["nx"][p], e.nx, 1e-6) << e.what;
+    EXPECT_NEAR(g["ny"][p], e.ny, 1e-6) << e.what;
+    EXPECT_NEAR(g["nz"][p], e.nz, 1e-6) << e.what;
+  }
+}
+
+// --camera picks the glTF camera: two cameras 3 and 5 in front of a unit quad, seen in
+// the G-buffer's depth at the middle pixel and a miss (flag 2, object -1) at a corner;
+// a camera the scene lacks is one line, exit 2, nothing written.
+TEST(Cli, CameraPicksTheGltfCamera) {
+  std::string dir = test::TempDir();
+  test::MiniGltf q = test::Quad();
+  q.top = R"("cameras":[{"type":"perspective","perspective":{"yfov":0.5,"znear":0.1}},)"
+          R"({"type":"perspective","perspective":{"yfov":0.5,"znear":0.1}}],)";
+  q.scene_nodes = "[0,1,2]";
+  q.extra_nodes = R"(,{"camera":0,"translation":[0.5,0.5,3]},{"camera":1,"translation":[0.5,0.5,5]})";
+  const std::string scene = test::Write(dir, "two-cameras.gltf", q.Json());
+  const std::string base = "render " + scene + " --spp 1 --width 33 --height 33 --no-progress";
+  for (int cam : {0, 1}) {
+    const std::string f = dir + "/c" + std::to_string(cam) + ".exr";
+    CliRun r = Selmlt(base + " -o " + f + " --camera " + std::to_string(cam));
+    ASSERT_EQ(r.code, 0) << r.err;
+    std::vector<float> depth = ExrChannel(f, "gbuffer.depth"), flags = ExrChannel(f, "gbuffer.flags"),
+                       object = ExrChannel(f, "gbuffer.object");
+    ASSERT_EQ(depth.size(), 33u * 33u);
+    EXPECT_NEAR(depth[16 * 33 + 16], cam == 0 ? 3.0 : 5.0, 1e-5) << cam;
+    EXPECT_EQ(flags[16 * 33 + 16], 0.0f);
+    EXPECT_EQ(flags[0], 2.0f) << "the corner ray passes beside the quad";
+    EXPECT_EQ(object[0], -1.0f);
+  }
+  CliRun r = Selmlt(base + " -o " + dir + "/c2.exr --camera 2");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "error: " + scene + ": camera 2 requested but the scene has 2 camera(s)\n");
+  EXPECT_FALSE(fs::exists(dir + "/c2.exr"));
+  r = Selmlt(base + " -o " + dir + "/c2.exr --camera -1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--camera: Value -1 not in range 0 to"), std::string::npos) << r.err;
+}
+
+// SELMLT_DEVICE chooses the device when --device is not given (README): an index, or part
+// of its name; one that matches nothing is one line, exit 1; --device wins over it.
+TEST(Cli, SelmltDeviceChoosesTheDevice) {
+  std::string dir = test::TempDir();
+  const std::string device = DefaultDeviceDescription();
+  ASSERT_FALSE(device.empty());
+  const std::string base = "render " + CornellBox() + " --spp 1 --width 16 --height 16 --no-progress -o " + dir;
+  CliRun r = Selmlt(base + "/a.exr", "SELMLT_DEVICE=0");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("device: " + device + "\n"), std::string::npos) << r.err;
+  EXPECT_EQ(test::HeaderAttribute(dir + "/a.exr", "selmlt:device"), device);
+  r = Selmlt(base + "/b.exr", "SELMLT_DEVICE=no-such-device");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err, "error: no OpenCL device matches 'no-such-device' (see 'selmlt devices')\n");
+  EXPECT_FALSE(fs::exists(dir + "/b.exr"));
+  r = Selmlt(base + "/b.exr", "SELMLT_DEVICE=99");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("error: no OpenCL device with index 99 (there are "), std::string::npos) << r.err;
+  EXPECT_EQ(Lines(r.err).size(), 1u) << r.err;
+  r = Selmlt(base + "/c.exr --device 0", "SELMLT_DEVICE=no-such-device");
+  EXPECT_EQ(r.code, 0) << r.err;
+}
+
+// A progress line in a log: one per report and the final one, with the whole budget
+// done (pt: samples, mmlt: mutations, selective: its OMC samples); --no-progress: none,
+// from any method's loop, MMLT's bootstrap or the selective method's mask.
+TEST(Cli, ProgressLinesAndNoProgress) {
+  std::string dir = test::TempDir();
+  struct Case {
+    const char* args;
+    const char* final_line;  // how the last progress line starts
+  };
+  for (const Case& c : {Case{"--method pt --spp 3", "pt  3/3 spp  elapsed "},
+                        Case{"--method mmlt --mutations-per-pixel 2 --chains 512", "mmlt  "},
+                        Case{"--method selective --spp 4 --mask-spp 2 --mutations-per-pixel 2 --chains 512",
+                             "selective  ibpt 4 spp  mmlt "}}) {
+    const std::string base = "render " + CornellBox() + " -o " + dir + "/p.exr --width 16 --height 16 " + c.args;
+    CliRun r = Selmlt(base);
+    ASSERT_EQ(r.code, 0) << c.args << ": " << r.err;
+    std::string last;
+    for (const std::string& l : Lines(r.err))
+      if (l.find(" elapsed ") != std::string::npos) last = l;
+    EXPECT_EQ(last.rfind(c.final_line, 0), 0u) << c.args << ": the last progress line is '" << last << "' in:\n" << r.err;
+    // MMLT's: all of its mutations done (at least one per chain: more than asked for here).
+    double done = 0, target = -1;
+    if (last.rfind("mmlt  ", 0) == 0) {
+      EXPECT_EQ(std::sscanf(last.c_str(), "mmlt  %lf/%lf mutations/px", &done, &target), 2) << last;
+      EXPECT_EQ(done, target) << last;
+    }
+    r = Selmlt(base + " --no-progress");
+    ASSERT_EQ(r.code, 0) << c.args << ": " << r.err;
+    EXPECT_EQ(r.err.find("elapsed"), std::string::npos) << c.args << " --no-progress:\n" << r.err;
+    EXPECT_EQ(r.err.find('\r'), std::string::npos) << c.args;
+  }
 }
 
 // Every method writes both layers, and they sum to the image; light tracing says how
@@ -112,6 +488,15 @@ TEST(Cli, MmltOptionsStatisticsAndImportance) {
   for (const char* want : {"mmlt: b = ", "bootstrap of 20020 paths", " chains;", "mutations/px", "M mutations/s", "acceptance: large steps",
                            "small steps", "longest run of rejections"})
     EXPECT_NE(r.err.find(want), std::string::npos) << want << " missing from: " << r.err;
+  // The header: the log's b and mutations per pixel (to the log's digits), no spp.
+  const std::string m = dir + "/m.exr";
+  EXPECT_EQ(test::HeaderAttribute(m, "selmlt:method"), "mmlt");
+  EXPECT_EQ(test::HeaderAttribute(m, "selmlt:mmlt_light"), "all");
+  EXPECT_EQ(test::HeaderAttribute(m, "selmlt:spp"), "0");
+  const double b = NumberAfter(r.err, "mmlt: b = ");
+  EXPECT_NEAR(std::atof(test::HeaderAttribute(m, "selmlt:mmlt_b").c_str()), b, 1e-5 * b) << r.err;  // %.6g in the log
+  EXPECT_NEAR(std::atof(test::HeaderAttribute(m, "selmlt:mutations_per_pixel").c_str()),
+              NumberAfter(r.err, "chains; "), 0.0051) << r.err;  // %.2f in the log
   // An importance image: ones on the left half, 0.5 on the right.
   Image alpha(32, 32, 1);
   for (int y = 0; y < 32; ++y)
@@ -146,6 +531,61 @@ TEST(Cli, MmltOptionsStatisticsAndImportance) {
   EXPECT_EQ(r.code, 2);
 }
 
+// --small-step: the largest small step in primary sample space. Tiny steps barely move a
+// path, so nearly all are accepted; steps up to 0.5 move it anywhere and many are
+// rejected (measured at these settings: 100.0 % against 44.6 %; a fixed pass size, so
+// the same chains every run; planted: the option ignored, both 96.1 %).
+TEST(Cli, MmltSmallStepSetsTheStepSize) {
+  std::string dir = test::TempDir();
+  const std::string base = "render " + CornellBox() + " -o " + dir + "/m.exr --method mmlt --mutations-per-pixel 8 "
+                           "--width 16 --height 16 --pass-size 4 --no-progress --small-step ";
+  CliRun tiny = Selmlt(base + "1e-4"), wide = Selmlt(base + "0.5");
+  ASSERT_EQ(tiny.code, 0) << tiny.err;
+  ASSERT_EQ(wide.code, 0) << wide.err;
+  const double a_tiny = NumberAfter(tiny.err, "small steps "), a_wide = NumberAfter(wide.err, "small steps ");
+  EXPECT_GE(a_tiny, 99.0) << tiny.err;
+  EXPECT_LE(a_wide, 80.0) << wide.err;
+  CliRun bad = Selmlt(base + "0.6");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--small-step: Value 0.6 not in range"), std::string::npos) << bad.err;
+}
+
+// --mmlt-normalisation omc scales MMLT's image per mask class so that its total is alpha x
+// the OMC image's total there (selective.cpp NormaliseByOmc). On the eps class the EXR
+// holds both sides: indirect_omc = I_omc (1 - eps) under the blend, indirect_mcmc = MMLT's
+// scaled image. Checked by luminance sums: measured equal to 1.4e-9 relative, bound 1e-6
+// (float rounding); with bootstrap normalisation (planted: omc ignored) 6.2 % apart.
+TEST(Cli, SelectiveMmltNormalisationOmc) {
+  std::string dir = test::TempDir();
+  const double eps = 0.25;
+  const std::string base = "render " + Spheres() + " --width 32 --height 32 --method selective --spp 8 --mask-spp 4 "
+                           "--mutations-per-pixel 8 --pass-size 2 --no-progress --eps 0.25 -o " + dir + "/";
+  auto lum = [](const Image& im, size_t p) {
+    return 0.2126 * im.data[p * 3] + 0.7152 * im.data[p * 3 + 1] + 0.0722 * im.data[p * 3 + 2];
+  };
+  auto ratio = [&](const std::string& f) {
+    Image alpha = ReadImage(f, "alpha"), omc = ReadImage(f, "indirect_omc"), mcmc = ReadImage(f, "indirect_mcmc");
+    double t_omc = 0, t_mcmc = 0;
+    size_t soft = 0;
+    for (size_t p = 0; p < alpha.pixels(); ++p)
+      if (alpha.data[p * 3] < 1.0f) {
+        t_omc += eps / (1 - eps) * lum(omc, p);
+        t_mcmc += lum(mcmc, p);
+        ++soft;
+      }
+    EXPECT_GT(soft, 0u) << f;
+    EXPECT_GT(t_omc, 0) << f;
+    return t_mcmc / t_omc;
+  };
+  CliRun r = Selmlt(base + "omc.exr --mmlt-normalisation omc");
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(test::HeaderAttribute(dir + "/omc.exr", "selmlt:decision"), "selective") << r.err;
+  EXPECT_NEAR(ratio(dir + "/omc.exr"), 1.0, 1e-6);
+  r = Selmlt(base + "boot.exr");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_GT(std::fabs(ratio(dir + "/boot.exr") - 1.0), 1e-3) << "the check cannot tell the two apart";
+}
+
 // The selective method's outputs (every stage of the mask as a layer, the composite's two
 // indirect terms, the mask picture), its decision line, and its refusals.
 TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
@@ -178,6 +618,60 @@ TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
   }
   EXPECT_GT(hard, 0u);
   for (const char* layer : {"noise", "region_noise", "regions"}) EXPECT_EQ(ReadImage(f, layer).width, 32) << layer;
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:method"), "selective");
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:omc"), "ibpt");
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:composite"), "binary");
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:decision"), "selective");
+  EXPECT_EQ(test::HeaderAttribute(f, "selmlt:omc_spp"), "8");
+  // ReadImage gives the one-channel alpha as grey RGB: `hard` counted each pixel 3 times.
+  EXPECT_NEAR(std::atof(test::HeaderAttribute(f, "selmlt:hard_share").c_str()), double(hard) / (3 * 1024), 1e-6);
+  EXPECT_GT(std::atof(test::HeaderAttribute(f, "selmlt:mmlt_b").c_str()), 0);
+
+  // The PNG is the tone-mapped image except where the binary composite's seams are
+  // smoothed (only pixels whose alpha differs from a 4-neighbour's); the mask picture
+  // is that PNG with region borders black and hard pixels tinted red (main.cpp).
+  Image regions = ReadImage(f, "regions");
+  Bytes8 png = ReadBytes8(dir + "/s.png"), mask = ReadBytes8(dir + "/m.png");
+  ASSERT_EQ(png.width, 32);
+  ASSERT_EQ(mask.width, 32);
+  ASSERT_EQ(mask.height, 32);
+  size_t away_from_seams = 0, tone_off = 0, overlay_off = 0, borders = 0, tinted = 0;
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x) {
+      const size_t p = size_t(y) * 32 + x;
+      const float a = alpha.data[p * 3];
+      bool seam = false;
+      for (auto [dx, dy] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+        const int qx = x + dx, qy = y + dy;
+        if (qx >= 0 && qy >= 0 && qx < 32 && qy < 32) seam |= alpha.data[(size_t(qy) * 32 + qx) * 3] != a;
+      }
+      const float r0 = regions.data[p * 3];
+      const bool border = (x + 1 < 32 && regions.data[(p + 1) * 3] != r0) || (y + 1 < 32 && regions.data[(p + 32) * 3] != r0);
+      borders += border;
+      for (int c = 0; c < 3; ++c) {
+        const int m = mask.px[p * 3 + c];
+        if (border) {
+          overlay_off += m != 0;
+          continue;
+        }
+        if (seam) continue;
+        const int want = ToneMapped8(img.data[p * 3 + c], 0);
+        tone_off += png.px[p * 3 + c] != want;
+        if (a >= 1.0f) {
+          const float srgb = ToneMappedFloat(img.data[p * 3 + c], 0);
+          overlay_off += m != To8(c == 0 ? 0.5f * srgb + 0.5f : 0.5f * srgb);
+          tinted += c == 0;
+        } else {
+          overlay_off += m != want;
+        }
+      }
+      away_from_seams += !seam;
+    }
+  EXPECT_GT(away_from_seams, 512u);
+  EXPECT_EQ(tone_off, 0u);
+  EXPECT_GT(borders, 0u);
+  EXPECT_GT(tinted, 0u);
+  EXPECT_EQ(overlay_off, 0u);
 
   // Refusals: selective options for another method, an override naming nothing, a bad
   // value; nothing written.
@@ -187,6 +681,10 @@ TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
   r = Selmlt(base + "-o " + dir + "/y.exr --override teapot=mcmc");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--override teapot: no object, mesh or material of that name"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/y.exr"));
+  r = Selmlt(base + "-o " + dir + "/y.exr --override rightSphere");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "error: --override rightSphere: expected OBJECT_OR_MATERIAL=mcmc|omc\n");
   EXPECT_FALSE(fs::exists(dir + "/y.exr"));
   r = Selmlt(base + "-o " + dir + "/z.exr --override rightSphere=maybe");
   EXPECT_EQ(r.code, 2);
@@ -218,31 +716,78 @@ TEST(Cli, SelectiveLambertianRegionsToOmc) {
   EXPECT_NE(r.err.find("mmlt: b ="), std::string::npos) << r.err;
 }
 
-// --mcmc-share auto under a time budget: the split moves from its start (0.5) to what the
-// measured variances of the OMC and MMLT parts say, within [0.05, 0.95].
+// --mcmc-share auto under a time budget: every 0.5 s of the loop the split is set to
+// sqrt(B) / (sqrt(A) + sqrt(B)), clamped to [0.05, 0.95], A and B the measured variance x
+// time of the OMC and MMLT parts (selective.cpp UpdateAutoShare, whose SELMLT_DEBUG_MMLT
+// lines give A, B and the share), and the log's final share is the last one set. Checked
+// on the decisions made, however many the machine's speed allows: the loop runs for the
+// budget whatever the rate, the bootstrap for a tenth of it (a default-size one past its
+// floor of 256 paths per length), and the mask pass is 4 spp of 32x32 pixels, so 5 s
+// leaves seconds of loop for updates even on a machine several times slower.
 TEST(Cli, SelectiveAutomaticTimeSplit) {
   std::string dir = test::TempDir();
-  const std::string spheres = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
-  // A small population and bootstrap, so that MMLT gets several passes of the 5 s even on
-  // a loaded machine (the split needs two to measure its variance).
-  CliRun r = Selmlt("render " + spheres + " -o " + dir + "/a.exr --width 32 --height 32 --method selective --time 5 "
-                    "--mask-spp 4 --mcmc-share auto --chains 512 --bootstrap 20000");
+  CliRun r = Selmlt("render " + Spheres() + " -o " + dir + "/a.exr --width 32 --height 32 --method selective "
+                    "--time 5 --mask-spp 4 --mcmc-share auto --chains 512",
+                    "SELMLT_DEBUG_MMLT=1");
   ASSERT_EQ(r.code, 0) << r.err;
-  size_t at = r.err.find("share ");
-  ASSERT_NE(at, std::string::npos) << r.err;
-  double share = std::atof(r.err.c_str() + at + 6);
+  ASSERT_NE(r.err.find("% of pixels are hard"), std::string::npos) << "MMLT must run for a split: " << r.err;
+  int updates = 0;
+  double last = std::nan("");
+  for (const std::string& l : Lines(r.err)) {
+    double a = 0, b = 0, share = 0;
+    if (std::sscanf(l.c_str(), "auto split: OMC %lf (variance x s), MMLT %lf: share %lf", &a, &b, &share) != 3) continue;
+    ++updates;
+    const double want = std::clamp(std::sqrt(b) / (std::sqrt(a) + std::sqrt(b)), 0.05, 0.95);
+    // A and B are logged to 4 digits, the share to 3: measured |want - share| <= 3.8e-4;
+    // bound 1e-3 (planted: sqrt(A) on top instead of sqrt(B) gave 0.6 off).
+    EXPECT_NEAR(share, want, 1e-3) << l;
+    last = share;
+  }
+  ASSERT_GE(updates, 1) << "no automatic split in the loop: " << r.err;
   EXPECT_NE(r.err.find(" auto)"), std::string::npos) << r.err;
-  EXPECT_GE(share, 0.05);
-  EXPECT_LE(share, 0.95);
-  EXPECT_GT(std::fabs(share - 0.5), 1e-3) << "the automatic split never moved: " << r.err;
+  EXPECT_NEAR(NumberAfter(r.err, "; share "), last, 0.0051) << r.err;  // the final line's %.2f
+  EXPECT_NEAR(std::atof(test::HeaderAttribute(dir + "/a.exr", "selmlt:hard_share").c_str()),
+              NumberAfter(r.err, "selective: ") / 100, 1e-3);
 }
 
-TEST(Cli, UnwritableOutputFailsBeforeAnyWork) {
+// An output that cannot be written is one line naming it and why, exit 2, before any
+// work (no scene line, no render) and with nothing written: -o, --png and --mask-png in
+// a missing directory, under a file, on a path that is a directory, in a directory where
+// no file can be made (/proc: access() lets root through, the write would fail only
+// after the render), and an empty name.
+TEST(Cli, UnwritableOutputsFailBeforeAnyWork) {
   std::string dir = test::TempDir();
-  CliRun r = Selmlt("render " + CornellBox() + " -o " + dir + "/no/such/dir/a.exr --spp 1");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find(dir + "/no/such/dir/a.exr"), std::string::npos) << r.err;
-  EXPECT_EQ(r.err.find("paths/s"), std::string::npos) << "no render should have started: " << r.err;
+  { std::ofstream(dir + "/file") << "x"; }
+  fs::create_directory(dir + "/folder");
+  const std::string ok = dir + "/ok.exr";
+  struct Case {
+    std::string args;
+    std::string error;
+  };
+  const std::vector<Case> cases = {
+      {"-o " + dir + "/no/such/dir/a.exr", dir + "/no/such/dir/a.exr: cannot write: directory '" + dir + "/no/such/dir' does not exist"},
+      {"-o " + dir + "/file/a.exr", dir + "/file/a.exr: cannot write: '" + dir + "/file' is not a directory"},
+      {"-o " + dir + "/folder", dir + "/folder: cannot write: it is a directory"},
+      {"-o /proc/selmlt-test.exr", "/proc/selmlt-test.exr: cannot write: cannot make a file in '/proc' ("},
+      {"-o ''", "--output: no file name given"},
+      {"-o " + ok + " --png " + dir + "/no/a.png", dir + "/no/a.png: cannot write: directory '" + dir + "/no' does not exist"},
+      {"-o " + ok + " --png " + dir + "/folder", dir + "/folder: cannot write: it is a directory"},
+      {"-o " + ok + " --png /proc/selmlt-test.png", "/proc/selmlt-test.png: cannot write: cannot make a file in '/proc' ("},
+      {"-o " + ok + " --method selective --mask-png " + dir + "/file/m.png",
+       dir + "/file/m.png: cannot write: '" + dir + "/file' is not a directory"},
+      {"-o " + ok + " --method selective --mask-png " + dir + "/folder", dir + "/folder: cannot write: it is a directory"},
+  };
+  for (const Case& c : cases) {
+    CliRun r = Selmlt("render " + CornellBox() + " --spp 1 --width 16 --height 16 " + c.args);
+    EXPECT_EQ(r.code, 2) << c.args << ": " << r.err;
+    EXPECT_EQ(r.err.rfind("error: " + c.error, 0), 0u) << c.args << ": " << r.err;
+    EXPECT_EQ(Lines(r.err).size(), 1u) << c.args << ": " << r.err;
+  }
+  // Nothing written anywhere, no temporary or probe file left.
+  std::vector<std::string> left;
+  for (auto& e : fs::recursive_directory_iterator(dir)) left.push_back(e.path().filename().string());
+  std::sort(left.begin(), left.end());
+  EXPECT_EQ(left, (std::vector<std::string>{"file", "folder"}));
 }
 
 TEST(Cli, BadSceneIsOneLineNamingTheFile) {
@@ -253,7 +798,8 @@ TEST(Cli, BadSceneIsOneLineNamingTheFile) {
   }
   CliRun r = Selmlt("render " + dir + "/bad.gltf -o " + dir + "/out.exr");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find(dir + "/bad.gltf"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.rfind("error: " + dir + "/bad.gltf: ", 0), 0u) << r.err;
+  EXPECT_EQ(Lines(r.err).size(), 1u) << r.err;
   EXPECT_FALSE(fs::exists(dir + "/out.exr"));
   // Nothing half-written: no temporary files either.
   for (auto& e : fs::directory_iterator(dir)) EXPECT_NE(e.path().extension(), ".exr") << e.path();
@@ -269,15 +815,148 @@ TEST(Cli, BadOptionsAreRefused) {
   EXPECT_EQ(Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --method nope").code, 2);
   CliRun dev = Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --device no-such-device");
   EXPECT_EQ(dev.code, 1);
-  EXPECT_NE(dev.err.find("no-such-device"), std::string::npos) << dev.err;
+  EXPECT_EQ(dev.err, "error: no OpenCL device matches 'no-such-device' (see 'selmlt devices')\n");
   EXPECT_FALSE(fs::exists(dir + "/a.exr"));
 }
 
-TEST(Cli, HelpDevicesInfoCompare) {
-  EXPECT_EQ(Selmlt("--help").code, 0);
-  EXPECT_EQ(Selmlt("render --help").code, 0);
-  EXPECT_EQ(Selmlt("devices").code, 0);
-  EXPECT_EQ(Selmlt("info " + CornellBox()).code, 0);
-  std::string ref = test::SharedDir() + "/refs/cornell-box-tungsten-128.exr";
-  EXPECT_EQ(Selmlt("compare " + ref + " " + ref + " --block 4").code, 0);
+TEST(Cli, HelpAndDevices) {
+  CliRun r = Selmlt("--help");
+  EXPECT_EQ(r.code, 0);
+  for (const char* sub : {"render", "devices", "info", "compare"}) EXPECT_NE(r.out.find(sub), std::string::npos) << r.out;
+  r = Selmlt("render --help");
+  EXPECT_EQ(r.code, 0);
+  for (const char* opt : {"--exposure", "--camera", "--no-progress", "--pass-size", "--small-step", "--mmlt-normalisation"})
+    EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
+  // `devices`: one line per device ("  N: description"), the default marked *, a footer.
+  r = Selmlt("devices");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::vector<std::string> lines = Lines(r.out);
+  ASSERT_GE(lines.size(), 2u) << r.out;
+  int marked = 0;
+  for (size_t i = 0; i + 1 < lines.size(); ++i) {
+    EXPECT_EQ(lines[i].find(std::to_string(i) + ": "), 2u) << lines[i];
+    marked += lines[i][0] == '*';
+  }
+  EXPECT_EQ(marked, 1) << r.out;
+  EXPECT_EQ(lines.back(), "(* = default; choose with --device INDEX|NAME or SELMLT_DEVICE)");
+}
+
+// `info` on stdout: the counts, the camera and the features of known scenes.
+TEST(Cli, InfoDescribesTheScene) {
+  CliRun r = Selmlt("info " + CornellBox());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  for (const char* want : {"triangles:  36\n", "materials:  4\n", "objects:    6\n",
+                           "bounds:     (-0.5, 0, -0.5) - (0.5, 1, 0.5)\n",
+                           "lights:     2 (2 emissive triangles, 0 punctual, 0 environment)\n",
+                           "camera:     glTF at (0, 0.5, 1.92) looking (0, 0, -1), 512x512, yfov 39.53 deg\n",
+                           "material 1: red base (0.63 0.065 0.05) metallic 0 roughness 1", "features:   specular\n",
+                           "kernel variant: -DSL_FEATURE_SPECULAR\n"})
+    EXPECT_NE(r.out.find(want), std::string::npos) << want << " missing from:\n" << r.out;
+  EXPECT_EQ(r.out.find("light tracing:"), std::string::npos) << "no purely specular material in the box";
+  r = Selmlt("info " + Spheres());
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* want : {"triangles:  2188\n", "features:   transmission specular metal\n",
+                           "light tracing: 2 purely specular material(s)"})
+    EXPECT_NE(r.out.find(want), std::string::npos) << want << " missing from:\n" << r.out;
+  // A scene with no emitter: refused, and lit by --env-white.
+  std::string dir = test::TempDir();
+  test::MiniGltf q = test::Quad();
+  q.material = R"({"name":"grey"})";
+  const std::string dark = test::Write(dir, "dark.gltf", q.Json());
+  r = Selmlt("info --env-white " + dark);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("lights:     1 (0 emissive triangles, 0 punctual, 1 environment)\n"), std::string::npos) << r.out;
+  EXPECT_EQ(Selmlt("info " + dark).code, 2);
+}
+
+// `compare` of images whose errors are known: test 0.25 (and 0.75) against a reference
+// of 0.5, a checkerboard whose 2x2 blocks average to the reference; refusals: images of
+// different sizes, a missing file, a block larger than the images.
+TEST(Cli, CompareReportsTheErrorOfKnownImages) {
+  std::string dir = test::TempDir();
+  Image ref(4, 4), flat(4, 4), checker(4, 4), small(2, 2);
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 4; ++x)
+      for (int c = 0; c < 3; ++c) {
+        ref.at(x, y, c) = 0.5f;
+        flat.at(x, y, c) = 0.25f;
+        checker.at(x, y, c) = (x + y) % 2 ? 0.75f : 0.25f;
+      }
+  WriteExr(dir + "/ref.exr", {{"", ref, {}}});
+  WriteExr(dir + "/flat.exr", {{"", flat, {}}});
+  WriteExr(dir + "/checker.exr", {{"", checker, {}}});
+  WriteExr(dir + "/small.exr", {{"", small, {}}});
+  // relMSE = d^2 / (r^2 + 0.01), MSE = d^2, LDR: sRGB 8-bit 137 against 188, ratio 0.5.
+  CliRun r = Selmlt("compare " + dir + "/flat.exr " + dir + "/ref.exr");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const double rel = 0.0625 / 0.26, ldr = double((188 - 137) * (188 - 137));
+  EXPECT_NEAR(NumberAfter(r.out, "relMSE "), rel, 1e-5 * rel) << r.out;  // printed to 6 digits
+  EXPECT_NEAR(NumberAfter(r.out, "\nMSE "), 0.0625, 1e-7) << r.out;
+  EXPECT_NEAR(NumberAfter(r.out, "LDR_MSE "), ldr, 1e-6 * ldr) << r.out;
+  EXPECT_NEAR(NumberAfter(r.out, "mean_ratio "), 0.5, 1e-6) << r.out;
+  // The checkerboard: the same error everywhere (0.25 either way), none after 2x2 blocks.
+  r = Selmlt("compare " + dir + "/checker.exr " + dir + "/ref.exr");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NEAR(NumberAfter(r.out, "relMSE "), rel, 1e-5 * rel) << r.out;
+  EXPECT_NEAR(NumberAfter(r.out, "mean_ratio "), 1.0, 1e-6) << r.out;
+  r = Selmlt("compare " + dir + "/checker.exr " + dir + "/ref.exr --block 2");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(NumberAfter(r.out, "relMSE "), 0.0) << r.out;
+  EXPECT_EQ(NumberAfter(r.out, "LDR_MSE "), 0.0) << r.out;
+  // A shared reference against itself: no error.
+  const std::string shared = test::SharedDir() + "/refs/cornell-box-tungsten-128.exr";
+  r = Selmlt("compare " + shared + " " + shared + " --block 4");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, "relMSE 0\nMSE 0\nLDR_MSE 0\nmean_ratio 1.000000\n");
+
+  r = Selmlt("compare " + dir + "/small.exr " + dir + "/ref.exr");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "error: " + dir + "/small.exr is 2x2 but " + dir + "/ref.exr is 4x4: compare needs images of one size\n");
+  r = Selmlt("compare " + dir + "/flat.exr " + dir + "/missing.exr");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err.rfind("error: " + dir + "/missing.exr: cannot open: ", 0), 0u) << r.err;
+  EXPECT_EQ(Lines(r.err).size(), 1u) << r.err;
+  r = Selmlt("compare " + dir + "/flat.exr " + dir + "/ref.exr --block 5");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "error: --block 5 is larger than the images (4x4)\n");
+  EXPECT_EQ(r.out, "");
+}
+
+// Signals (README): Ctrl-C ends the current launch and writes the image so far, exit
+// 130; a second signal quits at once. A render of ten minutes, signalled once its mask
+// is made (the selective method's line: the loop has begun). The second run's stderr
+// pipe is full when its signals come, so the first one's stop is held at its first line
+// on stderr, before the image is written; only quitting at once ends it, and nothing is
+// written. Planted: a second signal that only sets the stop flag again let it write the
+// image as soon as the test read its stderr.
+TEST(Cli, FirstSignalWritesTheImageSecondQuitsAtOnce) {
+  std::string dir = test::TempDir();
+  for (int signals : {1, 2}) {
+    const std::string out = dir + "/s" + std::to_string(signals) + ".exr";
+    PipedSelmlt p({"render", CornellBox(), "-o", out, "--method", "selective", "--lambertian-omc", "--time", "600",
+                   "--mask-spp", "2", "--width", "16", "--height", "16", "--no-progress"});
+    ASSERT_TRUE(p.Started());
+    ASSERT_TRUE(p.WaitForText("selective: no hard pixel in the mask", 300)) << p.Text();
+    if (signals == 2) p.Fill();
+    p.Signal(SIGINT);
+    ASSERT_TRUE(p.WaitDelivered(SIGINT, 300));
+    if (signals == 2) p.Signal(SIGINT);
+    // Generous: either way it ends within a pass of 0.2 s.
+    const int code = p.Wait(300);
+    EXPECT_EQ(code, 130) << signals << " signal(s): " << p.Text();
+    if (signals == 1) {
+      EXPECT_NE(p.Text().find("(interrupted)"), std::string::npos) << p.Text();
+      EXPECT_NE(p.Text().find("wrote " + out), std::string::npos) << p.Text();
+      EXPECT_EQ(test::HeaderAttribute(out, "selmlt:interrupted"), "yes");
+      EXPECT_GE(std::atol(test::HeaderAttribute(out, "selmlt:omc_spp").c_str()), 2);
+    } else {
+      EXPECT_FALSE(fs::exists(out)) << "the second signal let the image be written";
+    }
+  }
+  // No temporary file of either run left.
+  std::vector<std::string> left;
+  for (auto& e : fs::directory_iterator(dir)) left.push_back(e.path().filename().string());
+  std::sort(left.begin(), left.end());
+  EXPECT_EQ(left, (std::vector<std::string>{"s1.exr"}));
 }
