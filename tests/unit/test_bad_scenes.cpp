@@ -64,7 +64,7 @@ MiniGltf WithCamera(const std::string& yfov) {
 }
 
 const BadScene kBadScenes[] = {
-    {"InvalidJson", "", [](const std::string& d) { return Write(d, "s.gltf", "{\"asset\": [ oops"); }},
+    {"InvalidJson", "parse error at line 1, column 13", [](const std::string& d) { return Write(d, "s.gltf", "{\"asset\": [ oops"); }},
     {"TruncatedGlb", "truncated glTF binary",
      [](const std::string& d) {
        MiniGltf g = Quad();
@@ -78,7 +78,9 @@ const BadScene kBadScenes[] = {
        g.buffer_uri = "missing.bin";
        return Write(d, "s.gltf", g.Json());
      }},
-    {"ShortBuffer", "",
+    // tinygltf's words for a data URI shorter than its byteLength (the line then quotes
+    // the whole URI: a clearer message is src/scene's to give).
+    {"ShortBuffer", "Failed to decode 'uri' : data:application/octet-stream;base64,",
      [](const std::string& d) {
        MiniGltf g = Quad();
        g.buffer_length = 4096;
