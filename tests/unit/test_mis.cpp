@@ -27,7 +27,7 @@ constexpr int kProbeVerts = 10, kProbeEvents = 24, kEventSize = 1 + kProbeVerts;
 
 struct Checked {
   std::map<std::pair<int, int>, int> count;  // (strategy, k) -> events checked
-  int events = 0, mismatches = 0;
+  int events = 0, mismatches = 0, unnormalised = 0;
   double sum_err = 0, worst = 0;
 };
 
@@ -68,7 +68,7 @@ Checked CheckScene(const std::string& path, int max_depth, uint32_t seed) {
                   ev.begin() + (i * kProbeEvents + e + 1) * kEventSize);
   const int num = int(list.size() / kEventSize);
   Checked c;
-  if (num == 0) return c;
+  if (num == 0) return c;  // nothing to check: the caller fails the scene
   cl::Buffer lb(dc.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, list.size() * 16, list.data());
   cl::Buffer out = buf(size_t(num) * 2 * 16);
   cl::Kernel ref(prog, "mis_probe_reference");
@@ -86,6 +86,14 @@ Checked CheckScene(const std::string& path, int max_depth, uint32_t seed) {
     float expected[3] = {w[2 * e].x, w[2 * e].y, w[2 * e].z};
     float got = w[2 * e].w, min_cos = w[2 * e + 1].x;
     double err = std::fabs(double(got) - expected[strategy]);
+    // The three recomputed weights sum to 1 (the header's claim): measured within 1.4e-7
+    // over all three scenes (float), bound 1e-5.
+    const double sum = double(expected[0]) + expected[1] + expected[2];
+    if (!(std::fabs(sum - 1) < 1e-5)) {
+      if (c.unnormalised < 10)
+        ADD_FAILURE() << path << ": strategy " << strategy << " k " << k << ": the weights sum to " << sum;
+      ++c.unnormalised;
+    }
     ++c.events;
     ++c.count[{strategy, k}];
     // Both sides and the reference evaluate every factor between the same vertex
@@ -117,9 +125,13 @@ TEST(IbptMis, RunningRatiosGiveTheWholePathWeightsAtEveryLength) {
        {test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf",
         test::SourceDir() + "/scenes/glass-torus/glass-torus.gltf", test::SourceDir() + "/scenes/bathroom/bathroom.gltf"}) {
     Checked c = CheckScene(path, max_depth, 5);
-    std::printf("%s: %d events, mean |w - w_ref| %.2e, worst %.2e\n", path.c_str(), c.events, c.sum_err / c.events,
-                c.worst);
+    std::printf("%s: %d events, mean |w - w_ref| %.2e, worst %.2e\n", path.c_str(), c.events,
+                c.events ? c.sum_err / c.events : 0.0, c.worst);
+    // Every scene must give its share: measured 3,217 (bathroom) to 23,642 events at this
+    // seed; a probe that records few or none would pass the weights unchecked.
+    EXPECT_GE(c.events, 1000) << path;
     EXPECT_EQ(c.mismatches, 0) << path;
+    EXPECT_EQ(c.unnormalised, 0) << path;
     for (auto& [key, n] : c.count) total[key] += n;
   }
   // Every strategy is exercised at every path length the depth allows (the explicit
