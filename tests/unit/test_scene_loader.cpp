@@ -1177,27 +1177,48 @@ TEST(SceneLoader, FromMemoryMatchesFileAndReadsNoFiles) {
 }
 
 TEST(SceneLoader, FuzzRegressionInputsAreHandled) {
-  // Inputs the fuzz target found (tests/fuzz/regressions): each loads or is refused with
-  // a one-line error naming it; none crashes.
+  // Inputs the fuzz target found (tests/fuzz/regressions), each with what must happen:
+  // refused with a one-line error naming it and saying the problem, or loaded with a
+  // given number of triangles. A new input needs its line here.
+  struct Outcome {
+    const char* file;
+    const char* error;  // part of the message; nullptr: it loads
+    size_t triangles;
+  };
+  const Outcome outcomes[] = {
+      {"glb-bin-chunk-overrun.glb", "truncated glTF binary (the BIN chunk of 52 bytes does not fit in 420)", 0},
+      {"node-instance-bomb.gltf", "node instances (absurd size)", 0},
+  };
   const std::string folder = test::SourceDir() + "/tests/fuzz/regressions";
   size_t n = 0;
   for (const auto& e : std::filesystem::directory_iterator(folder)) {
     if (!e.is_regular_file() || e.path().filename() == "README.md") continue;
+    const std::string name = e.path().filename().string();
+    const Outcome* want = nullptr;
+    for (const Outcome& o : outcomes)
+      if (name == o.file) want = &o;
+    if (!want) {
+      ADD_FAILURE() << name << ": a regression input with no stated outcome";
+      continue;
+    }
     std::ifstream in(e.path(), std::ios::binary);
     std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    const std::string name = e.path().filename().string();
+    LoadOptions o;
+    o.env_white = true;
     try {
-      LoadOptions o;
-      o.env_white = true;
-      LoadSceneFromMemory(name, reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), o);
+      Scene s = LoadSceneFromMemory(name, reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), o);
+      EXPECT_EQ(want->error, nullptr) << name << " loaded; it must be refused with '" << want->error << "'";
+      if (!want->error) EXPECT_EQ(s.triangles.size(), want->triangles) << name;
     } catch (const SceneError& err) {
-      std::string m = err.what();
+      const std::string m = err.what();
+      ASSERT_NE(want->error, nullptr) << name << " must load, refused: " << m;
       EXPECT_EQ(m.rfind(name + ": ", 0), 0u) << m;
+      EXPECT_NE(m.find(want->error), std::string::npos) << m;
       EXPECT_EQ(m.find('\n'), std::string::npos) << m;
     }
     ++n;
   }
-  EXPECT_GT(n, 0u) << "no regression inputs in " << folder;
+  EXPECT_EQ(n, std::size(outcomes)) << "inputs missing from " << folder;
 }
 
 }  // namespace
