@@ -39,6 +39,11 @@ struct ImageLayer {
 size_t WriteExr(const std::string& path, const std::vector<ImageLayer>& layers,
                 const std::map<std::string, std::string>& attributes = {});
 
+// For a signal handler about to end the process at once: removes the temporary file of
+// the image being written now, if any (async-signal-safe: one unlink), so that no
+// half-written file is left beside the target.
+void RemovePartialImageFile() noexcept;
+
 // Writes an 8-bit sRGB PNG of `image` scaled by 2^exposure, clamped, atomically
 // (WritePngSrgb of ToneMapSrgb).
 void WritePng(const std::string& path, const Image& image, float exposure_ev = 0.f);

@@ -38,9 +38,13 @@ std::atomic<bool> g_stop{false};
 std::atomic<int> g_signal{0};
 void OnSignal(int sig) {
   // The first signal stops the render after its current launch and the image so far is
-  // written; a second one means the user really wants out.
+  // written; a second one means the user really wants out (an image being written then
+  // leaves no temporary file).
   g_signal = sig;
-  if (g_stop.exchange(true)) std::_Exit(128 + sig);
+  if (g_stop.exchange(true)) {
+    RemovePartialImageFile();
+    std::_Exit(128 + sig);
+  }
 }
 
 // Fails early, before any work, when `path` cannot be written: a file name, in a

@@ -46,6 +46,32 @@ fs::path TempPathFor(const fs::path& path, const std::string& ext) {
   return dir.empty() ? fs::path(name) : dir / name;
 }
 
+// The temporary file being written now, for RemovePartialImageFile() in a signal handler:
+// a fixed buffer and a lock-free flag, the only state such a handler may read.
+char g_partial_path[4096];
+std::atomic<bool> g_partial{false};
+
+// Marks `tmp` as the file being written while it lives.
+class PartialFile {
+ public:
+  explicit PartialFile(const fs::path& tmp) {
+    const std::string s = tmp.string();
+    if (s.size() >= sizeof g_partial_path) return;
+    g_partial.store(false);
+    std::memcpy(g_partial_path, s.c_str(), s.size() + 1);
+    g_partial.store(true);
+    on_ = true;
+  }
+  ~PartialFile() {
+    if (on_) g_partial.store(false);
+  }
+  PartialFile(const PartialFile&) = delete;
+  PartialFile& operator=(const PartialFile&) = delete;
+
+ private:
+  bool on_ = false;
+};
+
 // Removes the temporary file (only a regular file, never something else found there).
 void RemoveTemp(const fs::path& tmp) {
   std::error_code ec;
@@ -66,6 +92,7 @@ void AtomicWrite(const std::string& path, const char* format, const std::string&
       Fail(path, "directory '" + dir.string() + "' does not exist");
   }
   fs::path tmp = TempPathFor(target, ext);
+  const PartialFile partial(tmp);
   try {
     auto out = OIIO::ImageOutput::create(format);
     if (!out) Fail(path, "no " + std::string(format) + " writer: " + OiioError(""));
@@ -123,6 +150,10 @@ std::vector<std::string> ChannelNamesOf(const ImageLayer& layer, const std::stri
 }
 
 }  // namespace
+
+void RemovePartialImageFile() noexcept {
+  if (g_partial.load()) ::unlink(g_partial_path);
+}
 
 size_t WriteExr(const std::string& path, const std::vector<ImageLayer>& layers,
                 const std::map<std::string, std::string>& attributes) {

@@ -20,6 +20,8 @@
 #include <vector>
 
 #include <fcntl.h>
+#include <poll.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -108,7 +110,9 @@ std::string DefaultDeviceDescription() {
 // sure to arrive before the process can finish what the signal before it began.
 class PipedSelmlt {
  public:
-  explicit PipedSelmlt(const std::vector<std::string>& args) {
+  // `gated`: the process waits before it starts selmlt until Open(), so that a test may
+  // prepare files named by its pid (Pid()).
+  explicit PipedSelmlt(const std::vector<std::string>& args, bool gated = false) {
     // Everything the child needs made before fork(): between fork and exec only calls
     // that are safe in a copy of a threaded process.
     const std::string bin = test::SelmltBinary();
@@ -116,9 +120,14 @@ class PipedSelmlt {
     for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);
     int p[2];
-    if (::pipe(p) != 0) return;
+    if (::pipe(p) != 0 || (gated && ::pipe(gate_) != 0)) return;
     pid_ = ::fork();
     if (pid_ == 0) {
+      if (gated) {
+        char go;
+        ::close(gate_[1]);
+        if (::read(gate_[0], &go, 1) != 1) ::_exit(127);
+      }
       ::dup2(p[1], 2);
       const int null = ::open("/dev/null", O_WRONLY);
       ::dup2(null, 1);
@@ -140,6 +149,15 @@ class PipedSelmlt {
     }
     if (read_ >= 0) ::close(read_);
     if (write_ >= 0) ::close(write_);
+    Open();
+  }
+  int Pid() const { return pid_; }
+  void Open() {
+    if (gate_[1] < 0) return;
+    (void)!::write(gate_[1], "g", 1);
+    ::close(gate_[0]);
+    ::close(gate_[1]);
+    gate_[0] = gate_[1] = -1;
   }
   bool Started() const { return pid_ > 0 && read_ >= 0 && write_ >= 0; }
   // What it wrote on stderr so far (the filler left out).
@@ -211,7 +229,7 @@ class PipedSelmlt {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   }
-  int pid_ = -1, read_ = -1, write_ = -1;
+  int pid_ = -1, read_ = -1, write_ = -1, gate_[2] = {-1, -1};
   bool ended_ = false;
   std::string text_;
 };
@@ -959,4 +977,38 @@ TEST(Cli, FirstSignalWritesTheImageSecondQuitsAtOnce) {
   for (auto& e : fs::directory_iterator(dir)) left.push_back(e.path().filename().string());
   std::sort(left.begin(), left.end());
   EXPECT_EQ(left, (std::vector<std::string>{"s1.exr"}));
+}
+
+// A second signal while an image is being written: the process quits at once and its
+// temporary file goes with it (RemovePartialImageFile). The checkpoint's temporary file
+// (".NAME.tmp-PID-0.exr", image_io.cpp) is made a FIFO before selmlt starts; the test
+// opens it for reading but never reads, so the first checkpoint's write starts (its
+// bytes arrive) and then blocks with the file half-written. Planted: the handler without
+// the removal left the temporary file.
+TEST(Cli, SecondSignalDuringAWriteLeavesNoTemporaryFile) {
+  std::string dir = test::TempDir();
+  const std::string out = dir + "/w.exr";
+  // 128x128 and its layers: some 500 KB of EXR, far more than a FIFO holds.
+  PipedSelmlt p({"render", CornellBox(), "-o", out, "--checkpoint", "0.2", "--time", "600", "--width", "128",
+                 "--height", "128", "--no-progress"},
+                true);
+  ASSERT_TRUE(p.Started());
+  const std::string tmp = dir + "/.w.exr.tmp-" + std::to_string(p.Pid()) + "-0.exr";
+  ASSERT_EQ(::mkfifo(tmp.c_str(), 0600), 0) << tmp;
+  p.Open();
+  // O_NONBLOCK: the open returns at once; selmlt's own open of the FIFO then succeeds.
+  const int fifo = ::open(tmp.c_str(), O_RDONLY | O_NONBLOCK);
+  ASSERT_GE(fifo, 0);
+  pollfd pf{fifo, POLLIN, 0};
+  bool writing = false;
+  for (int waited = 0; !writing && waited < 300000; waited += 10) writing = ::poll(&pf, 1, 10) > 0 && (pf.revents & POLLIN);
+  ASSERT_TRUE(writing) << "no checkpoint began: " << p.Text();
+  p.Signal(SIGINT);
+  ASSERT_TRUE(p.WaitDelivered(SIGINT, 300));
+  p.Signal(SIGINT);
+  const int code = p.Wait(300);
+  ::close(fifo);
+  EXPECT_EQ(code, 130) << p.Text();
+  EXPECT_FALSE(fs::exists(fs::symlink_status(tmp))) << "the half-written temporary file was left";
+  EXPECT_FALSE(fs::exists(out));
 }
