@@ -449,8 +449,7 @@ void PrintTo(const Case& c, std::ostream* os) { *os << c.Name(); }
 class BsdfMaterial : public ::testing::TestWithParam<Case> {};
 
 // 1. The samples of bsdf_sample are distributed as bsdf_pdf says.
-TEST_P(BsdfMaterial, Chi2SamplesFollowThePdf) {
-  const Case& c = GetParam();
+void CheckChi2(const Case& c) {
   double significance = Chi2Significance();
   for (int k = 0; k < int(kChi2Cosines.size()); ++k) {
     const Chi2Data& d = Chi2For(c, k);
@@ -463,8 +462,7 @@ TEST_P(BsdfMaterial, Chi2SamplesFollowThePdf) {
 
 // 3. The pdf integrates to at most 1, and to the fraction of bsdf_sample calls that succeed
 // (the samples' density is the pdf, a failed sample has none).
-TEST_P(BsdfMaterial, PdfIntegratesToTheSuccessRate) {
-  const Case& c = GetParam();
+void CheckPdfIntegral(const Case& c) {
   for (int k = 0; k < int(kChi2Cosines.size()); ++k) {
     const Chi2Data& d = Chi2For(c, k);
     double sigma = std::sqrt(d.ok_fraction * (1 - d.ok_fraction) / kChi2Samples);
@@ -478,8 +476,7 @@ bool Close(double a, double b, double rel, double abs_floor = 0) {
 }
 
 // 2. A non-delta sample's weight is f |cos_i| / pdf, its pdf is bsdf_pdf.
-TEST_P(BsdfMaterial, SampleWeightIsEvalOverPdf) {
-  const Case& c = GetParam();
+void CheckSampleWeights(const Case& c) {
   Probe& probe = Probe::Get();
   for (double cos_o : {1.0, 0.7, 0.3, 0.1}) {
     V3 wo = c.Wo(cos_o, 2.1);
@@ -533,12 +530,9 @@ void CheckAlbedo(const Material& m, bool inside, size_t n, std::vector<double>* 
   }
 }
 
-TEST_P(BsdfMaterial, AlbedoAtMostOne) { CheckAlbedo(GetParam().m, GetParam().inside, 50000); }
-
 // 4. Reciprocity. Reflection: f(wo, wi) = f(wi, wo), in either transport mode (the mode
 // only matters for refraction); for the inside cases, reflection inside the medium.
-TEST_P(BsdfMaterial, ReflectionIsReciprocal) {
-  const Case& c = GetParam();
+void CheckReflectionReciprocity(const Case& c) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0, 1);
   std::vector<V3> a, b;  // both on the side of the case's wo
@@ -560,6 +554,31 @@ TEST_P(BsdfMaterial, ReflectionIsReciprocal) {
       }
     EXPECT_EQ(bad, 0) << c.Name();
     EXPECT_GT(max_f, 0) << c.Name();
+  }
+}
+
+// One test per case: ctest runs each test in its own process, and checks 1 and 3 share the case's histograms.
+TEST_P(BsdfMaterial, SamplesPdfWeightsAlbedoAndReciprocity) {
+  const Case& c = GetParam();
+  {
+    SCOPED_TRACE("1. chi-square: samples follow the pdf");
+    CheckChi2(c);
+  }
+  {
+    SCOPED_TRACE("3. the pdf integrates to the success rate");
+    CheckPdfIntegral(c);
+  }
+  {
+    SCOPED_TRACE("2. sample weight is f cos / pdf");
+    CheckSampleWeights(c);
+  }
+  {
+    SCOPED_TRACE("5. albedo at most one");
+    CheckAlbedo(c.m, c.inside, 50000);
+  }
+  {
+    SCOPED_TRACE("4. reflection is reciprocal");
+    CheckReflectionReciprocity(c);
   }
 }
 
