@@ -466,8 +466,11 @@ void CheckPdfIntegral(const Case& c) {
   for (int k = 0; k < int(kChi2Cosines.size()); ++k) {
     const Chi2Data& d = Chi2For(c, k);
     double sigma = std::sqrt(d.ok_fraction * (1 - d.ok_fraction) / kChi2Samples);
-    EXPECT_LE(d.pdf_integral, 1.0 + 0.005) << c.Name() << " cos " << kChi2Cosines[k];
-    EXPECT_NEAR(d.pdf_integral, d.ok_fraction, 0.005 + 4 * sigma) << c.Name() << " cos " << kChi2Cosines[k];
+    // Measured |integral - success rate| <= 5.3e-4 over the 42 pairs; 1e-3 + 4 sigma (the midpoint rule: 1.9e-4 on SmoothMetal).
+    EXPECT_LE(d.pdf_integral, 1.0 + 1e-3) << c.Name() << " cos " << kChi2Cosines[k];
+    EXPECT_NEAR(d.pdf_integral, d.ok_fraction, 1e-3 + 4 * sigma) << c.Name() << " cos " << kChi2Cosines[k];
+    std::cout << "  " << c.Name() << " cos " << kChi2Cosines[k] << ": pdf integral " << d.pdf_integral
+              << ", success rate " << d.ok_fraction << " (sigma " << sigma << ")\n";
   }
 }
 
@@ -749,12 +752,14 @@ TEST(Bsdf, AlbedoOfDeltaAndWhiteMaterials) {
   white.base = {1, 1, 1};
   std::vector<double> albedo, sigma;
   CheckAlbedo(white, false, 20000, &albedo, &sigma);
-  for (double a : albedo) EXPECT_NEAR(a, 1.0, 0.01) << "white Lambert";
+  // Every sample weighs exactly 1 (measured 1 + 2.3e-8); 1e-6 fails on one lost sample in 20000.
+  for (double a : albedo) EXPECT_NEAR(a, 1.0, 1e-6) << "white Lambert";
   Material metal = Metal(0.3, "WhiteMetal");
   metal.base = {1, 1, 1};
   albedo.clear();
   CheckAlbedo(metal, false, 50000, &albedo, &sigma);
-  EXPECT_GT(albedo.back(), 0.9) << "white rough metal at normal incidence";
+  // Measured 0.99009, sigma 4.2e-4 (masking's ~1% loss): 5 sigma fails a further 0.25% loss.
+  EXPECT_NEAR(albedo.back(), 0.99009, 5 * sigma.back()) << "white rough metal at normal incidence";
 }
 
 double SchlickHost(double f0, double c) { return f0 + (1 - f0) * std::pow(1 - c, 5); }
