@@ -170,8 +170,8 @@ class ClTracer {
   // Built without SL_FEATURE_ALPHA_MASK: the comparison is with plain Embree, which
   // knows nothing of alpha-masked materials.
   ClTracer(DeviceContext& dc, const PreparedScene& p) : dc_(dc) {
-    std::string opts = FeatureDefines(p.scene.features & ~unsigned(kFeatureAlphaMask));
-    program_ = BuildProgram(dc, "tests/traverse_probe.cl", opts);
+    // traverse.h reads no feature but the alpha mask: one program for every scene, not a cold compile per feature set.
+    program_ = BuildProgram(dc, "tests/traverse_probe.cl", FeatureDefines(0));
     closest_ = cl::Kernel(program_, "probe_closest");
     occluded_ = cl::Kernel(program_, "probe_occluded");
     dscene_ = UploadScene(dc, p.scene, p.bvh);

@@ -9,7 +9,9 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <memory>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -156,6 +158,26 @@ std::string Name(const ::testing::TestParamInfo<std::string>& info) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenes, Traversal, ::testing::ValuesIn(ScenePaths()), Name);
+
+// ClTracer builds one probe program, without feature defines, for every scene: that is the
+// traversal each scene's variant runs only while the code it reaches reads no feature but
+// the alpha mask (left out for plain Embree; textures only inside it).
+TEST(TraversalProbe, ReadsNoFeatureButTheAlphaMask) {
+  std::set<std::string> found;
+  for (const char* f : {"scene/traverse.h", "scene/scene.h", "common/math.h", "tests/traverse_probe.cl"}) {
+    std::ifstream in(test::SourceDir() + "/kernels/" + f);
+    ASSERT_TRUE(in) << f;
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string text = ss.str();
+    for (size_t at = text.find("SL_FEATURE_"); at != std::string::npos; at = text.find("SL_FEATURE_", at + 1)) {
+      size_t end = at;
+      while (end < text.size() && (std::isalnum((unsigned char)text[end]) || text[end] == '_')) ++end;
+      found.insert(text.substr(at, end - at));
+    }
+  }
+  EXPECT_EQ(found, (std::set<std::string>{"SL_FEATURE_ALPHA_MASK", "SL_FEATURE_TEXTURES"}));
+}
 
 // Axis-parallel rays (zero direction components: the slab test's 1/0 case) in a box
 // made of axis-aligned walls (flat node boxes).
