@@ -43,7 +43,8 @@ ChainRun RunChains(const std::string& path, int max_depth, int per_length, unsig
   ApplyBvhOrder(scene, bvh);
   DeviceContext dc(ChooseDevice(""));
   DeviceScene ds = UploadScene(dc, scene, bvh);
-  const std::string feat = FeatureDefines(scene.features);
+  // The renderer's options (session.cpp): the hash and PSS programs are those of an MMLT render of the scene, compiled once.
+  const std::string feat = FeatureDefines(scene.features) + " -cl-mad-enable -cl-unsafe-math-optimizations";
   const size_t pixels = 48 * 48;
   auto buf = [&](size_t bytes) { return cl::Buffer(dc.context, CL_MEM_READ_WRITE, bytes); };
   std::vector<float> ones(2 * pixels, 1.0f);
@@ -179,15 +180,17 @@ void CheckReplay(const std::string& path, int max_depth, bool interleave) {
     small_p += ch.small_proposed;
     small_a += ch.small_accepted;
   }
-  std::printf("%s: %zu chains; replayed %zu; moved %zu; acceptance large %.3f small %.3f; large-step share %.3f\n",
-              path.c_str(), num, replay_ok, moved, large_a / large_p, small_a / small_p, large_p / (large_p + small_p));
+  std::printf("%s: %zu chains; replayed %zu; moved %zu; acceptance large %.3f small %.3f; large-step share %.4f of %.0f\n",
+              path.c_str(), num, replay_ok, moved, large_a / large_p, small_a / small_p, large_p / (large_p + small_p),
+              large_p + small_p);
   EXPECT_EQ(replay_ok, num) << path;
   EXPECT_EQ(finite, num) << path;
   // The chains did move: the check above is not about chains that never left home.
   EXPECT_GT(moved, num / 2) << path;
   EXPECT_GT(small_a / small_p, 0.2) << path;
   EXPECT_GT(large_a, 0) << path;
-  EXPECT_NEAR(large_p / (large_p + small_p), 0.3, 0.03) << path;
+  // Each proposal is large with probability 0.3 (measured 0.3000, 0.2985): 5 binomial sigma of the proposals.
+  EXPECT_NEAR(large_p / (large_p + small_p), 0.3, 5 * std::sqrt(0.3 * 0.7 / (large_p + small_p))) << path;
 }
 
 }  // namespace

@@ -62,7 +62,8 @@ TEST(SampleSource, ArrayOfGeneratorNumbersRebuildsTheSamePath) {
   ApplyBvhOrder(scene, bvh);
   DeviceContext dc(ChooseDevice(""));
   DeviceScene ds = UploadScene(dc, scene, bvh);
-  std::string opts = FeatureDefines(scene.features) + " -cl-mad-enable";
+  // The renderer's options (session.cpp): the hash program is that of a path-traced render of the scene, compiled once.
+  std::string opts = FeatureDefines(scene.features) + " -cl-mad-enable -cl-unsafe-math-optimizations";
   cl::Program hash = BuildProgram(dc, "pt.cl", opts + " -DSL_SOURCE_HASH");
   cl::Program array = BuildProgram(dc, "pt.cl", opts + " -DSL_SOURCE_ARRAY");
   const int stride = 2 + 4 * 70;
