@@ -52,9 +52,9 @@ TEST(KernelBuildCache, SecondBuildComesFromTheCache) {
   EXPECT_TRUE(b.from_cache);
   EXPECT_EQ(a.cache_file, b.cache_file);
   EXPECT_TRUE(std::filesystem::exists(a.cache_file));
-  // Other options are another program.
+  // Other options are another program (the fullest variant: KernelBuild compiles it too, so it is no extra cold compile).
   ProgramBuildStats c;
-  BuildProgram(dc, "film/gbuffer.cl", "-DSL_FEATURE_TEXTURES", &c);
+  BuildProgram(dc, "film/gbuffer.cl", kAllFeatures, &c);
   EXPECT_FALSE(c.from_cache);
   EXPECT_NE(c.cache_file, a.cache_file);
   unsetenv("SELMLT_CACHE_DIR");
