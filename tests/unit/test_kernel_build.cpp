@@ -18,6 +18,8 @@ const char* kAllFeatures =
     "-DSL_FEATURE_TEXTURES -DSL_FEATURE_NORMAL_MAPS -DSL_FEATURE_TRANSMISSION -DSL_FEATURE_VOLUME "
     "-DSL_FEATURE_CLEARCOAT -DSL_FEATURE_PUNCTUAL_LIGHTS -DSL_FEATURE_ALPHA_MASK -DSL_FEATURE_ENVIRONMENT "
     "-DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL";
+// Whether a variant compiles is the front end's answer; without LLVM's optimiser a cold build of pt.cl takes 3.2 s of CPU, not 7.2.
+const std::string kNoOpt = "-cl-opt-disable";
 }
 
 class KernelBuild : public ::testing::TestWithParam<const char*> {};
@@ -25,7 +27,7 @@ class KernelBuild : public ::testing::TestWithParam<const char*> {};
 TEST_P(KernelBuild, CompilesWithNoFeaturesAndAllFeatures) {
   setenv("SELMLT_CACHE_DIR", test::TempDir().c_str(), 1);
   DeviceContext dc(ChooseDevice(""));
-  for (std::string opts : {std::string(""), std::string(kAllFeatures), std::string(kAllFeatures) + " -DSL_SOURCE_ARRAY"}) {
+  for (std::string opts : {kNoOpt, kAllFeatures + (" " + kNoOpt), kAllFeatures + (" -DSL_SOURCE_ARRAY " + kNoOpt)}) {
     EXPECT_NO_THROW({
       try {
         BuildProgram(dc, GetParam(), opts);
@@ -46,15 +48,15 @@ TEST(KernelBuildCache, SecondBuildComesFromTheCache) {
   setenv("SELMLT_CACHE_DIR", dir.c_str(), 1);
   DeviceContext dc(ChooseDevice(""));
   ProgramBuildStats a, b;
-  BuildProgram(dc, "film/gbuffer.cl", "", &a);
-  BuildProgram(dc, "film/gbuffer.cl", "", &b);
+  BuildProgram(dc, "film/gbuffer.cl", kNoOpt, &a);
+  BuildProgram(dc, "film/gbuffer.cl", kNoOpt, &b);
   EXPECT_FALSE(a.from_cache);
   EXPECT_TRUE(b.from_cache);
   EXPECT_EQ(a.cache_file, b.cache_file);
   EXPECT_TRUE(std::filesystem::exists(a.cache_file));
-  // Other options are another program (the fullest variant: KernelBuild compiles it too, so it is no extra cold compile).
+  // Other options are another program (KernelBuild's variants, so PoCL's cache has them for whichever runs second).
   ProgramBuildStats c;
-  BuildProgram(dc, "film/gbuffer.cl", kAllFeatures, &c);
+  BuildProgram(dc, "film/gbuffer.cl", kAllFeatures + (" " + kNoOpt), &c);
   EXPECT_FALSE(c.from_cache);
   EXPECT_NE(c.cache_file, a.cache_file);
   unsetenv("SELMLT_CACHE_DIR");
