@@ -449,8 +449,7 @@ void PrintTo(const Case& c, std::ostream* os) { *os << c.Name(); }
 class BsdfMaterial : public ::testing::TestWithParam<Case> {};
 
 // 1. The samples of bsdf_sample are distributed as bsdf_pdf says.
-TEST_P(BsdfMaterial, Chi2SamplesFollowThePdf) {
-  const Case& c = GetParam();
+void CheckChi2(const Case& c) {
   double significance = Chi2Significance();
   for (int k = 0; k < int(kChi2Cosines.size()); ++k) {
     const Chi2Data& d = Chi2For(c, k);
@@ -463,13 +462,15 @@ TEST_P(BsdfMaterial, Chi2SamplesFollowThePdf) {
 
 // 3. The pdf integrates to at most 1, and to the fraction of bsdf_sample calls that succeed
 // (the samples' density is the pdf, a failed sample has none).
-TEST_P(BsdfMaterial, PdfIntegratesToTheSuccessRate) {
-  const Case& c = GetParam();
+void CheckPdfIntegral(const Case& c) {
   for (int k = 0; k < int(kChi2Cosines.size()); ++k) {
     const Chi2Data& d = Chi2For(c, k);
     double sigma = std::sqrt(d.ok_fraction * (1 - d.ok_fraction) / kChi2Samples);
-    EXPECT_LE(d.pdf_integral, 1.0 + 0.005) << c.Name() << " cos " << kChi2Cosines[k];
-    EXPECT_NEAR(d.pdf_integral, d.ok_fraction, 0.005 + 4 * sigma) << c.Name() << " cos " << kChi2Cosines[k];
+    // Measured |integral - success rate| <= 5.3e-4 over the 42 pairs; 1e-3 + 4 sigma (the midpoint rule: 1.9e-4 on SmoothMetal).
+    EXPECT_LE(d.pdf_integral, 1.0 + 1e-3) << c.Name() << " cos " << kChi2Cosines[k];
+    EXPECT_NEAR(d.pdf_integral, d.ok_fraction, 1e-3 + 4 * sigma) << c.Name() << " cos " << kChi2Cosines[k];
+    std::cout << "  " << c.Name() << " cos " << kChi2Cosines[k] << ": pdf integral " << d.pdf_integral
+              << ", success rate " << d.ok_fraction << " (sigma " << sigma << ")\n";
   }
 }
 
@@ -478,8 +479,7 @@ bool Close(double a, double b, double rel, double abs_floor = 0) {
 }
 
 // 2. A non-delta sample's weight is f |cos_i| / pdf, its pdf is bsdf_pdf.
-TEST_P(BsdfMaterial, SampleWeightIsEvalOverPdf) {
-  const Case& c = GetParam();
+void CheckSampleWeights(const Case& c) {
   Probe& probe = Probe::Get();
   for (double cos_o : {1.0, 0.7, 0.3, 0.1}) {
     V3 wo = c.Wo(cos_o, 2.1);
@@ -533,12 +533,9 @@ void CheckAlbedo(const Material& m, bool inside, size_t n, std::vector<double>* 
   }
 }
 
-TEST_P(BsdfMaterial, AlbedoAtMostOne) { CheckAlbedo(GetParam().m, GetParam().inside, 50000); }
-
 // 4. Reciprocity. Reflection: f(wo, wi) = f(wi, wo), in either transport mode (the mode
 // only matters for refraction); for the inside cases, reflection inside the medium.
-TEST_P(BsdfMaterial, ReflectionIsReciprocal) {
-  const Case& c = GetParam();
+void CheckReflectionReciprocity(const Case& c) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0, 1);
   std::vector<V3> a, b;  // both on the side of the case's wo
@@ -560,6 +557,31 @@ TEST_P(BsdfMaterial, ReflectionIsReciprocal) {
       }
     EXPECT_EQ(bad, 0) << c.Name();
     EXPECT_GT(max_f, 0) << c.Name();
+  }
+}
+
+// One test per case: ctest runs each test in its own process, and checks 1 and 3 share the case's histograms.
+TEST_P(BsdfMaterial, SamplesPdfWeightsAlbedoAndReciprocity) {
+  const Case& c = GetParam();
+  {
+    SCOPED_TRACE("1. chi-square: samples follow the pdf");
+    CheckChi2(c);
+  }
+  {
+    SCOPED_TRACE("3. the pdf integrates to the success rate");
+    CheckPdfIntegral(c);
+  }
+  {
+    SCOPED_TRACE("2. sample weight is f cos / pdf");
+    CheckSampleWeights(c);
+  }
+  {
+    SCOPED_TRACE("5. albedo at most one");
+    CheckAlbedo(c.m, c.inside, 50000);
+  }
+  {
+    SCOPED_TRACE("4. reflection is reciprocal");
+    CheckReflectionReciprocity(c);
   }
 }
 
@@ -730,12 +752,14 @@ TEST(Bsdf, AlbedoOfDeltaAndWhiteMaterials) {
   white.base = {1, 1, 1};
   std::vector<double> albedo, sigma;
   CheckAlbedo(white, false, 20000, &albedo, &sigma);
-  for (double a : albedo) EXPECT_NEAR(a, 1.0, 0.01) << "white Lambert";
+  // Every sample weighs exactly 1 (measured 1 + 2.3e-8); 1e-6 fails on one lost sample in 20000.
+  for (double a : albedo) EXPECT_NEAR(a, 1.0, 1e-6) << "white Lambert";
   Material metal = Metal(0.3, "WhiteMetal");
   metal.base = {1, 1, 1};
   albedo.clear();
   CheckAlbedo(metal, false, 50000, &albedo, &sigma);
-  EXPECT_GT(albedo.back(), 0.9) << "white rough metal at normal incidence";
+  // Measured 0.99009, sigma 4.2e-4 (masking's ~1% loss): 5 sigma fails a further 0.25% loss.
+  EXPECT_NEAR(albedo.back(), 0.99009, 5 * sigma.back()) << "white rough metal at normal incidence";
 }
 
 double SchlickHost(double f0, double c) { return f0 + (1 - f0) * std::pow(1 - c, 5); }
