@@ -24,7 +24,7 @@ using namespace selmlt::test;
 
 namespace {
 
-constexpr int kSelectiveRuns = 6, kIbptRuns = 4;
+constexpr int kSelectiveRuns = 6;
 constexpr int kSize = 64;
 constexpr int kMaxDepth = 8;
 
@@ -44,9 +44,9 @@ SettingsEdit Selective(long spp, double mpp, const SettingsEdit& more = nullptr)
 Runs RenderSelective(const std::string& path, const SettingsEdit& settings, uint32_t seed, int max_depth = kMaxDepth) {
   return RenderRuns(path, kSize, "selective", settings, seed, kSelectiveRuns, nullptr, max_depth);
 }
-Runs RenderIbpt(const std::string& path, long spp, uint32_t seed, int max_depth = kMaxDepth) {
-  return RenderRuns(path, kSize, "ibpt", [=](RenderSettings& st) { st.spp = spp; }, seed, kIbptRuns, nullptr,
-                    max_depth);
+// The IBPT reference, shared with the MMLT tests that render the same (agreement.h).
+Runs RenderIbpt(const std::string& path, long spp, int max_depth = kMaxDepth) {
+  return IbptReference(path, kSize, spp, max_depth);
 }
 
 // The share of pixels with alpha = 1 in a run's mask.
@@ -82,7 +82,7 @@ std::pair<double, double> MeanOverRuns(const Runs& runs, const std::function<dou
 // composite both converge to IBPT's image, and pixels pairs across the mask's border
 // carry the image's light there (no seam).
 TEST(SelectiveAgrees, CornellBoxBlendAndBinaryWithAKnownMask) {
-  Runs ibpt = RenderIbpt(CornellBox(), 64, 11);
+  Runs ibpt = RenderIbpt(CornellBox(), 64);
   for (const char* composite : {"blend", "binary"}) {
     Runs sel = RenderSelective(CornellBox(), Selective(32, 256, BlocksToMcmc(composite)), 21);
     for (const RenderResult& r : sel.r) {
@@ -99,9 +99,14 @@ TEST(SelectiveAgrees, CornellBoxBlendAndBinaryWithAKnownMask) {
       }
       EXPECT_GT(r.stats.mmlt.chains, 0);
     }
+    // Block noise measured 0.0091, 0.022, 0.011 (direct, indirect, all; blend and binary
+    // alike), MMLT's part 0.045 (blend) and 0.032 (binary); caps 1.5x the larger (stuck
+    // chains: MMLT's part 0.16 and 0.091, everything else passing).
+    const double noise[3] = {0.014, 0.033, 0.017};
     for (Layer l : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
-      ExpectAgree(sel, composite, ibpt, "ibpt", l, std::string("cornell-box blocks to mmlt ") + LayerName(l), nullptr,
-                  false);
+      ExpectAgree(sel, composite, ibpt, "ibpt", l, std::string("cornell-box blocks to mmlt ") + LayerName(l),
+                  noise[int(l)], nullptr, false);
+    ExpectMcmcNoiseBelow(sel, 0.067, std::string("cornell-box blocks to mmlt ") + composite);
 
     // No seam: the mean indirect light over 4-neighbour pairs that straddle the mask's
     // border (where the two methods meet), against IBPT's over the same pairs, by the
@@ -146,10 +151,14 @@ TEST(SelectiveAgrees, CornellBoxSphereOwnMask) {
                 r.stats.selective.decision.c_str());
     EXPECT_GT(HardShare(r), 0.0);
   }
-  Runs ibpt = RenderIbpt(CornellBoxSphere(), 128, 41, 63);
+  Runs ibpt = RenderIbpt(CornellBoxSphere(), 128, 63);
+  // Block noise measured 0.0071, 0.015, 0.0087 (direct, indirect, all), MMLT's part 0.054;
+  // caps 1.5x that.
+  const double noise[3] = {0.011, 0.022, 0.013};
   for (Layer l : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
-    ExpectAgree(sel, "selective", ibpt, "ibpt", l, std::string("CornellBox-Sphere selective ") + LayerName(l), nullptr,
-                false);
+    ExpectAgree(sel, "selective", ibpt, "ibpt", l, std::string("CornellBox-Sphere selective ") + LayerName(l),
+                noise[int(l)], nullptr, false);
+  ExpectMcmcNoiseBelow(sel, 0.081, "CornellBox-Sphere selective");
 }
 
 // Light tracing as the OMC method cannot render pixels that see a mirror or smooth glass
@@ -168,8 +177,11 @@ TEST(SelectiveAgrees, LightTracingLeavesDeltaPixelsToMmlt) {
     // MMLT renders direct light there (and only there).
     EXPECT_GT(r.stats.mmlt.chains_per_length[2], 0);
   }
-  Runs ibpt = RenderIbpt(CornellBoxSphere(), 128, 61, 63);
-  ExpectAgree(sel, "selective lt", ibpt, "ibpt", Layer::kAll, "CornellBox-Sphere selective with lt", nullptr, false);
+  Runs ibpt = RenderIbpt(CornellBoxSphere(), 128, 63);
+  // Block noise measured 0.014, MMLT's part 0.059; caps 1.5x that.
+  ExpectAgree(sel, "selective lt", ibpt, "ibpt", Layer::kAll, "CornellBox-Sphere selective with lt", 0.021, nullptr,
+              false);
+  ExpectMcmcNoiseBelow(sel, 0.088, "CornellBox-Sphere selective with lt");
   // The spheres alone: their pixels' mean against IBPT's.
   auto sphere_mean = [](const RenderResult& r) {
     Image img = r.Combined();
@@ -195,7 +207,7 @@ TEST(SelectiveAgrees, LightTracingLeavesDeltaPixelsToMmlt) {
 // is IBPT's; above the share of hard pixels for MMLT everywhere, alpha = 1 everywhere and
 // the composite is IBPT's direct light plus MMLT's indirect light, which converge too.
 TEST(SelectiveDecides, NoHardPixelMeansNoMmltAndManyMeanMmltEverywhere) {
-  Runs ibpt = RenderIbpt(CornellBox(), 64, 71);
+  Runs ibpt = RenderIbpt(CornellBox(), 64);
   Runs omc_only = RenderSelective(CornellBox(), Selective(32, 64, [](RenderSettings& st) {
                                     Scene s = LoadScene(CornellBox(), LoadOptions{});
                                     for (const std::string& m : s.material_names) st.overrides.push_back({m, false});
@@ -208,8 +220,9 @@ TEST(SelectiveDecides, NoHardPixelMeansNoMmltAndManyMeanMmltEverywhere) {
     for (float v : r.indirect_mcmc.data) mcmc += v;
     EXPECT_EQ(mcmc, 0.0);
   }
-  ExpectAgree(omc_only, "selective (eps everywhere)", ibpt, "ibpt", Layer::kAll, "cornell-box eps everywhere", nullptr,
-              false);
+  // Block noise measured 0.011 (IBPT's alone); cap 1.5x that.
+  ExpectAgree(omc_only, "selective (eps everywhere)", ibpt, "ibpt", Layer::kAll, "cornell-box eps everywhere", 0.017,
+              nullptr, false);
 
   Runs everywhere = RenderSelective(CornellBox(), Selective(32, 256, [](RenderSettings& st) {
                                       Scene s = LoadScene(CornellBox(), LoadOptions{});
@@ -223,6 +236,9 @@ TEST(SelectiveDecides, NoHardPixelMeansNoMmltAndManyMeanMmltEverywhere) {
     for (float v : r.indirect_omc.data) omc += v;
     EXPECT_EQ(omc, 0.0);
   }
+  // Block noise measured 0.0089 (direct, IBPT's) and 0.034 (indirect, MMLT's); caps 1.5x that.
+  const double noise[2] = {0.014, 0.052};
   for (Layer l : {Layer::kDirect, Layer::kIndirect})
-    ExpectAgree(everywhere, "selective (alpha 1)", ibpt, "ibpt", l, std::string("cornell-box alpha 1 ") + LayerName(l));
+    ExpectAgree(everywhere, "selective (alpha 1)", ibpt, "ibpt", l, std::string("cornell-box alpha 1 ") + LayerName(l),
+                noise[int(l)]);
 }
