@@ -227,21 +227,26 @@ TEST(MethodsAgree, SharedCornellBoxSphere) {
 
 // LT and IBPT against Tungsten's converged BDPT renders (../shared/refs), whose own noise
 // is given in refs/README.md as a relMSE per 128x128 pixel (var = relMSE (R^2 + 0.01)).
+// At 64x64: the 128x128 reference in 2x2 block means is exactly a 64x64 render with a
+// one-pixel box filter, its noise a quarter of that per pixel; a 4x4 block here holds
+// as many samples as one at 128x128 did (so the same noise), over four times the area.
 class TungstenReference : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(TungstenReference, LightTracingAndIbptMatch) {
   const std::string method = GetParam();
+  constexpr int kSize = 64;
   struct Case {
     const char* scene;
     const char* ref;
-    double ref_relmse;
+    double ref_relmse;  // per pixel at 128x128
   } cases[] = {{"/scenes/conv-cornell-box-measured/cornell-box.gltf", "/refs/cornell-box-tungsten-128.exr", 2.9e-5},
                {"/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf", "/refs/CornellBox-Sphere-tungsten-128.exr",
                 5.1e-5}};
   for (const Case& c : cases) {
     const std::string dir = test::SharedDir();
-    Image ref = ReadImage(dir + c.ref);
-    Estimate e = RenderTwice(dir + c.scene, method, method == "lt" ? 128 : 64, 128, 11);
+    Image ref = BlockMean(ReadImage(dir + c.ref), 2);
+    ASSERT_EQ(ref.width, kSize);
+    Estimate e = RenderTwice(dir + c.scene, method, method == "lt" ? 128 : 64, kSize, 11);
     // Only blocks light tracing can reach, for both methods: what the camera sees in the
     // mirror and glass spheres is 0.7-1.0 % darker here than in Tungsten's render (ours
     // measured with IBPT at 2x128 spp; PT and IBPT agree on those pixels, MethodsAgree),
@@ -250,7 +255,7 @@ TEST_P(TungstenReference, LightTracingAndIbptMatch) {
     // emitter's outline, where a pixel mixes radiance 10-20 with the ceiling's ~0.5 and
     // depends on the sub-pixel placement of the light's edge (each renderer's own triangle
     // set-up) more than on light transport.
-    auto reachable = ReachableByLightTracing(e, 128);
+    auto reachable = ReachableByLightTracing(e, kSize);
     auto use = [&](int bx, int by) {
       if (!reachable(bx, by)) return false;
       double lo = 1e30, hi = 0;
@@ -265,12 +270,17 @@ TEST_P(TungstenReference, LightTracingAndIbptMatch) {
     Agreement g = Compare(e.all, e.var_all, ref,
                           [&](int x, int y, int ch) {
                             double r = ref.at(x, y, ch);
-                            return c.ref_relmse * (r * r + 0.01);
+                            return c.ref_relmse / 4 * (r * r + 0.01);
                           },
                           use);
     std::printf("%s %s vs tungsten: %zu block values, median z^2 %.3f, |z| > 4: %.4f, global z %.2f, mean ratio %.5f\n",
                 c.scene, method.c_str(), g.blocks, g.median_z2, g.tail, g.global_z, g.mean_ratio);
-    ASSERT_GT(g.blocks, 1500u);
+    // Measured 744 (cornell-box) and 507 (CornellBox-Sphere) of 768: over 400 values the
+    // median of z^2 has a standard error of 0.053, so 0.7 stays 4.6 of them above 0.455.
+    // Measured medians 0.44-0.49, and 0.60 for light tracing on CornellBox-Sphere (0.34 at
+    // 128x128: its mean sits 0.37 % below Tungsten's, global z -5, which the 4x larger
+    // blocks show more); tails at most 0.2 %; mean ratios 0.9963-1.0021.
+    ASSERT_GT(g.blocks, 400u);
     EXPECT_LT(g.median_z2, 0.7) << c.scene << " " << method;
     EXPECT_LT(g.tail, 0.02) << c.scene << " " << method;
     // Across renderers the whole-image mean is held to 0.5 %, as for path tracing against

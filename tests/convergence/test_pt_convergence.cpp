@@ -109,31 +109,44 @@ TEST(EnvironmentFurnace, ConvexSphereReflectsItsAlbedo) {
   }
 }
 
-// The measured Cornell box against Tungsten's converged BDPT render (../shared/refs).
-// The noise of a block mean is estimated from the spread of its 16 pixels (they share
-// nearly one expectation; a gradient inside a block only makes the estimate larger, so
-// the test stays fair), the reference's from refs/README.md (relMSE 1.7e-6 after 4x4
-// blocks at 128). Normalised squared block errors must average about 1 (a bias of a few
-// percent makes them grow with the sample count), and block means agree within 2 % RMS.
+// The measured Cornell box against Tungsten's converged BDPT render (../shared/refs), at
+// 64x64 against its 128x128 image in 2x2 block means (exactly a 64x64 render with a
+// one-pixel box filter). Two renders of 256 spp: the noise of every pixel is measured
+// from their difference (a 4x4 block here covers four times the area of one at 128x128,
+// where the spread of a block's pixels, gradients included, overstated it 2.3x and would
+// now 5x), the reference's from refs/README.md (relMSE 2.9e-5 per 128x128 pixel, so
+// 2.9e-5 / 64 for a 4x4 block mean here). Normalised squared block errors must average
+// about 1 (a bias of a few percent makes them grow with the sample count), and block
+// means agree within 2 % RMS beyond their noise (the noise alone makes 1.6 % RMS here, the
+// dark corners' blocks most). A block holds as many samples (16 pixels x 512) as one did
+// at 128x128.
 TEST(CornellReference, PathTracingMatchesTungstenBlockByBlock) {
   const std::string dir = test::SharedDir();
-  Image ref = ReadImage(dir + "/refs/cornell-box-tungsten-128.exr");
-  LoadOptions lo;
-  lo.width = 128;
-  lo.height = 128;
-  Scene scene = LoadScene(dir + "/scenes/conv-cornell-box-measured/cornell-box.gltf", lo);
-  Image t = Render(scene, Quiet(512, 64, 11)).Combined();
+  constexpr int kSize = 64;
+  Image ref = BlockMean(ReadImage(dir + "/refs/cornell-box-tungsten-128.exr"), 2);
+  ASSERT_EQ(ref.width, kSize);
+  Image two[2];
+  for (int i = 0; i < 2; ++i) {
+    LoadOptions lo;
+    lo.width = kSize;
+    lo.height = kSize;
+    Scene scene = LoadScene(dir + "/scenes/conv-cornell-box-measured/cornell-box.gltf", lo);
+    two[i] = Render(scene, Quiet(256, 64, 11 + 7919u * uint32_t(i))).Combined();
+  }
+  Image t = two[0];
+  for (size_t i = 0; i < t.data.size(); ++i) t.data[i] = 0.5f * (two[0].data[i] + two[1].data[i]);
   const int B = 4;
-  double chi = 0, sum_rel2 = 0;
+  double chi = 0, sum_rel2 = 0, noise_rel2 = 0;
   size_t n = 0;
   for (int by = 0; by < t.height / B; ++by)
     for (int bx = 0; bx < t.width / B; ++bx)
       for (int c = 0; c < 3; ++c) {
-        double st = 0, st2 = 0, sr = 0, rmax = 0;
+        double st = 0, var_t = 0, sr = 0, rmax = 0;
         for (int y = by * B; y < by * B + B; ++y)
           for (int x = bx * B; x < bx * B + B; ++x) {
             st += t.at(x, y, c);
-            st2 += double(t.at(x, y, c)) * t.at(x, y, c);
+            const double d = double(two[0].at(x, y, c)) - two[1].at(x, y, c);
+            var_t += d * d / 4;  // of the two renders' mean at this pixel
             sr += ref.at(x, y, c);
             rmax = std::max(rmax, double(ref.at(x, y, c)));
           }
@@ -142,17 +155,24 @@ TEST(CornellReference, PathTracingMatchesTungstenBlockByBlock) {
         // on the emitter's outline, where a pixel mixes radiance 20 with 0.5 and depends
         // on the sub-pixel placement of the light's edge more than on light transport.
         if (r < 0.02 || (rmax > 2.0 && rmax > 1.1 * r)) continue;
-        const double var_pixels = std::max(0.0, st2 / (B * B) - m * m) * (B * B) / (B * B - 1);
-        const double var_t = var_pixels / (B * B), var_r = 1.7e-6 * (r * r + 0.01);
+        var_t /= B * B * B * B;
+        const double var_r = 2.9e-5 / (B * B * 4) * (r * r + 0.01);
         chi += (m - r) * (m - r) / (var_t + var_r + 1e-12);
         sum_rel2 += (m - r) * (m - r) / (r * r);
+        noise_rel2 += (var_t + var_r) / (r * r);
         ++n;
       }
-  ASSERT_GT(n, 2000u);
+  // The mean of z^2 for t with 16 degrees of freedom (a block's variance from 16 pixel
+  // differences) is 1.14, its standard error over 600 values 0.075: 1.5 is 4.8 of them above.
+  ASSERT_GT(n, 600u);
   EXPECT_LT(chi / double(n), 1.5) << "mean normalised squared error of 4x4 block means";
-  EXPECT_LT(std::sqrt(sum_rel2 / double(n)), 0.02) << "RMS relative error of 4x4 block means";
+  // Measured 1.80 % RMS of which 1.58 % noise, so 0.86 % beyond it (its own noise about 0.5 %).
+  const double excess = std::sqrt(std::max(0.0, sum_rel2 - noise_rel2) / double(n));
+  EXPECT_LT(excess, 0.02) << "RMS relative error of 4x4 block means beyond their noise";
   ImageMetrics im = CompareImages(t, ref);
   EXPECT_NEAR(im.mean_ratio, 1.0, 0.005);
-  std::printf("cornell-box 128, 512 spp: mean z^2 %.3f, RMS block error %.4f, mean ratio %.5f\n", chi / double(n),
-              std::sqrt(sum_rel2 / double(n)), im.mean_ratio);
+  std::printf("cornell-box 64, 2 x 256 spp: %zu block values, mean z^2 %.3f, RMS block error %.4f (noise %.4f, beyond "
+              "it %.4f), mean ratio %.5f\n",
+              n, chi / double(n), std::sqrt(sum_rel2 / double(n)), std::sqrt(noise_rel2 / double(n)), excess,
+              im.mean_ratio);
 }
