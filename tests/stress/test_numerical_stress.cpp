@@ -15,20 +15,25 @@
 //   scale 1 (radiance is scale-invariant), and the emitter variants 1e-6 and 1e6 the
 //   image times 1e-7 and 1e5 (L = 10 at scale 1), and the lamp of 1e-8 the ceiling's
 //   area with the same power nearly the same image;
-// - stress-hidden-lamp (a lamp in a closed shade with one gap): every method finds light;
+// - stress-hidden-lamp (a lamp in a closed shade with one gap): every method finds light,
+//   and at a larger budget agrees with IBPT at 1024 spp;
 // - stress-materials (roughness 0, 1e-4, 1 of glossy and metal, ior 1 and 3, total
 //   internal reflection, coincident patches), stress-grazing (camera 1 mm above a floor,
-//   a lamp at its level) and stress-lamp-in-glass: the checks and the furnace bound.
+//   a lamp at its level) and stress-lamp-in-glass: the checks and the furnace bound;
+// - every scene's image mean (but the hidden lamp's and the closed box's) at its expected
+//   value, IBPT's at 2 x 64 spp, within the noise measured over seeds.
 //
-// The same seed gives every variant the same random numbers, so two variants differ only
-// by floating-point rounding and the ray epsilon, not by Monte Carlo noise: the bounds
-// below are far tighter than the noise (whose size each test prints for comparison).
+// The same seed and pass size give every variant the same random numbers, so two variants
+// differ only by floating-point rounding and the ray epsilon, not by Monte Carlo noise: the
+// bounds below are far tighter than the noise (whose size each test prints for comparison).
+// The scenes and renders are made once per ctest run and shared by its test processes.
 #include <gtest/gtest.h>
 
 #include <selmlt/image.h>
 #include <selmlt/render.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -49,18 +54,21 @@ constexpr double kAlbedo = 0.5;  // the stress scenes' largest diffuse albedo (S
 
 const std::vector<std::string> kMethods = {"pt", "lt", "ibpt", "mmlt", "mis", "selective"};
 
-// The stress scenes, written once per test process.
+// The stress scenes, written once per ctest run and shared by its test processes.
 const std::string& StressDir() {
-  static const std::string dir = [] {
-    std::string d = test::TempDir() + "/stress-scenes";
+  static const std::string dir = test::SharedFolder("stress-scenes", [](const std::string& d) {
     std::string cmd = "python3 '" + test::SourceDir() + "/scenes/make_scenes.py' --stress '" + d + "' > /dev/null";
     int rc = std::system(cmd.c_str());
     if (rc != 0) ADD_FAILURE() << "scene generator failed (" << rc << "): " << cmd;
-    return d;
-  }();
+  });
   return dir;
 }
 std::string ScenePath(const std::string& name) { return StressDir() + "/" + name + "/" + name + ".gltf"; }
+
+// Passes of a fixed size: MMLT's normalisation and the selective method's interleaving
+// follow the passes, so with it every variant of a scene gets the same pass split and the
+// same random numbers (the bounds below compare variants to 1e-5), on every run.
+constexpr long kPassSize = 4;
 
 RenderSettings Settings(const std::string& method, uint32_t seed) {
   RenderSettings st;
@@ -68,6 +76,7 @@ RenderSettings Settings(const std::string& method, uint32_t seed) {
   st.max_depth = kMaxDepth;
   st.seed = seed;
   st.progress = false;
+  st.pass_size = kPassSize;
   if (method == "mmlt" || method == "mis") {
     st.mutations_per_pixel = 8;
     st.chains = 1024;
@@ -120,7 +129,8 @@ double MeanStderr(const Image& img) {
   return std::sqrt(v / (n - 1) / n);
 }
 
-// Renders are shared between the tests: one per (scene, method, seed).
+// Renders are shared between the tests: one per (scene, method, seed), made once per
+// ctest run (test::CheckedRender shares them between processes) and kept here.
 const RenderResult& Rendered(const std::string& name, const std::string& method, uint32_t seed = 1) {
   static std::map<std::string, RenderResult> cache;
   const std::string key = name + "/" + method + "/" + std::to_string(seed);
@@ -136,6 +146,88 @@ const Image& Combined(const std::string& name, const std::string& method, uint32
   return it->second;
 }
 
+// Pixels light tracing renders in full: none in the pixel's 3x3 neighbourhood sees a
+// delta surface or nothing first (G-buffer flags; a pixel beside one still sees it over
+// part of its area, which light tracing leaves black).
+std::vector<bool> ReachedByLightPaths(const RenderResult& r) {
+  std::vector<bool> use(size_t(kSize) * kSize, true);
+  for (int y = 0; y < kSize; ++y)
+    for (int x = 0; x < kSize; ++x)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int xx = x + dx, yy = y + dy;
+          if (xx < 0 || yy < 0 || xx >= kSize || yy >= kSize) continue;
+          if (r.gbuffer[size_t(yy) * kSize + xx].flags & (SL_GB_DELTA_CAMERA_VERTEX | SL_GB_MISS))
+            use[size_t(y) * kSize + x] = false;
+        }
+  return use;
+}
+
+// The mean luminance of the pixels `use` keeps.
+double MaskedMean(const Image& img, const std::vector<bool>& use) {
+  double s = 0;
+  long n = 0;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      if (use[size_t(y) * img.width + x]) {
+        s += Lum(img, x, y);
+        ++n;
+      }
+  return s / double(n);
+}
+
+struct MeanAndError {
+  double mean = 0, se = 0;
+};
+
+// A scene's expected image mean over the pixels `use` keeps: IBPT at 2 x 64 spp (seeds
+// 99, 100, shared by the tests), with the standard error of that mean from the two
+// renders' pixel differences (their noise alone, not the image's structure).
+MeanAndError Expected(const std::string& name, const std::vector<bool>& use) {
+  static std::map<std::string, std::pair<Image, Image>> cache;
+  auto it = cache.find(name);
+  if (it == cache.end()) {
+    Image two[2];
+    for (uint32_t i = 0; i < 2; ++i) {
+      RenderSettings st = Settings("ibpt", 99 + i);
+      st.spp = 64;
+      two[i] = test::CheckedRender(ScenePath(name), kSize, st).Combined();
+    }
+    it = cache.emplace(name, std::make_pair(two[0], two[1])).first;
+  }
+  const Image &a = it->second.first, &b = it->second.second;
+  double s = 0, d2 = 0;
+  long n = 0;
+  for (int y = 0; y < kSize; ++y)
+    for (int x = 0; x < kSize; ++x)
+      if (use[size_t(y) * kSize + x]) {
+        s += 0.5 * (Lum(a, x, y) + Lum(b, x, y));
+        d2 += (Lum(a, x, y) - Lum(b, x, y)) * (Lum(a, x, y) - Lum(b, x, y));
+        ++n;
+      }
+  // Var of one render's pixel ~ d^2 / 2; of the two's mean over n pixels, d^2 / 4 / n^2.
+  return {s / double(n), std::sqrt(d2 / 4) / double(n)};
+}
+
+// The relative spread (standard deviation) of an 8-sample image's mean, measured over seeds
+// 1-8 (light tracing: over the pixels it reaches; the stress-box family: the largest of
+// stress-box, its scale and offset variants and the tiny lamp). The images' own pixel
+// spread is no measure of it: MMLT's heavy tail (a seed that finds a bright path has a
+// mean 10 % high and a spread 5x its usual) makes its runs low with a small spread or high
+// with a large one.
+double Spread(const std::string& scene, const std::string& method) {
+  //                                              pt      lt      ibpt    mmlt    mis     selective
+  static const std::map<std::string, std::array<double, 6>> spread = {
+      {"stress-materials",     {0.0477, 0.0225, 0.0290, 0.0625, 0.0622, 0.0533}},
+      {"stress-grazing",       {0.159,  0,      0.112,  0.173,  0.175,  0.0969}},
+      {"stress-lamp-in-glass", {0.0368, 0.0215, 0.0193, 0.108,  0.108,  0.0389}},
+      {"box",                  {0.0071, 0.0163, 0.0064, 0.0215, 0.0205, 0.0110}}};
+  auto it = spread.find(scene);
+  if (it == spread.end()) it = spread.find("box");
+  const size_t m = size_t(std::find(kMethods.begin(), kMethods.end(), method) - kMethods.begin());
+  return it->second.at(m);
+}
+
 class Stress : public ::testing::TestWithParam<std::string> {};
 
 // ---------------------------------------------------------------------------------------
@@ -145,18 +237,28 @@ class Stress : public ::testing::TestWithParam<std::string> {};
 // slack for 8 samples' noise (the largest pixel measured: 0.75 of the bound, MMLT on
 // stress-grazing, whose lamp fills a few pixels). The furnace scene, whose every pixel is
 // at the bound, is tested by FurnaceIsExact.
+// And the image mean at its expected value, IBPT's at 2 x 64 spp, within 4.5 standard
+// deviations (Spread, with the reference's own; false failures about 1e-5 per check for a
+// normal mean): it fails an energy error of 3 % (pt, ibpt on stress-box) to 10 % (mmlt)
+// there (planted: x1.05 fails pt, x1.12 mmlt, z 6-7), where the furnace bound failed only
+// a 100x one; measured |z| at most 2.2 at the seed used. Light tracing over the pixels it
+// can reach; not on stress-grazing, whose floor's roughness-0 metal and 1e-4 glossy strips
+// show the lamp through lobes light paths practically never reach (measured 0.514 of the
+// reference at every seed, no pixel flagged delta); not the hidden lamp (its own test)
+// nor the inside of the box (exactly black, checked here).
 struct Bounded {
   const char* scene;
-  double L;  // the largest emitted radiance
+  double L;        // the largest emitted radiance
+  bool expected;   // the mean is held to its expected value
 };
 const Bounded kBounded[] = {
-    {"stress-box", 10},            {"stress-box-scale1e-4", 10}, {"stress-box-scale1e4", 10},
-    {"stress-box-offset1e5", 10},  {"stress-box-L1e-6", 1e-6},   {"stress-box-L1e6", 1e6},
-    {"stress-box-tiny-lamp", 4e7}, {"stress-materials", 10},     {"stress-grazing", 100},
-    {"stress-lamp-in-glass", 100}, {"stress-hidden-lamp", 1000}, {"stress-inside-box", 10},
+    {"stress-box", 10, true},           {"stress-box-scale1e-4", 10, true}, {"stress-box-scale1e4", 10, true},
+    {"stress-box-offset1e5", 10, true}, {"stress-box-L1e-6", 1e-6, true},   {"stress-box-L1e6", 1e6, true},
+    {"stress-box-tiny-lamp", 4e7, true}, {"stress-materials", 10, true},    {"stress-grazing", 100, true},
+    {"stress-lamp-in-glass", 100, true}, {"stress-hidden-lamp", 1000, false}, {"stress-inside-box", 10, false},
 };
 
-TEST_P(Stress, EverySceneFiniteAndUnderFurnaceBound) {
+TEST_P(Stress, EverySceneFiniteUnderFurnaceBoundAndAtItsExpectedValue) {
   const std::string method = GetParam();
   for (const Bounded& b : kBounded) {
     const RenderResult& r = Rendered(b.scene, method);
@@ -168,7 +270,20 @@ TEST_P(Stress, EverySceneFiniteAndUnderFurnaceBound) {
     EXPECT_LT(MaxValue(img), 2 * bound) << b.scene << " " << method;
     // Layers are what the image is made of.
     EXPECT_EQ(r.direct.data.size(), size_t(kSize * kSize * 3)) << b.scene;
+    if (!b.expected || (method == "lt" && std::string(b.scene) == "stress-grazing")) continue;
+    const std::vector<bool> use = method == "lt" ? ReachedByLightPaths(r) : std::vector<bool>(kSize * kSize, true);
+    const double m = MaskedMean(img, use);
+    const MeanAndError e = Expected(b.scene, use);
+    const double spread = Spread(b.scene, method) * e.mean;
+    const double z = (m - e.mean) / std::hypot(spread, e.se);
+    std::printf("%-22s %-9s mean %.5g vs expected %.5g (ratio %.4f, spread %.2g and %.2g): z %.2f\n", b.scene,
+                method.c_str(), m, e.mean, m / e.mean, spread / e.mean, e.se / e.mean, z);
+    EXPECT_LT(std::fabs(z), 4.5) << b.scene << " " << method;
   }
+  // The camera inside a closed opaque box in a lit room: no light reaches it, the image is
+  // exactly 0 (a leak through the box's edges or a self-intersection would light it). MMLT
+  // finds no bootstrap path with light and must write black, not NaN.
+  EXPECT_EQ(MaxValue(Combined("stress-inside-box", method)), 0.0) << method;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -198,26 +313,17 @@ TEST_P(Stress, FurnaceIsExact) {
 }
 
 // ---------------------------------------------------------------------------------------
-// The camera inside a closed opaque box in a lit room: no light reaches it, the image is
-// exactly 0 (a leak through the box's edges or a self-intersection would light it). MMLT
-// finds no bootstrap path with light and must write black, not NaN.
-TEST_P(Stress, CameraInsideClosedBoxIsBlack) {
-  const std::string method = GetParam();
-  EXPECT_EQ(MaxValue(Combined("stress-inside-box", method)), 0.0) << method;
-}
-
-// ---------------------------------------------------------------------------------------
 // Radiance is scale-invariant: stress-box at scale 1e-4 and 1e4 renders the scale-1
 // image. Same seed, same random numbers: the difference is rounding and the ray epsilon
 // (1e-4 x max(1e-3 m, |coordinate|, radius)). At scale 1e4 that epsilon scales with the
 // scene and the means agree to float rounding (measured: at most 8e-8 relative over the
-// six methods; bound 1e-5). At scale 1e-4 the 1e-3 m floor makes the epsilon 1e-7 m,
+// six methods; bound 1e-5; with passes sized by time the selective method's came out 1e-4
+// apart under load). At scale 1e-4 the 1e-3 m floor makes the epsilon 1e-7 m,
 // 1e-3 of the room instead of 1e-4, which moves light near contacts and corners: the
 // mean rises (measured +0.05 % at 512 spp of ibpt; at 8 spp +0.04 % (pt) to +0.21 % (lt,
 // mis)); bound 1 %. For scale: the noise of the mean (another seed, printed) is 3e-4
 // (ibpt) to 2e-2 (mmlt).
-TEST_P(Stress, ScaleInvariance) {
-  const std::string method = GetParam();
+void ScaleInvariance(const std::string& method) {
   const double m1 = MeanLum(Combined("stress-box", method));
   const double other = MeanLum(Combined("stress-box", method, 2));
   const double small = MeanLum(Combined("stress-box-scale1e-4", method));
@@ -236,8 +342,7 @@ TEST_P(Stress, ScaleInvariance) {
 // +5.8 % over the six methods. Bound: 10 %. The ray offset used to scale with |x|
 // (10 m here: lt rendered black, the others 0.53-0.60 of the image); it is now 2 ulps of
 // |x| where that is above 1e-4 of the scene's size.
-TEST_P(Stress, FarFromOriginMatchesOrigin) {
-  const std::string method = GetParam();
+void FarFromOriginMatchesOrigin(const std::string& method) {
   const double m1 = MeanLum(Combined("stress-box", method));
   const double far = MeanLum(Combined("stress-box-offset1e5", method));
   std::printf("offset 1e5 %-9s %+.2e relative\n", method.c_str(), far / m1 - 1);
@@ -247,13 +352,14 @@ TEST_P(Stress, FarFromOriginMatchesOrigin) {
 // ---------------------------------------------------------------------------------------
 // Emitters from 1e-6 to 1e6: the scene is linear in the emitted radiance, so with the same
 // random numbers the images at L = 1e-6, 10 and 1e6 are the same image times 1e-7, 1 and
-// 1e5, pixel by pixel up to float rounding: measured at most 7e-8 relative on the mean
-// and 1.5e-6 on a pixel (MMLT; 3e-7 for the others) over the six methods. Bounds: 1e-5 on
+// 1e5, pixel by pixel up to float rounding: measured at most 4e-8 relative on the mean
+// and 9e-7 on a pixel (MMLT; 3e-7 for the others) over the six methods (with passes sized
+// by time instead of kPassSize, MMLT's split per variant differed: 9e-5 and 0.49 seen
+// under load). Bounds: 1e-5 on
 // the mean, 1e-4 on any pixel above 1e-3 of the image's largest, 1e-5 on the ratio 1e12
 // of the extremes. (MMLT's acceptance ratios are ratios of targets, which the scale
 // leaves alone.)
-TEST_P(Stress, EmitterRadianceRange) {
-  const std::string method = GetParam();
+void EmitterRadianceRange(const std::string& method) {
   const Image& ref = Combined("stress-box", method);
   for (auto [name, k] : {std::pair<const char*, double>{"stress-box-L1e-6", 1e-7}, {"stress-box-L1e6", 1e5}}) {
     const Image& img = Combined(name, method);
@@ -274,8 +380,7 @@ TEST_P(Stress, EmitterRadianceRange) {
 // stress-box's 0.2 m lamp: the same image but for the near field of the lamp, which at
 // 512 spp of ibpt makes the means differ by 0.6 %. Bound: 1 % + 4 standard errors of the
 // two images' means (the pixels' spread, an overestimate with the image's structure).
-TEST_P(Stress, TinyEmitterMatchesSmallEmitter) {
-  const std::string method = GetParam();
+void TinyEmitterMatchesSmallEmitter(const std::string& method) {
   const Image& ref = Combined("stress-box", method);
   const Image& tiny = Combined("stress-box-tiny-lamp", method);
   const double m = MeanLum(tiny), mr = MeanLum(ref);
@@ -285,28 +390,73 @@ TEST_P(Stress, TinyEmitterMatchesSmallEmitter) {
 }
 
 // ---------------------------------------------------------------------------------------
+// One test (so one process: ctest starts each in its own) per method for the checks on
+// the stress-box family, which share its renders.
+TEST_P(Stress, StressBoxVariantsRenderTheStressBoxImage) {
+  const std::string method = GetParam();
+  {
+    SCOPED_TRACE("scale invariance");
+    ScaleInvariance(method);
+  }
+  {
+    SCOPED_TRACE("far from the origin");
+    FarFromOriginMatchesOrigin(method);
+  }
+  {
+    SCOPED_TRACE("emitter radiance range");
+    EmitterRadianceRange(method);
+  }
+  {
+    SCOPED_TRACE("tiny emitter");
+    TinyEmitterMatchesSmallEmitter(method);
+  }
+}
+
+// ---------------------------------------------------------------------------------------
 // The lamp in a closed shade with one gap: 0.15 % of its light gets out (measured against
-// the open lamp), so almost every path carries nothing. Every method must find some
-// light (at 8 samples: the image mean is above 0) and agree with IBPT at 64 spp: the few
-// paths through the gap make an 8-sample mean noisy, measured 0.88 (selective) to 1.43
-// (lt) of the reference, so the bound is a factor within 0.25 - 1.75 (it catches the
-// light lost or counted twice). MMLT's normalisation b must be positive with a finite
-// error (measured 0.0062 +- 0.0013), and the image carry it.
+// the open lamp), so almost every path carries nothing. Every method must find some light
+// at the stress budget (8 samples: the image mean is above 0), and agree with IBPT at 1024
+// spp at a budget where its mean's noise allows a bound: at 8 samples the relative spread
+// of the mean over seeds is 22-24 % (lt, ibpt, mmlt) and 162 % (pt, which must find the gap
+// from outside). At the budgets below the spread measured over 10 seeds is 14.6 % (pt, 512
+// spp), 6.3 % (lt, 64), 5.6 % (ibpt, 64), 9.8 % (mmlt and mis, 64 mutations per pixel with a
+// bootstrap of 200,000: the image mean is b, and the bootstrap's and the large steps'
+// samples rarely pass the gap) and 6.7 % (selective, 64 + 64); the bound is 4.5 of those
+// (with the reference's own 1.4 %), so light lost or counted twice, or a 30-65 % error,
+// fails. MMLT's normalisation b must be positive with a finite error, and the image carry it.
+double HiddenLampSpread(const std::string& method) {
+  const std::map<std::string, double> spread = {{"pt", 0.146},  {"lt", 0.063},  {"ibpt", 0.056},
+                                                {"mmlt", 0.098}, {"mis", 0.098}, {"selective", 0.067}};
+  return spread.at(method);
+}
+RenderSettings HiddenLampSettings(const std::string& method) {
+  RenderSettings st = Settings(method, 1);
+  st.pass_size = 16;
+  if (method == "pt") st.spp = 512;
+  else if (st.spp > 0) st.spp = 64;
+  if (st.mutations_per_pixel > 0) {
+    st.mutations_per_pixel = 64;
+    st.bootstrap = 200000;
+  }
+  if (method == "selective") st.mask_spp = 32;
+  return st;
+}
+
 TEST_P(Stress, HiddenLampFoundByEveryMethod) {
   const std::string method = GetParam();
-  static RenderResult ref = [] {
-    RenderSettings st = Settings("ibpt", 99);
-    st.spp = 64;
-    return test::CheckedRender(ScenePath("stress-hidden-lamp"), kSize, st);
-  }();
-  const double mr = MeanLum(ref.Combined());
-  const RenderResult& r = Rendered("stress-hidden-lamp", method);
-  const double m = MeanLum(Combined("stress-hidden-lamp", method));
-  std::printf("hidden lamp %-9s mean %.5g vs ibpt 64 spp %.5g (ratio %.3f); b %.4g +- %.2g, longest rejection run %ld\n",
-              method.c_str(), m, mr, m / mr, r.stats.mmlt.b, r.stats.mmlt.b_stderr, r.stats.mmlt.max_rejection_run);
+  RenderSettings ref_settings = Settings("ibpt", 99);
+  ref_settings.spp = 1024;
+  const double mr = MeanLum(test::CheckedRender(ScenePath("stress-hidden-lamp"), kSize, ref_settings).Combined());
   ASSERT_GT(mr, 0);
-  EXPECT_GT(m, 0) << method;
-  EXPECT_NEAR(m / mr, 1.0, 0.75) << method;
+  EXPECT_GT(MeanLum(Combined("stress-hidden-lamp", method)), 0) << method << " at 8 samples";
+  const RenderResult r = test::CheckedRender(ScenePath("stress-hidden-lamp"), kSize, HiddenLampSettings(method));
+  const double m = MeanLum(r.Combined());
+  const double bound = 4.5 * std::hypot(HiddenLampSpread(method), 0.014);
+  std::printf("hidden lamp %-9s mean %.5g vs ibpt 1024 spp %.5g (ratio %.3f, bound 1 +- %.2f); b %.4g +- %.2g, "
+              "longest rejection run %ld\n",
+              method.c_str(), m, mr, m / mr, bound, r.stats.mmlt.b, r.stats.mmlt.b_stderr,
+              r.stats.mmlt.max_rejection_run);
+  EXPECT_NEAR(m / mr, 1.0, bound) << method;
   if (method == "mmlt" || method == "mis") {
     EXPECT_GT(r.stats.mmlt.b, 0) << method;
     EXPECT_TRUE(std::isfinite(r.stats.mmlt.b_stderr)) << method;
