@@ -1,14 +1,17 @@
 #!/usr/bin/env bash
 # The host code under AddressSanitizer and UndefinedBehaviorSanitizer (a second build with
-# SELMLT_SANITIZE=ON), running the unit tests of host code: scene loading and bad input,
-# images, the mask, the program cache, MMLT's host side (and its wavefront driver, on the
-# quickest of the wavefront tests), the CLI end to end (those tests
-# run the sanitized selmlt: every method, the selective layers, bad options), device
-# faults and interruptions. Left out, to stay fast: tests whose time goes into kernels
-# (BSDF probes, traversal against Embree, every kernel variant's build), the fault sweeps
-# (hundreds of renders through host code the other tests run too), the scene scripts,
-# and the fuzz run (it has its own sanitized build). The kernels run on the OpenCL device
-# as ever; only host code is instrumented.
+# SELMLT_SANITIZE=ON), running the unit tests that exercise host code: scene loading and
+# bad input, images, the mask, the program cache, the BVH builder on its edge cases (a
+# single leaf, a deep soup), MMLT's host side (its wavefront driver on the quickest of the
+# wavefront tests; the rest through the CLI), the CLI end to end (those tests run the
+# sanitized selmlt: every method, the selective layers, bad options), device faults and
+# interruptions, the device teams. Left out, because under the sanitizers they would only
+# repeat the Release run: tests whose host side is a scene load and a kernel probe that
+# the tests above already cover (BSDF probes, traversal against Embree and brute force,
+# every kernel variant's build, the struct layouts, the sample-source replay, the MMLT
+# chain replay, the MIS probe), the fault sweeps (hundreds of renders through host code
+# the other tests run too), the scene scripts, and the fuzz run (it has its own sanitized
+# build). The kernels run on the OpenCL device as ever; only host code is instrumented.
 #
 #   scripts/sanitized-tests.sh            (SANITIZE_BUILD: the build folder, default build-sanitize)
 #
@@ -23,6 +26,6 @@ cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Debug -DSELMLT_SANITIZE=ON -DSELMLT_BU
 cmake --build "$BUILD" -j2 --target selmlt test_unit
 export ASAN_OPTIONS="exitcode=86:detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=86"
-ctest --test-dir "$BUILD" -L unit -j2 --output-on-failure \
-  -R '^(SceneLoader|Cli|Issue6/BadSceneCli|BadSceneCli|Faults|BoundedLaunches|Image|Mask|MmltChains|Layout|SampleSource|IbptMis|KernelBuildCache|TraversalEdgeCases|ScaleStreams|ScaleBalance|ScaleTeam|ScaleOut\.|Wavefront\.MisAndSelective)' \
+ctest --test-dir "$BUILD" -L unit -j2 --output-on-failure --no-tests=error \
+  -R '^(SceneLoader|Cli|Issue6/BadSceneCli|BadSceneCli|Faults|BoundedLaunches|Image|Mask|KernelBuildCache|TraversalEdgeCases\.SingleLeafAndRandomSoup|ScaleStreams|ScaleBalance|ScaleTeam|ScaleOut\.|Wavefront\.MisAndSelective)' \
   -E '^Faults\.Every'
