@@ -27,5 +27,5 @@ cmake --build "$BUILD" -j2 --target selmlt test_unit
 export ASAN_OPTIONS="exitcode=86:detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=86"
 ctest --test-dir "$BUILD" -L unit -j2 --output-on-failure --no-tests=error \
-  -R '^(SceneLoader|Cli|Issue6/BadSceneCli|BadSceneCli|Faults|BoundedLaunches|Image|Mask|KernelBuildCache|TraversalEdgeCases\.SingleLeafAndRandomSoup|ScaleStreams|ScaleBalance|ScaleTeam|ScaleOut\.|Wavefront\.MisAndSelective)' \
+  -R '^(SceneLoader|LoaderGeometry|Cli|Issue6/BadSceneCli|BadSceneCli|Faults|BoundedLaunches|Image|Mask|KernelBuildCache|TraversalEdgeCases\.SingleLeafAndRandomSoup|ScaleStreams|ScaleBalance|ScaleTeam|ScaleOut\.|Wavefront\.MisAndSelective)' \
   -E '^Faults\.Every'
