@@ -208,7 +208,7 @@ TEST(MmltStress, TinyBrightEmitter) {
   auto shrink = [](Scene& scene) { ShrinkEmitters(scene, 1e-3f); };
   Runs mmlt = Render(path, "mmlt", Mmlt(512), 1101, shrink, kMaxDepth, "lamp shrunk 1e-3");
   // Its own IBPT seed (no other test renders this scene): MMLT's image mean sits 0.2 % above
-  // IBPT's here at two seed sets of IBPT, z 3.3 at 1201 and 4.7 at kReferenceSeed: a small
+  // IBPT's here at two seed sets of IBPT, z 3.5 at 1201 and 4.7 at kReferenceSeed: a small
   // disagreement or IBPT's heavy tail, not resolved yet.
   Runs ibpt = test::RenderRuns(path, kSize, "ibpt", [](RenderSettings& st) { st.spp = 128; }, 1201, kReferenceRuns,
                                shrink, kMaxDepth, "lamp shrunk 1e-3");

@@ -378,15 +378,21 @@ void EmitterRadianceRange(const std::string& method) {
 
 // A lamp of 1e-8 the ceiling's area (1e-4 m square, radiance 4e7) with the power of
 // stress-box's 0.2 m lamp: the same image but for the near field of the lamp, which at
-// 512 spp of ibpt makes the means differ by 0.6 %. Bound: 1 % + 4 standard errors of the
-// two images' means (the pixels' spread, an overestimate with the image's structure).
+// 512 spp of ibpt makes the means differ by 0.6 % (at 8 spp over seeds 1-8: -0.75 % pt,
+// -0.81 % ibpt). With the same seed the two images share their random numbers, so their
+// means' difference varies over seeds by far less than either mean: measured 0.27 % (pt,
+// ibpt), 1.55 % (lt, whose light paths start on the other lamp), 0.52 % (mmlt), 0.59 %
+// (mis), 0.77 % (selective). Bound: 1 % + 4.5 of those (it was 1 % + 4 standard errors of
+// each image's pixels, 9-17 %).
 void TinyEmitterMatchesSmallEmitter(const std::string& method) {
+  static const std::map<std::string, double> spread = {{"pt", 0.0028},   {"lt", 0.0155},  {"ibpt", 0.0027},
+                                                       {"mmlt", 0.0052}, {"mis", 0.0059}, {"selective", 0.0077}};
   const Image& ref = Combined("stress-box", method);
   const Image& tiny = Combined("stress-box-tiny-lamp", method);
   const double m = MeanLum(tiny), mr = MeanLum(ref);
-  const double se = std::hypot(MeanStderr(tiny), MeanStderr(ref));
-  std::printf("tiny lamp %-9s mean %.5g vs %.5g (%+.2e, stderr %.2e)\n", method.c_str(), m, mr, m / mr - 1, se / mr);
-  EXPECT_NEAR(m, mr, 0.01 * mr + 4 * se) << method;
+  const double bound = 0.01 + 4.5 * spread.at(method);
+  std::printf("tiny lamp %-9s mean %.5g vs %.5g (%+.2e, bound %.2e)\n", method.c_str(), m, mr, m / mr - 1, bound);
+  EXPECT_NEAR(m / mr, 1.0, bound) << method;
 }
 
 // ---------------------------------------------------------------------------------------
