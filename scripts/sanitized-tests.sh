@@ -15,6 +15,10 @@
 #
 #   scripts/sanitized-tests.sh            (SANITIZE_BUILD: the build folder, default build-sanitize)
 #
+# Also left out: renders whose host side the selection covers (MMLT's small step and
+# bootstrap size are settings other Cli tests pass through; the two-device merge runs in
+# the smaller ScaleOut tests; the two-device test alone took 250 s sanitized, loaded).
+#
 # A sanitizer report (LeakSanitizer's included: PoCL 3.1 reports no leak) ends the
 # process with exit code 86, so that a test expecting an error exit (1 or 2) fails on it
 # too. Checked by planting a heap over-read in `selmlt info`: Cli.HelpDevicesInfoCompare
@@ -28,4 +32,4 @@ export ASAN_OPTIONS="exitcode=86:detect_leaks=1:abort_on_error=0:strict_string_c
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=86"
 ctest --test-dir "$BUILD" -L unit -j2 --output-on-failure --no-tests=error \
   -R '^(SceneLoader|LoaderGeometry|Cli|Issue6/BadSceneCli|BadSceneCli|Faults|BoundedLaunches|Image|Mask|KernelBuildCache|TraversalEdgeCases\.SingleLeafAndRandomSoup|ScaleStreams|ScaleBalance|ScaleTeam|ScaleOut\.|Wavefront\.MisAndSelective)' \
-  -E '^Faults\.Every'
+  -E '^(Faults\.Every|Cli\.MmltSmallStepSetsTheStepSize|Cli\.MmltBootstrapFitsTheRender|ScaleOut\.TwoDevicesAgreeWithOneForEveryMethod)'
