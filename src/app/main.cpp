@@ -506,14 +506,24 @@ int RunCommand(int argc, char** argv) {
           ->check(CLI::IsMember({"ibpt", "lt"}))->capture_default_str()->group(group));
   sel(render->add_option("--mask-spp", st.mask_spp, "Selective: OMC samples per pixel of the render the mask is built from")
           ->check(CLI::Range(1L, 1L << 20))->capture_default_str()->group(group));
-  sel(render->add_option("--median", st.mask.median, "Selective: median filter of the noise estimate, 3 (3x3) or 5 (5x5)")
+  const std::map<std::string, MaskRule> mask_rules = {{"variance", MaskRule::kVariance}, {"paper", MaskRule::kPaper}};
+  sel(render->add_option("--mask", st.mask.rule,
+                         "Selective: what makes a region hard: variance (the OMC estimate's relative variance per "
+                         "sample there, from two independent halves of the mask's samples, at least --hard-variance) "
+                         "or paper (impulse noise normalised by the image maximum, --median, --tau, --threshold)")
+          ->transform(CLI::CheckedTransformer(mask_rules))->type_name("TEXT:{variance,paper}")->default_str("variance")->group(group));
+  sel(render->add_option("--hard-variance", st.mask.hard_variance,
+                         "Selective (--mask variance): a region whose relative variance per sample is at least this is "
+                         "hard (OMC would need that many samples per pixel for a relative error of 1 there)")
+          ->check(CLI::PositiveNumber)->capture_default_str()->group(group));
+  sel(render->add_option("--median", st.mask.median, "Selective (--mask paper): median filter of the noise estimate, 3 (3x3) or 5 (5x5)")
           ->check(CLI::IsMember({3, 5}))->capture_default_str()->group(group));
   sel(render->add_option("--eps", st.mask.eps, "Selective: importance of the pixels OMC renders, in (0, 1)")
           ->check(CLI::Range(1e-6, 0.999999))->capture_default_str()->group(group));
   sel(render->add_option("--threshold", st.mask.threshold,
-                         "Selective: T, normalised region noise at or above it makes a region hard (alpha = 1)")
+                         "Selective (--mask paper): T, normalised region noise at or above it makes a region hard (alpha = 1)")
           ->check(CLI::Range(1e-6, 1.0))->capture_default_str()->group(group));
-  sel(render->add_option("--tau", st.mask.tau, "Selective: noise values at or below tau take no part in a region's aggregate")
+  sel(render->add_option("--tau", st.mask.tau, "Selective (--mask paper): noise values at or below tau take no part in a region's aggregate")
           ->check(CLI::Range(0.0, 1.0))->capture_default_str()->group(group));
   sel(render->add_option("--connectivity", st.mask.connectivity, "Selective: G-buffer regions are 4- or 8-connected")
           ->check(CLI::IsMember({4, 8}))->capture_default_str()->group(group));

@@ -1,7 +1,7 @@
 // The whole importance pipeline on one OMC render (METHOD.md section 3).
 //
-// The order is the point: the automatic decision (noise -> regions -> aggregate ->
-// threshold) comes first, the Lambertian heuristic next because it is a blanket guess,
+// The order is the point: the automatic decision (regions -> the rule's value per region
+// -> threshold) comes first, the Lambertian heuristic next because it is a blanket guess,
 // then the user's overrides because a person naming an object knows better than either,
 // and last the pixels the OMC method cannot render at all, because no choice can make OMC
 // render them: leaving them at eps would leave them (nearly) black.
@@ -20,6 +20,8 @@ namespace {
 
 // Messages name the command-line option, since that is what the user has to change.
 void ValidateSettings(const MaskSettings& s) {
+  if (!(s.hard_variance > 0.f) || std::isinf(s.hard_variance))
+    throw std::invalid_argument("--hard-variance " + std::to_string(s.hard_variance) + ": must be a finite value > 0");
   if (s.median != 3 && s.median != 5)
     throw std::invalid_argument("--median " + std::to_string(s.median) + ": must be 3 or 5");
   // Negated comparisons, so that NaN fails them too.
@@ -74,11 +76,12 @@ void CheckOverrides(const std::vector<MaskOverride>& overrides, const std::vecto
   for (const MaskOverride& o : overrides) Resolve(o, object_names, mesh_names, material_names);
 }
 
-Mask BuildMask(const Image& indirect, const std::vector<GBufferTexel>& gbuffer, const MaskSettings& settings,
+Mask BuildMask(const MaskSamples& samples, const std::vector<GBufferTexel>& gbuffer, const MaskSettings& settings,
                const std::vector<MaskOverride>& overrides, const std::vector<std::string>& object_names,
                const std::vector<std::string>& mesh_names, const std::vector<std::string>& material_names,
                int omc_unreachable_flags, const std::vector<int>& lambertian_materials) {
   ValidateSettings(settings);
+  const Image& indirect = samples.indirect;
   mask_detail::RequireDimensions("BuildMask", indirect.width, indirect.height);
   mask_detail::RequireSize("BuildMask", "the G-buffer", gbuffer.size(), indirect.pixels());
   // All overrides are resolved before any work, so a bad name fails before the (cheap,
@@ -88,10 +91,22 @@ Mask BuildMask(const Image& indirect, const std::vector<GBufferTexel>& gbuffer, 
   for (const MaskOverride& o : overrides) targets.push_back(Resolve(o, object_names, mesh_names, material_names));
 
   Mask m;
-  m.noise = ImpulseNoise(indirect, settings.median);
   m.regions = ConnectedRegions(gbuffer, indirect.width, indirect.height, settings.connectivity, &m.region_count);
-  m.aggregated = AggregateRegions(m.noise, m.regions, settings.tau);
-  m.alpha = Threshold(m.aggregated, settings.threshold, settings.eps);
+  switch (settings.rule) {
+    case MaskRule::kVariance:
+      m.aggregated = RegionRelativeVariance(samples, m.regions, &m.noise);
+      // Pixels that see nothing get indirect light only from a neighbour's splats through
+      // the pixel filter: rare and faint, a large relative variance of no light at all.
+      for (size_t i = 0; i < gbuffer.size(); ++i)
+        if (gbuffer[i].flags & SL_GB_MISS) m.aggregated[i] = m.noise[i] = 0.f;
+      m.alpha = Threshold(m.aggregated, settings.hard_variance, settings.eps);
+      break;
+    case MaskRule::kPaper:
+      m.noise = ImpulseNoise(indirect, settings.median);
+      m.aggregated = AggregateRegions(m.noise, m.regions, settings.tau);
+      m.alpha = Threshold(m.aggregated, settings.threshold, settings.eps);
+      break;
+  }
 
   const std::unordered_set<int> lambertian(lambertian_materials.begin(), lambertian_materials.end());
   if (!lambertian.empty())

@@ -2,10 +2,11 @@
 // direct light everywhere and indirect light where it is good; MMLT, with the importance
 // alpha in its target, renders indirect light where the OMC method leaves impulse noise.
 //
-//  1. Mask: `mask_spp` OMC samples per pixel, direct and indirect apart; the importance
-//     alpha from the indirect image's noise and the G-buffer's regions (src/mask/).
-//     Those samples stay in the OMC film: they are ordinary samples of the same
-//     estimator, and the weight (1 - alpha) below applies to them as to the rest.
+//  1. Mask: `mask_spp` OMC samples per pixel in two independent parts, direct and
+//     indirect apart; the importance alpha from the indirect image's relative variance
+//     per G-buffer region (or the paper's impulse noise; src/mask/). When MMLT runs, the
+//     OMC film then starts again: alpha was chosen from those samples, so weighting them
+//     by (1 - alpha) would be biased. When it does not, they are the image's first.
 //  2. Decide: no hard pixel -> the OMC method renders everything (no MMLT program is
 //     built); more hard pixels than `mmlt_everywhere_share` -> alpha = 1 everywhere
 //     (METHOD.md section 7: beyond 30-40 % MMLT on the whole image is better).
@@ -66,6 +67,8 @@ void Validate(const RenderSettings& st) {
     throw std::invalid_argument("--composite must be 'blend' or 'binary', not '" + st.composite + "'");
   if (!(st.mcmc_share > 0 && st.mcmc_share < 1)) throw std::invalid_argument("--mcmc-share must be in (0, 1) or auto");
   if (st.mask_spp < 1) throw std::invalid_argument("--mask-spp must be at least 1");
+  if (st.mask.rule == MaskRule::kVariance && st.mask_spp < 2)
+    throw std::invalid_argument("--mask-spp must be at least 2 with --mask variance (two independent parts)");
   if (st.mmlt_normalisation != "omc" && st.mmlt_normalisation != "bootstrap")
     throw std::invalid_argument("--mmlt-normalisation must be 'omc' or 'bootstrap', not '" + st.mmlt_normalisation + "'");
   if (!(st.mmlt_everywhere_share > 0 && st.mmlt_everywhere_share <= 1))
@@ -127,15 +130,22 @@ class Selective {
     Image mask_direct, mask_indirect;
     s_.film->ReadRadiance(&mask_direct, &mask_indirect, double(s_.spp_done));
     gbuffer_ = s_.film->ReadGBuffer();
+    MaskSamples samples{mask_indirect, half_indirect, s_.spp_done, local_half_};
     if (s_.team.Shared()) {
       // One mask for the whole job: built by the leader from every device's mask samples,
-      // then sent to all, so that every device's chains have the same importance.
-      Image merged_direct = mask_direct, merged_indirect = mask_indirect;
-      MergeImages(s_.team, double(s_.spp_done), {&merged_direct, &merged_indirect});
-      if (s_.team.Leader()) BuildTheMask(merged_indirect);
+      // then sent to all, so that every device's chains have the same importance. Each
+      // part is merged by its own counts; the job's parts stay independent.
+      std::vector<double> counts = {double(s_.spp_done), double(local_half_)};
+      s_.team.SumAll(counts);
+      Image merged_direct = mask_direct, merged_half_direct = half_direct;
+      MergeImages(s_.team, double(s_.spp_done), {&merged_direct, &samples.indirect});
+      MergeImages(s_.team, double(local_half_), {&merged_half_direct, &samples.first});
+      samples.spp = long(counts[0]);
+      samples.first_spp = long(counts[1]);
+      if (s_.team.Leader()) BuildTheMask(samples);
       BroadcastMask();
     } else {
-      BuildTheMask(mask_indirect);
+      BuildTheMask(samples);
     }
     ss.mask_seconds = Seconds(t_mask);
 
@@ -179,6 +189,14 @@ class Selective {
 
     if (s_.spp_done > local_half_ && local_half_ > 0)
       omc_variance_ = OmcVariancePerSample(half_direct, half_indirect, local_half_, mask_direct, mask_indirect);
+    if (chains_) {
+      // The mask's samples chose alpha, so under the weight (1 - alpha) they would be a
+      // biased sample (a region is judged easy when its samples happened to be quiet): the
+      // OMC film starts again, its sample indices going on after the mask's.
+      s_.film->Clear();
+      sample_base_ = s_.spp_done;
+      s_.spp_done = 0;
+    }
 
     // ---- 3. the loop ----------------------------------------------------------------------
     if (s_.team.Shared())
@@ -225,7 +243,7 @@ class Selective {
     mask_.hard_share = hs[0];
   }
 
-  void BuildTheMask(const Image& i) {
+  void BuildTheMask(const MaskSamples& i) {
     const Scene& sc = s_.scene;
     const SceneNames names(sc);
     std::vector<int> lambertian;
@@ -234,6 +252,34 @@ class Selective {
         if (IsLambertian(sc.materials[m])) lambertian.push_back(int(m));
     mask_ = BuildMask(i, gbuffer_, st_.mask, st_.overrides, names.objects, names.meshes, sc.material_names, UnreachableFlags(),
                       lambertian);
+    if (std::getenv("SELMLT_DEBUG_MASK")) PrintRegions(i);
+  }
+
+  // SELMLT_DEBUG_MASK: every region of 16 pixels or more, with what the rule measured.
+  void PrintRegions(const MaskSamples& i) const {
+    std::vector<long> n(size_t(mask_.region_count), 0);
+    std::vector<double> lum(n.size(), 0.0);
+    std::vector<size_t> first(n.size(), 0), peak(n.size(), 0);
+    for (size_t p = 0; p < pixels_; ++p) {
+      const size_t r = size_t(mask_.regions[p]);
+      if (n[r]++ == 0) first[r] = peak[r] = p;
+      lum[r] += Lum(i.indirect, p);
+      if (mask_.noise[p] > mask_.noise[peak[r]]) peak[r] = p;
+    }
+    const Scene& sc = s_.scene;
+    for (size_t r = 0; r < n.size(); ++r) {
+      if (n[r] < 16) continue;
+      const GBufferTexel& g = gbuffer_[first[r]];
+      const std::string obj = g.object >= 0 && size_t(g.object) < sc.objects.size() ? sc.objects[size_t(g.object)].name : "-";
+      const std::string mat = g.material >= 0 && size_t(g.material) < sc.material_names.size() ? sc.material_names[size_t(g.material)] : "-";
+      const int w = s_.film->width;
+      std::fprintf(stderr,
+                   "mask region %zu: %ld px, object %s, material %s, indirect mean %.4g, value %.4g, alpha %g, noisiest "
+                   "pixel (%zu, %zu) %.3g of it\n",
+                   r, n[r], obj.c_str(), mat.c_str(), lum[r] / double(n[r]), double(mask_.aggregated[first[r]]),
+                   double(mask_.alpha[first[r]]), peak[r] % size_t(w), peak[r] / size_t(w),
+                   double(mask_.noise[peak[r]]) / std::max(1e-30, double(n[r]) * double(mask_.aggregated[first[r]])));
+    }
   }
 
   // G-buffer flags of the pixels the OMC method cannot render at all.
@@ -370,7 +416,7 @@ class Selective {
     // The budget is sampling time: program builds (reported apart) do not count.
     auto elapsed_sampling = [&] { return Seconds(t0) - (s_.stats.program_seconds - program_seconds_at_start_); };
     const long spp_target = timed ? 0 : SppTarget();
-    double omc_per_spp = omc_seconds_ / double(std::max<long>(1, s_.spp_done));
+    double omc_per_spp = omc_seconds_ / double(std::max<long>(1, sample_base_ + s_.spp_done));
     double mcmc_per_mutation = 0;  // per mutation per chain, measured by the first pass
     const bool tty = ::isatty(2);
     auto last_print = std::chrono::steady_clock::now(), last_checkpoint = last_print, last_split = last_print;
@@ -410,7 +456,7 @@ class Selective {
       } else {
         long count = st_.pass_size > 0 ? st_.pass_size : std::clamp<long>(long(want / std::max(omc_per_spp, 1e-9)), 1, 256);
         if (!timed) count = std::min(count, spp_target - s_.spp_done);
-        omc_->Run(s_.spp_done, count);
+        omc_->Run(sample_base_ + s_.spp_done, count);
         s_.spp_done += count;
         double dt = Seconds(t);
         omc_seconds_ += dt;
@@ -444,7 +490,7 @@ class Selective {
     const double spp_target = timed ? 0 : double(SppTarget());
     const double mpp = st_.mutations_per_pixel > 0 ? st_.mutations_per_pixel : double(SppTarget());
     const double mcmc_target_work = timed ? 0 : mpp * double(pixels_);
-    double omc_per_spp = omc_seconds_ / double(std::max<long>(1, s_.spp_done));
+    double omc_per_spp = omc_seconds_ / double(std::max<long>(1, sample_base_ + s_.spp_done));
     double mcmc_per_mutation = 0;
     auto last_print = std::chrono::steady_clock::now(), last_checkpoint = last_print, last_split = last_print;
     share_ = st_.mcmc_share;
@@ -536,7 +582,7 @@ class Selective {
         mcmc_seconds_ += dt;
         mcmc_per_mutation = dt / double(count);
       } else {
-        omc_->Run(s_.spp_done, count);
+        omc_->Run(sample_base_ + s_.spp_done, count);
         s_.spp_done += count;
         const double dt = Seconds(t);
         omc_seconds_ += dt;
@@ -700,6 +746,7 @@ class Selective {
   double omc_variance_ = 0;  // OMC part, per sample, summed over pixels (see UpdateAutoShare)
   double share_ = 0.5;       // MMLT's share of the sampling time now
   long local_half_ = 0;      // this member's samples per pixel after the mask's first half
+  long sample_base_ = 0;     // the first OMC sample index of the film (past the mask's when MMLT runs)
   long job_spp_ = 0;         // a job of several: OMC samples per pixel of all members
   double job_mutations_ = 0; // and their mutations
 };

@@ -10,9 +10,11 @@
 #include <selmlt/render.h>
 #include <selmlt/scene.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <map>
 #include <utility>
 
 #include "agreement.h"
@@ -145,20 +147,26 @@ TEST(SelectiveAgrees, CornellBoxBlendAndBinaryWithAKnownMask) {
 // large: with 100,000 paths the indirect mean came out 7.7 % low (z -5.9); so 10^6. (glass and mirror spheres, small lamp): the
 // composite converges to IBPT's image at 64 segments, and the mask finds hard pixels.
 TEST(SelectiveAgrees, CornellBoxSphereOwnMask) {
-  Runs sel = RenderSelective(CornellBoxSphere(), Selective(64, 512, [](RenderSettings& st) { st.bootstrap = 1000000; }), 31, 63);
+  // The default --hard-variance leaves this scene to IBPT in most runs (its spheres and
+  // floor measure 8-30); 6 sends them to MMLT, which is what this test is about.
+  Runs sel = RenderSelective(CornellBoxSphere(), Selective(64, 512, [](RenderSettings& st) {
+                               st.bootstrap = 1000000;
+                               st.mask.hard_variance = 6;
+                             }), 31, 63);
   for (const RenderResult& r : sel.r) {
     std::printf("CornellBox-Sphere mask: %.1f%% hard, decision %s\n", 100 * HardShare(r),
                 r.stats.selective.decision.c_str());
     EXPECT_GT(HardShare(r), 0.0);
   }
   Runs ibpt = RenderIbpt(CornellBoxSphere(), 128, 63);
-  // Block noise measured 0.0071, 0.015, 0.0087 (direct, indirect, all), MMLT's part 0.054;
-  // caps 1.5x that.
-  const double noise[3] = {0.011, 0.022, 0.013};
+  // Block noise measured 0.0071, 0.016, 0.0094 (direct, indirect, all), MMLT's part 0.20
+  // (the mask holds the floor too: 5-24 % of the pixels; 0.054 when it held the spheres
+  // only); caps 1.5x that.
+  const double noise[3] = {0.011, 0.024, 0.014};
   for (Layer l : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
     ExpectAgree(sel, "selective", ibpt, "ibpt", l, std::string("CornellBox-Sphere selective ") + LayerName(l),
                 noise[int(l)], nullptr, false);
-  ExpectMcmcNoiseBelow(sel, 0.081, "CornellBox-Sphere selective");
+  ExpectMcmcNoiseBelow(sel, 0.30, "CornellBox-Sphere selective");
 }
 
 // Light tracing as the OMC method cannot render pixels that see a mirror or smooth glass
@@ -241,4 +249,63 @@ TEST(SelectiveDecides, NoHardPixelMeansNoMmltAndManyMeanMmltEverywhere) {
   for (Layer l : {Layer::kDirect, Layer::kIndirect})
     ExpectAgree(everywhere, "selective (alpha 1)", ibpt, "ibpt", l, std::string("cornell-box alpha 1 ") + LayerName(l),
                 noise[int(l)]);
+}
+
+// The variance mask (issue 19) at 16 samples per pixel: ordinary Monte Carlo noise is not
+// hard light. The diffuse Cornell box has no hard pixel and runs no MMLT in any run; in
+// CornellBox-Sphere the glass and mirror spheres and the caustic's floor measure well
+// above the walls.
+TEST(SelectiveDecides, TheVarianceMaskFlagsHardLightNotNoise) {
+  auto mask_only = [](RenderSettings& st) {
+    st.spp = 16;
+    st.mask_spp = 16;
+    st.mutations_per_pixel = 1;
+    st.bootstrap = 4096;
+  };
+  // The largest region value of each object over its pixels, per run.
+  auto by_object = [](const std::string& path, const Runs& runs) {
+    Scene s = LoadScene(path, LoadOptions{});
+    std::map<std::string, std::vector<double>> values;
+    for (const RenderResult& r : runs.r) {
+      std::map<std::string, double> run;
+      for (size_t p = 0; p < r.gbuffer.size(); ++p)
+        if (r.gbuffer[p].object >= 0) {
+          double& v = run[s.objects[size_t(r.gbuffer[p].object)].name];
+          v = std::max(v, double(r.mask.aggregated[p]));
+        }
+      for (const auto& [name, v] : run) values[name].push_back(v);
+    }
+    return values;
+  };
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  };
+
+  const Runs cornell = RenderRuns(CornellBox(), kSize, "selective", mask_only, 101, kSelectiveRuns, nullptr, kMaxDepth);
+  for (const RenderResult& r : cornell.r) {
+    EXPECT_EQ(r.stats.selective.decision, "omc");
+    EXPECT_EQ(r.stats.mmlt.chains, 0);
+    EXPECT_LT(HardShare(r), 0.02);
+  }
+  // Measured at 128x128: 0.37-2.6 (relative variance per sample of IBPT's indirect light).
+  for (const auto& [name, v] : by_object(CornellBox(), cornell)) {
+    std::printf("cornell-box %s: largest region value %.3g\n", name.c_str(), *std::max_element(v.begin(), v.end()));
+    for (double x : v) EXPECT_LT(x, 8.0) << name;
+  }
+
+  const Runs spheres = RenderRuns(CornellBoxSphere(), kSize, "selective", mask_only, 111, kSelectiveRuns, nullptr, 63);
+  const auto values = by_object(CornellBoxSphere(), spheres);
+  double walls = 0, least_hard = 1e30;
+  for (const auto& [name, v] : values) {
+    const double m = median(v);
+    std::printf("CornellBox-Sphere %s: median region value %.3g\n", name.c_str(), m);
+    if (name.find("Sphere") != std::string::npos || name == "floor") least_hard = std::min(least_hard, m);
+    if (name.find("Wall") != std::string::npos || name == "ceiling") walls = std::max(walls, m);
+  }
+  // Measured at 64x64 (medians over six runs, two sets of seeds): walls and ceiling
+  // 0.65-1.3 (a single run that caught one firefly: 90-100, hence medians), the spheres
+  // 7.6-29, the floor under the glass sphere's caustic 8-12.
+  EXPECT_LT(walls, 4.0);
+  EXPECT_GT(least_hard, 4.0 * walls);
 }

@@ -111,7 +111,7 @@ std::string Num(double v) {
 }
 
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(RenderSettings) == 480,
+static_assert(sizeof(RenderSettings) == 488,
               "RenderSettings changed: add the new setting to RenderKey (tests/support/checked_render.cpp), "
               "then this size, so that renders that differ in it are not shared");
 #endif
@@ -133,7 +133,7 @@ std::string RenderKey(const std::string& path, int size, const RenderSettings& s
     << " small " << Num(s.small_step) << " light " << s.mmlt_light << " bootstrap " << s.bootstrap
     << " importance " << s.importance.size() << ":" << Hex(Fnv1a(s.importance.data(), s.importance.size() * sizeof(float)))
     << "\n";
-  k << "selective omc " << s.omc << " mask_spp " << s.mask_spp << " mask " << s.mask.median << " "
+  k << "selective omc " << s.omc << " mask_spp " << s.mask_spp << " mask " << int(s.mask.rule) << " " << Num(s.mask.hard_variance) << " " << s.mask.median << " "
     << Num(s.mask.eps) << " " << Num(s.mask.threshold) << " " << Num(s.mask.tau) << " " << s.mask.connectivity
     << " lambertian " << s.lambertian_omc << " composite " << s.composite << " share " << Num(s.mcmc_share) << " "
     << s.mcmc_share_auto << " normalisation " << s.mmlt_normalisation << " everywhere "
@@ -406,10 +406,12 @@ RenderResult CheckedRender(const std::string& path, int size, const RenderSettin
   for (const Image* img : {&r.direct, &r.indirect, &r.indirect_omc, &r.indirect_mcmc})
     for (float v : img->data) invalid += !(std::isfinite(v) && v >= 0.0f);
   EXPECT_EQ(invalid, 0u) << settings.method << " " << path;
-  // The selective method's importance: in (0, 1] everywhere, and its noise in [0, 1].
+  // The selective method's importance: in (0, 1] everywhere; its noise finite and >= 0,
+  // and for the paper's rule (normalised by the image maximum) at most 1.
   size_t bad_mask = 0;
+  const float most = settings.mask.rule == MaskRule::kPaper ? 1.0f : 3.4e38f;
   for (float a : r.mask.alpha) bad_mask += !(a > 0.0f && a <= 1.0f);
-  for (float n : r.mask.noise) bad_mask += !(n >= 0.0f && n <= 1.0f);
+  for (float n : r.mask.noise) bad_mask += !(n >= 0.0f && n <= most);
   EXPECT_EQ(bad_mask, 0u) << settings.method << " " << path;
   return r;
 }

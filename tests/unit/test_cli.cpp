@@ -575,7 +575,7 @@ TEST(Cli, SelectiveMmltNormalisationOmc) {
   std::string dir = test::TempDir();
   const double eps = 0.25;
   const std::string base = "render " + Spheres() + " --width 32 --height 32 --method selective --spp 8 --mask-spp 4 "
-                           "--mutations-per-pixel 8 --pass-size 2 --no-progress --eps 0.25 -o " + dir + "/";
+                           "--mutations-per-pixel 8 --pass-size 2 --no-progress --eps 0.25 --mask paper -o " + dir + "/";
   auto lum = [](const Image& im, size_t p) {
     return 0.2126 * im.data[p * 3] + 0.7152 * im.data[p * 3 + 1] + 0.0722 * im.data[p * 3 + 2];
   };
@@ -717,11 +717,12 @@ TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
 }
 
 // --lambertian-omc: the Cornell box is all Lambertian, so with it no pixel is hard and MMLT
-// is not run; without it the mask finds hard pixels there (light tracing's noise at 4 spp).
+// is not run; without it the paper's mask finds hard pixels there (light tracing's
+// ordinary noise at 4 spp, which the default variance rule rightly leaves to LT).
 TEST(Cli, SelectiveLambertianRegionsToOmc) {
   std::string dir = test::TempDir();
   const std::string base = "render " + CornellBox() + " -o " + dir + "/l.exr --width 32 --height 32 --method "
-                           "selective --spp 8 --mask-spp 4 --omc lt";
+                           "selective --spp 8 --mask-spp 4 --omc lt --mask paper";
   CliRun r = Selmlt(base + " --lambertian-omc");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("no hard pixel in the mask"), std::string::npos) << r.err;
@@ -739,12 +740,13 @@ TEST(Cli, SelectiveLambertianRegionsToOmc) {
 // on the decisions made, however many the machine's speed allows: the loop runs for the
 // budget whatever the rate, the bootstrap for a tenth of it (a default-size one past its
 // floor of 256 paths per length: 1,536 for lengths 3-8 at --max-depth 7), and the mask
-// pass is 4 spp of 32x32 pixels, so 5 s leave seconds of loop for updates even on a
-// machine several times slower (5 updates measured here under a load of 12 on 2 cores).
+// pass is 4 spp of 32x32 pixels (the paper's rule, which makes pixels hard here), so 5 s
+// leave seconds of loop for updates even on a machine several times slower (5 updates
+// measured here under a load of 12 on 2 cores).
 TEST(Cli, SelectiveAutomaticTimeSplit) {
   std::string dir = test::TempDir();
   CliRun r = Selmlt("render " + Spheres() + " -o " + dir + "/a.exr --width 32 --height 32 --method selective "
-                    "--time 5 --mask-spp 4 --mcmc-share auto --chains 512 --max-depth 7",
+                    "--time 5 --mask-spp 4 --mcmc-share auto --chains 512 --max-depth 7 --mask paper",
                     "SELMLT_DEBUG_MMLT=1");
   ASSERT_EQ(r.code, 0) << r.err;
   ASSERT_NE(r.err.find("% of pixels are hard"), std::string::npos) << "MMLT must run for a split: " << r.err;

@@ -134,8 +134,10 @@ int SweepFaultSites(const std::string& site, const std::string& method_args, con
 }
 
 // The selective method allocates everything the others do (scene, film with camera,
-// splat and G-buffer layers, the mask's importance, MMLT's bootstrap and chains).
-const char* kSelective = "--method selective --spp 20 --mask-spp 16 --mutations-per-pixel 2";
+// splat and G-buffer layers, the mask's importance, MMLT's bootstrap and chains): with
+// the paper's mask, which makes pixels of this scene hard (the variance rule leaves it to
+// IBPT, and then no MMLT buffer is made).
+const char* kSelective = "--method selective --spp 20 --mask-spp 16 --mutations-per-pixel 2 --mask paper";
 
 }  // namespace
 

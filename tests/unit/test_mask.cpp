@@ -258,6 +258,129 @@ TEST(MaskThreshold, BelowThresholdIsEpsElseOne) {
   EXPECT_EQ(Threshold({0.2f}, 0.25f, 0.05f), std::vector<float>{0.05f});
 }
 
+// ---- RegionRelativeVariance ----------------------------------------------------------
+
+// Per-sample values of a w x h grey image, `spp` per pixel: `value(pixel, sample)`; returns
+// the mask's samples with the first `first` of them as the first part.
+MaskSamples Sampled(int w, int h, long spp, long first, const std::function<double(size_t, long)>& value) {
+  MaskSamples m{Image(w, h, 1), Image(w, h, 1), spp, first};
+  for (size_t p = 0; p < size_t(w) * h; ++p) {
+    double a = 0, b = 0;
+    for (long k = 0; k < spp; ++k) (k < first ? a : b) += value(p, k);
+    m.first.data[p] = float(a / double(first));
+    m.indirect.data[p] = float((a + b) / double(spp));
+  }
+  return m;
+}
+
+// A deterministic stand-in for a sample's noise: uniform in [0, 1) from (pixel, sample).
+double Unit(size_t p, long k) {
+  uint32_t x = uint32_t(p) * 747796405u + uint32_t(k) * 2891336453u + 12345u;
+  x ^= x >> 16;
+  x *= 0x7feb352du;
+  x ^= x >> 15;
+  x *= 0x846ca68bu;
+  x ^= x >> 16;
+  return double(x) / 4294967296.0;
+}
+
+TEST(MaskRegionRelativeVariance, OnePixelByHand) {
+  // Two samples of 2 then two of 0: m1 = 2, m2 = 0, mean 1; Var = (2 - 0)^2 / (1/2 + 1/2) = 4.
+  const MaskSamples m = Sampled(1, 1, 4, 2, [](size_t, long k) { return k < 2 ? 2.0 : 0.0; });
+  std::vector<float> per_pixel;
+  const std::vector<float> v = RegionRelativeVariance(m, {0}, &per_pixel);
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_FLOAT_EQ(v[0], 4.f);
+  EXPECT_FLOAT_EQ(per_pixel[0], 4.f);
+}
+
+TEST(MaskRegionRelativeVariance, NoiselessIsZeroAndNoLightIsZero) {
+  const MaskSamples flat = Sampled(4, 4, 16, 8, [](size_t p, long) { return 0.1 * double(p % 4); });
+  for (float v : RegionRelativeVariance(flat, std::vector<int>(16, 0))) EXPECT_EQ(v, 0.f);
+  const MaskSamples dark = Sampled(4, 4, 16, 8, [](size_t, long) { return 0.0; });
+  for (float v : RegionRelativeVariance(dark, std::vector<int>(16, 0))) EXPECT_EQ(v, 0.f);
+}
+
+// Ordinary noise (uniform samples: relative variance per sample 1/3) stays near 1/3 in a
+// region of 64 pixels at 16 samples; one sample of 1000 x the mean in one of its pixels
+// makes the region's value about 1000^2 / (16 x 64) / (1 + 1000 / 1024)^2, hundreds.
+TEST(MaskRegionRelativeVariance, OrdinaryNoiseIsOrderOneAFireflyIsHundreds) {
+  auto sample = [](bool firefly) {
+    return [=](size_t p, long k) {
+      const double u = 2.0 * Unit(p, k);  // mean 1, variance 1/3
+      return firefly && p == 5 && k == 3 ? 1000.0 : u;
+    };
+  };
+  const std::vector<int> one_region(64, 0);
+  const float ordinary = RegionRelativeVariance(Sampled(8, 8, 16, 8, sample(false)), one_region)[0];
+  EXPECT_GT(ordinary, 0.2f);
+  EXPECT_LT(ordinary, 0.5f);
+  const float firefly = RegionRelativeVariance(Sampled(8, 8, 16, 8, sample(true)), one_region)[0];
+  EXPECT_GT(firefly, 100.f);
+  EXPECT_LT(firefly, 1000.f);
+}
+
+// The paper's rule normalises by the image maximum, so a region's verdict depends on what
+// else the image holds; this one does not: region 0's value is the same next to a dim or a
+// 1000x brighter (equally noisy) region 1, and each region is judged by its own mean.
+TEST(MaskRegionRelativeVariance, ARegionIsJudgedByItsOwnMeanOnly) {
+  std::vector<int> halves(64);
+  for (size_t p = 0; p < 64; ++p) halves[p] = p % 8 < 4 ? 0 : 1;
+  auto image = [&](double right_scale) {
+    return Sampled(8, 8, 16, 8, [=](size_t p, long k) { return (p % 8 < 4 ? 1.0 : right_scale) * 2.0 * Unit(p, k); });
+  };
+  const std::vector<float> dim = RegionRelativeVariance(image(1.0), halves);
+  const std::vector<float> bright = RegionRelativeVariance(image(1000.0), halves);
+  EXPECT_EQ(dim[0], bright[0]);
+  EXPECT_NEAR(bright[7], dim[7], 1e-3 * dim[7]);  // region 1 scaled as a whole: the same relative value
+  EXPECT_GT(dim[0], 0.f);
+}
+
+TEST(MaskRegionRelativeVariance, NonFinitePixelsTakeNoPartAndBadInputsThrow) {
+  MaskSamples m = Sampled(2, 1, 4, 2, [](size_t, long k) { return k < 2 ? 2.0 : 0.0; });
+  m.indirect.data[1] = std::numeric_limits<float>::infinity();
+  const std::vector<float> v = RegionRelativeVariance(m, {0, 0});
+  EXPECT_FLOAT_EQ(v[0], 4.f);
+  EXPECT_FLOAT_EQ(v[1], 4.f);
+  const MaskSamples ok = Sampled(2, 1, 4, 2, [](size_t, long) { return 1.0; });
+  ExpectInvalid([&] { RegionRelativeVariance(MaskSamples{ok.indirect, ok.first, 4, 0}, {0, 0}); }, "first part");
+  ExpectInvalid([&] { RegionRelativeVariance(MaskSamples{ok.indirect, ok.first, 4, 4}, {0, 0}); }, "first part");
+  ExpectInvalid([&] { RegionRelativeVariance(MaskSamples{ok.indirect, Image(1, 1, 1), 4, 2}, {0, 0}); }, "first part");
+  ExpectInvalid([&] { RegionRelativeVariance(ok, {0}); }, "region map");
+  ExpectInvalid([&] { RegionRelativeVariance(ok, {0, -1}); }, "negative region id");
+}
+
+// The whole variance rule: a strip whose samples hold a firefly is hard, ordinary noise is
+// not, pixels that see nothing are never hard; and a noiseless image has no hard pixel.
+TEST(MaskBuildMask, VarianceRuleFlagsTheFireflyStripOnly) {
+  constexpr int kW = 12, kH = 4;
+  const std::vector<GBufferTexel> gbuffer = GBuffer(kW, kH, [](int x, int) { return x < 8 ? x / 4 : -1; });
+  const std::vector<std::string> names = {"Wall", "Box"};
+  MaskSettings settings;
+  settings.hard_variance = 128.f;
+  auto build = [&](const std::function<double(size_t, long)>& f) {
+    return BuildMask(Sampled(kW, kH, 16, 8, f), gbuffer, settings, {}, names, names, names, 0);
+  };
+  // Strip 1 (x 4..7) has a firefly of 5000 against samples of mean 1: its value is about
+  // (5000 / 8)^2 x 4 / 16 / ((16 + 5000 / 16) / 16)^2 = 232 (at most 16 x 16, when the
+  // firefly is all there is). Strip 2 (x 8..11) sees nothing but gets a rare splat.
+  const Mask m = build([](size_t p, long k) {
+    const int x = int(p % kW);
+    if (x >= 8) return p == 9 && k == 0 ? 5.0 : 0.0;
+    return (p == 5 && k == 2) ? 5000.0 : 2.0 * Unit(p, k);
+  });
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) EXPECT_EQ(m.alpha[Idx(kW, x, y)], x >= 4 && x < 8 ? 1.f : 0.1f) << x << "," << y;
+  EXPECT_DOUBLE_EQ(m.hard_share, 1.0 / 3.0);
+  EXPECT_EQ(m.aggregated[Idx(kW, 9, 0)], 0.f);
+  const Mask quiet = build([](size_t p, long) { return 0.5 + 0.01 * double(p); });
+  EXPECT_EQ(quiet.hard_share, 0.0);
+  MaskSettings bad;
+  bad.hard_variance = 0.f;
+  ExpectInvalid([&] { BuildMask(Sampled(kW, kH, 16, 8, Unit), gbuffer, bad, {}, names, names, names, 0); },
+                "--hard-variance");
+}
+
 // ---- BuildMask ----------------------------------------------------------------------
 
 // Three vertical strips of 4 pixels each, 12x4: object i with material i, a firefly on
@@ -271,9 +394,16 @@ struct Scene {
   std::vector<std::string> materials = {"white", "red", "glass"};
   Scene() { SetRgb(indirect, 9, 2, 5.f); }
 
+  // The paper's rule: these tests are about its stages and what comes after them.
   Mask Build(const std::vector<MaskOverride>& overrides = {}, int unreachable = 0,
-             const std::vector<int>& lambertian = {}, MaskSettings s = {}) const {
-    return BuildMask(indirect, gbuffer, s, overrides, objects, meshes, materials, unreachable, lambertian);
+             const std::vector<int>& lambertian = {}, MaskSettings s = Paper()) const {
+    return BuildMask(MaskSamples{indirect, {}, 0, 0}, gbuffer, s, overrides, objects, meshes, materials, unreachable,
+                     lambertian);
+  }
+  static MaskSettings Paper() {
+    MaskSettings s;
+    s.rule = MaskRule::kPaper;
+    return s;
   }
 };
 
@@ -302,7 +432,7 @@ TEST(MaskBuildMask, FireflyMakesItsWholeRegionHard) {
   EXPECT_EQ(Strip(m, 2), 1.f);
   EXPECT_DOUBLE_EQ(m.hard_share, 1.0 / 3.0);
 
-  MaskSettings custom;
+  MaskSettings custom = Scene::Paper();
   custom.eps = 0.25f;
   const Mask c = s.Build({}, 0, {}, custom);
   EXPECT_EQ(Strip(c, 0), 0.25f);
@@ -387,7 +517,7 @@ TEST(MaskBuildMask, LambertianMaterialsGetEpsUnlessOverridden) {
 TEST(MaskBuildMask, BadSettingsThrowNamingTheOption) {
   const Scene s;
   auto with = [&](const std::function<void(MaskSettings&)>& change, const std::string& option) {
-    MaskSettings bad;
+    MaskSettings bad = Scene::Paper();
     change(bad);
     ExpectInvalid([&] { s.Build({}, 0, {}, bad); }, option);
   };
@@ -400,7 +530,7 @@ TEST(MaskBuildMask, BadSettingsThrowNamingTheOption) {
   with([](MaskSettings& b) { b.tau = -0.01f; }, "--tau");
   with([](MaskSettings& b) { b.connectivity = 6; }, "--connectivity");
   // The limits that are allowed.
-  MaskSettings edge;
+  MaskSettings edge = Scene::Paper();
   edge.threshold = 1.f;
   edge.tau = 0.f;
   edge.median = 5;
@@ -408,7 +538,7 @@ TEST(MaskBuildMask, BadSettingsThrowNamingTheOption) {
   EXPECT_EQ(Strip(s.Build({}, 0, {}, edge), 2), 1.f);
   // A G-buffer of another size.
   ExpectInvalid(
-      [&] { BuildMask(Flat(3, 3, 0.f), s.gbuffer, MaskSettings{}, {}, s.objects, s.meshes, s.materials, 0); },
+      [&] { BuildMask(MaskSamples{Flat(3, 3, 0.f), {}, 0, 0}, s.gbuffer, Scene::Paper(), {}, s.objects, s.meshes, s.materials, 0); },
       "G-buffer");
 }
 

@@ -216,6 +216,7 @@ RenderResult RenderMmltWith(const std::string& design, const std::string& scene,
   st.progress = false;
   st.pass_seconds = 1e4;
   st.max_depth = 6;
+  st.mask.rule = MaskRule::kPaper;  // selective: hard pixels on the torus at any seed, so MMLT runs
   return test::CheckedRender(scene, size, st);
 }
 
