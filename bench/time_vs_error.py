@@ -71,6 +71,9 @@ def parse_args():
     p.add_argument("--ref-method", default="ibpt", help="method for references we make (falls back to pt)")
     p.add_argument("--ref-time", type=float, default=None, help="budget of references we make, s (default 600)")
     p.add_argument("--ref-seed", type=int, default=DEFAULT_REF_SEED, help="--seed for references we make")
+    p.add_argument("--refs", default=None,
+                   help="folder of references made beforehand (bench/refs/README.md): NAME-WxH.exr is used for "
+                        "scene NAME at WxH where there is no Tungsten one")
     p.add_argument("--shared", default=os.environ.get("SELMLT_SHARED_DIR", str(ROOT.parent / "shared")),
                    help="shared folder with scenes/ and refs/ (default $SELMLT_SHARED_DIR or ../shared)")
     p.add_argument("--out", default=str(ROOT / "bench/out/time_vs_error"), help="output folder")
@@ -191,6 +194,8 @@ METHOD_VARIANTS = {
     "selective-omcnorm": ("selective", ["--mmlt-normalisation", "omc"]),
     "selective-lt-omcnorm": ("selective", ["--omc", "lt", "--mmlt-normalisation", "omc"]),
     "selective-lt-auto": ("selective", ["--omc", "lt", "--mcmc-share", "auto"]),
+    "selective-paper": ("selective", ["--mask", "paper"]),
+    "selective-lt-paper": ("selective", ["--omc", "lt", "--mask", "paper"]),
 }
 
 
@@ -296,6 +301,12 @@ def ensure_reference(a, scene, warm):
         scene.reference = scene.tungsten_ref
         scene.reference_label = f"tungsten-{scene.width}"
         return True
+    if a.refs:
+        given = Path(a.refs) / f"{scene.name}-{scene.width}x{scene.height}.exr"
+        if given.exists():
+            scene.reference = given
+            scene.reference_label = f"refs/{given.name}"
+            return True
     method = a.ref_method
     w = warm.run(scene, method)
     if w.method_rejected() and method != "pt":

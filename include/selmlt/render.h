@@ -56,7 +56,7 @@ struct RenderSettings {
   // light and the indirect light of the pixels its mask calls easy, MMLT the rest.
   // Budget: time_seconds (mask pass included), or spp OMC samples per pixel (default 64,
   // the mask's included) and mutations_per_pixel of MMLT (default: as many as spp).
-  std::string omc = "ibpt";          // the OMC method: ibpt or lt
+  std::string omc = "ibpt";          // the OMC method: ibpt, lt or pt
   long mask_spp = 16;                // OMC samples per pixel of the render the mask is built from
   MaskSettings mask;
   std::vector<MaskOverride> overrides;

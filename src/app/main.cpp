@@ -502,8 +502,10 @@ int RunCommand(int argc, char** argv) {
   std::vector<CLI::Option*> selective_opts;
   auto sel = [&](CLI::Option* o) { selective_opts.push_back(o); };
   const char* group = "Selective method";
-  sel(render->add_option("--omc", st.omc, "Selective: the OMC method, ibpt or lt")
-          ->check(CLI::IsMember({"ibpt", "lt"}))->capture_default_str()->group(group));
+  sel(render->add_option("--omc", st.omc,
+                         "Selective: the OMC method, ibpt, lt or pt (pt where light sub-paths cannot connect, as "
+                         "under a water surface)")
+          ->check(CLI::IsMember({"ibpt", "lt", "pt"}))->capture_default_str()->group(group));
   sel(render->add_option("--mask-spp", st.mask_spp, "Selective: OMC samples per pixel of the render the mask is built from")
           ->check(CLI::Range(1L, 1L << 20))->capture_default_str()->group(group));
   const std::map<std::string, MaskRule> mask_rules = {{"variance", MaskRule::kVariance}, {"paper", MaskRule::kPaper}};

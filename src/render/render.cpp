@@ -26,7 +26,7 @@ const Method kMethods[] = {
     {"ibpt", {true, true}, RenderIbpt, false},
     {"mmlt", {false, true}, RenderMmlt, false},
     {"mis", {false, true}, RenderMmlt, false},
-    {"selective", {true, true}, RenderSelective, false},  // the OMC film of --omc ibpt (lt: below)
+    {"selective", {true, true}, RenderSelective, false},  // the OMC film of --omc ibpt (lt, pt: below)
 };
 
 }  // namespace
@@ -94,6 +94,7 @@ RenderResult Render(Scene& scene, const RenderSettings& settings) {
     throw std::invalid_argument("--device and --devices cannot both be given");
   FilmLayers layers = method->layers;
   if (settings.method == "selective" && settings.omc == "lt") layers.camera = false;
+  if (settings.method == "selective" && settings.omc == "pt") layers.splat = false;
   const std::vector<DeviceInfo> devices = ChooseDevices(settings.devices.empty() ? settings.device : settings.devices);
 
   // The scene on the host, once for every device: depth settings, BVH, triangle order.

@@ -1,4 +1,4 @@
-// The selective method (METHOD.md, Algorithm 1): an OMC method (IBPT or LT) renders
+// The selective method (METHOD.md, Algorithm 1): an OMC method (IBPT, LT or PT) renders
 // direct light everywhere and indirect light where it is good; MMLT, with the importance
 // alpha in its target, renders indirect light where the OMC method leaves impulse noise.
 //
@@ -61,8 +61,8 @@ bool IsLambertian(const Material& m) {
 }
 
 void Validate(const RenderSettings& st) {
-  if (st.omc != "ibpt" && st.omc != "lt")
-    throw std::invalid_argument("--omc must be 'ibpt' or 'lt', not '" + st.omc + "'");
+  if (st.omc != "ibpt" && st.omc != "lt" && st.omc != "pt")
+    throw std::invalid_argument("--omc must be 'ibpt', 'lt' or 'pt', not '" + st.omc + "'");
   if (st.composite != "blend" && st.composite != "binary")
     throw std::invalid_argument("--composite must be 'blend' or 'binary', not '" + st.composite + "'");
   if (!(st.mcmc_share > 0 && st.mcmc_share < 1)) throw std::invalid_argument("--mcmc-share must be in (0, 1) or auto");

@@ -716,6 +716,46 @@ TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
   EXPECT_FALSE(fs::exists(dir + "/z.exr"));
 }
 
+// --omc pt: the path tracer as the OMC half. With no hard pixel (the diffuse Cornell box)
+// the image is the path tracer's own at the same seed and samples, sample for sample
+// (measured identical; a mask pass that restarted the sample indices would repeat its
+// samples and differ). With the blocks sent to MMLT the composite runs, and its image mean
+// agrees with IBPT's at 1024 spp: measured 0.0-3.1 % apart over six seeds (standard
+// deviation 1.2 %: the MMLT part at 64 mutations per pixel); bound 5 %.
+TEST(Cli, SelectiveWithThePathTracerAsOmc) {
+  std::string dir = test::TempDir();
+  const std::string common = " --width 32 --height 32 --pass-size 8 --seed 5 --no-progress";
+  CliRun pt = Selmlt("render " + CornellBox() + " -o " + dir + "/pt.exr --method pt --spp 32" + common);
+  ASSERT_EQ(pt.code, 0) << pt.err;
+  CliRun sel = Selmlt("render " + CornellBox() + " -o " + dir + "/sel.exr --method selective --omc pt --spp 32 "
+                      "--mask-spp 8" + common);
+  ASSERT_EQ(sel.code, 0) << sel.err;
+  EXPECT_NE(sel.err.find("no hard pixel in the mask (8 spp of pt)"), std::string::npos) << sel.err;
+  EXPECT_EQ(test::HeaderAttribute(dir + "/sel.exr", "selmlt:omc"), "pt");
+  const Image a = ReadImage(dir + "/pt.exr"), b = ReadImage(dir + "/sel.exr");
+  ASSERT_EQ(a.data.size(), b.data.size());
+  auto mean = [](const Image& im) {
+    double m = 0;
+    for (float v : im.data) m += v / double(im.data.size());
+    return m;
+  };
+  double differ = 0;
+  for (size_t i = 0; i < a.data.size(); ++i) differ = std::max(differ, double(std::fabs(a.data[i] - b.data[i])));
+  EXPECT_LE(differ, 1e-6 * mean(a));
+
+  CliRun ref = Selmlt("render " + CornellBox() + " -o " + dir + "/ref.exr --method ibpt --spp 1024 --width 32 "
+                      "--height 32 --seed 99 --no-progress");
+  ASSERT_EQ(ref.code, 0) << ref.err;
+  CliRun blocks = Selmlt("render " + CornellBox() + " -o " + dir + "/blocks.exr --method selective --omc pt --spp 32 "
+                         "--mask-spp 8 --mutations-per-pixel 64 --override short-block=mcmc --override tall-block=mcmc" +
+                         common);
+  ASSERT_EQ(blocks.code, 0) << blocks.err;
+  EXPECT_NE(blocks.err.find("% of pixels are hard"), std::string::npos) << blocks.err;
+  const double m_ref = mean(ReadImage(dir + "/ref.exr")), m_blocks = mean(ReadImage(dir + "/blocks.exr"));
+  std::printf("image mean: ibpt 1024 spp %.5f, selective pt with the blocks to MMLT %.5f\n", m_ref, m_blocks);
+  EXPECT_NEAR(m_blocks / m_ref, 1.0, 0.05);
+}
+
 // --lambertian-omc: the Cornell box is all Lambertian, so with it no pixel is hard and MMLT
 // is not run; without it the paper's mask finds hard pixels there (light tracing's
 // ordinary noise at 4 spp, which the default variance rule rightly leaves to LT).
