@@ -195,6 +195,7 @@ METHOD_VARIANTS = {
     "selective-lt-omcnorm": ("selective", ["--omc", "lt", "--mmlt-normalisation", "omc"]),
     "selective-lt-auto": ("selective", ["--omc", "lt", "--mcmc-share", "auto"]),
     "selective-paper": ("selective", ["--mask", "paper"]),
+    "selective-binary-omcnorm": ("selective", ["--composite", "binary", "--mmlt-normalisation", "omc"]),
     "selective-lt-paper": ("selective", ["--omc", "lt", "--mask", "paper"]),
 }
 
