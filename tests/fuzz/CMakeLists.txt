@@ -13,8 +13,8 @@ get_filename_component(SELMLT_ROOT "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
 
 # The loader's sources as the renderer compiles them, plus tinygltf's implementation
 # (so that the parser is instrumented too).
-add_executable(fuzz_scene_loader fuzz_scene_loader.cpp tinygltf_impl.cpp
-               ${SELMLT_ROOT}/src/scene/gltf_loader.cpp ${SELMLT_ROOT}/src/scene/scene_common.cpp)
+file(GLOB SCENE_SOURCES ${SELMLT_ROOT}/src/scene/*.cpp)
+add_executable(fuzz_scene_loader fuzz_scene_loader.cpp tinygltf_impl.cpp ${SCENE_SOURCES})
 target_include_directories(fuzz_scene_loader PRIVATE ${SELMLT_ROOT}/include ${SELMLT_ROOT}/src)
 # Debian keeps stb in its own folder (libstb-dev).
 find_path(STB_IMAGE_DIR stb_image.h PATH_SUFFIXES stb REQUIRED)
