@@ -79,7 +79,9 @@ inline PreparedScene Prepare(const std::string& path) {
 
 class EmbreeTracer {
  public:
-  explicit EmbreeTracer(const std::vector<Triangle>& tris) {
+  // `skip` (if not empty: one flag per triangle, BVH order): triangles whose hits do not
+  // count, as an alpha-masked material below its cutoff, through Embree's filter functions.
+  explicit EmbreeTracer(const std::vector<Triangle>& tris, std::vector<char> skip = {}) : skip_(std::move(skip)) {
     device_ = rtcNewDevice(nullptr);
     if (!device_) throw std::runtime_error("rtcNewDevice failed");
     scene_ = rtcNewScene(device_);
@@ -98,6 +100,12 @@ class EmbreeTracer {
         v[9 * i + 3 * k + 2] = p.z;
         idx[3 * i + k] = unsigned(3 * i + k);
       }
+    }
+    if (!skip_.empty()) {
+      if (skip_.size() != tris.size()) throw std::invalid_argument("EmbreeTracer: one skip flag per triangle");
+      rtcSetGeometryUserData(g, this);
+      rtcSetGeometryIntersectFilterFunction(g, Filter);
+      rtcSetGeometryOccludedFilterFunction(g, Filter);
     }
     rtcCommitGeometry(g);
     rtcAttachGeometry(scene_, g);
@@ -159,6 +167,13 @@ class EmbreeTracer {
   }
 
  private:
+  static void Filter(const RTCFilterFunctionNArguments* args) {
+    const auto* self = static_cast<const EmbreeTracer*>(args->geometryUserPtr);
+    for (unsigned i = 0; i < args->N; ++i)
+      if (args->valid[i] != 0 && self->skip_[RTCHitN_primID(args->hit, args->N, i)]) args->valid[i] = 0;
+  }
+
+  std::vector<char> skip_;
   RTCDevice device_ = nullptr;
   RTCScene scene_ = nullptr;
 };
@@ -167,11 +182,11 @@ class EmbreeTracer {
 
 class ClTracer {
  public:
-  // Built without SL_FEATURE_ALPHA_MASK: the comparison is with plain Embree, which
-  // knows nothing of alpha-masked materials.
-  ClTracer(DeviceContext& dc, const PreparedScene& p) : dc_(dc) {
+  // Built without feature defines unless `features` says (kFeatureAlphaMask: the
+  // comparison is then with Embree skipping the masked triangles).
+  ClTracer(DeviceContext& dc, const PreparedScene& p, unsigned features = 0) : dc_(dc) {
     // traverse.h reads no feature but the alpha mask: one program for every scene, not a cold compile per feature set.
-    program_ = BuildProgram(dc, "tests/traverse_probe.cl", FeatureDefines(0));
+    program_ = BuildProgram(dc, "tests/traverse_probe.cl", FeatureDefines(features));
     closest_ = cl::Kernel(program_, "probe_closest");
     occluded_ = cl::Kernel(program_, "probe_occluded");
     dscene_ = UploadScene(dc, p.scene, p.bvh);

@@ -64,15 +64,17 @@ struct Stats {
 };
 
 // Traces `rays` both ways and reports every disagreement that is not an edge tie.
-Stats CompareWithEmbree(const PreparedScene& p, const Rays& rays, const std::string& what) {
-  ClTracer cl(Device(), p);
+// `features` and `skip` as ClTracer and EmbreeTracer take them (the alpha mask).
+Stats CompareWithEmbree(const PreparedScene& p, const Rays& rays, const std::string& what, unsigned features = 0,
+                        const std::vector<char>& skip = {}) {
+  ClTracer cl(Device(), p, features);
   cl.SetRays(rays);
   cl.RunClosest();
   cl.RunOccluded();
   std::vector<HitRecord> ours = cl.ReadClosest();
   std::vector<int> ours_occ = cl.ReadOccluded();
 
-  EmbreeTracer embree(p.scene.triangles);
+  EmbreeTracer embree(p.scene.triangles, skip);
   V3 lo, hi;
   SceneBox(p.scene, &lo, &hi, 0.f);
   TCompare tclose{1e-6f * Length(hi - lo)};
@@ -308,6 +310,47 @@ HitRecord BruteForce(const Scene& s, const sl_float4& org, const sl_float4& dir)
 // ties). Every ray must hit at or
 // before its target, at the distance a brute-force test of every triangle gives, and be
 // occluded just past the target.
+// Alpha-masked materials (SL_FEATURE_ALPHA_MASK): a soup whose triangles are opaque, masked
+// above their cutoff (alpha 0.7 of 0.5: hits count) or masked below it (alpha 0.3: hits do
+// not), against Embree with filter functions that drop the last kind. Closest hits must
+// then come from behind the skipped triangles, and occlusion must look through them.
+TEST(TraversalEdgeCases, AlphaMaskedTrianglesAreSkippedAsByEmbree) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  auto point = [&](float s) { return V3{s * (u(rng) - 0.5f), s * (u(rng) - 0.5f), s * (u(rng) - 0.5f)}; };
+  std::vector<Triangle> soup;
+  std::vector<int> material;
+  for (int i = 0; i < 20000; ++i) {
+    V3 c = point(10);
+    float size = std::pow(10.f, -1.5f + 2.0f * u(rng));
+    soup.push_back(MakeTriangle(c + point(size), c + point(size), c + point(size)));
+    material.push_back(int(u(rng) * 3.f) % 3);
+  }
+  PreparedScene p = Soup(soup);
+  for (size_t i = 0; i < p.scene.triangles.size(); ++i)
+    p.scene.triangle_info[i].material = material[size_t(p.bvh.order[i])];
+  for (float alpha : {1.0f, 0.7f, 0.3f}) {
+    Material m{};
+    m.base_color = {1, 1, 1, alpha};
+    m.alpha_cutoff = 0.5f;
+    m.flags = alpha < 1.0f ? SL_MAT_ALPHA_MASK : 0;
+    p.scene.materials.push_back(m);
+  }
+  p.scene.globals.num_materials = int(p.scene.materials.size());
+  std::vector<char> skip(p.scene.triangles.size());
+  for (size_t i = 0; i < skip.size(); ++i) skip[i] = p.scene.triangle_info[i].material == 2;
+  const Rays rays = RandomRays(p.scene, 20000, 5u, 0.1f);
+  // The skipping matters: plain Embree's closest hit is a skipped triangle for many rays.
+  EmbreeTracer plain(p.scene.triangles);
+  int would_hit_skipped = 0;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    const HitRecord h = plain.Closest(rays.org[i], rays.dir[i]);
+    would_hit_skipped += h.hit() && skip[size_t(h.tri)];
+  }
+  EXPECT_GT(would_hit_skipped, 1000);
+  CompareWithEmbree(p, rays, "alpha-masked soup", kFeatureAlphaMask, skip);
+}
+
 TEST(TraversalEdgeCases, BoxesContainTheirTrianglesBruteForce) {
   std::mt19937 rng(2024);
   std::uniform_real_distribution<float> u(0.f, 1.f);
