@@ -1,6 +1,7 @@
 #include <selmlt/render.h>
 
 #include "render/session.h"
+#include "render/wavefront.h"
 #include "scale/merge.h"
 #include "scale/team.h"
 
@@ -88,6 +89,9 @@ RenderResult Render(Scene& scene, const RenderSettings& settings) {
     for (const std::string& n : MethodNames()) list += (list.empty() ? "" : ", ") + n;
     throw std::invalid_argument("unknown method '" + settings.method + "' (available: " + list + ")");
   }
+  // A bad SELMLT_KERNELS fails before any work, whether or not this render reaches a
+  // kernel that reads it (the selective method may decide not to run MMLT).
+  KernelDesignFromEnvironment();
   if (settings.max_depth < 1) throw std::invalid_argument("--max-depth must be at least 1");
   if (settings.spp < 0 || settings.time_seconds < 0) throw std::invalid_argument("--spp and --time must be positive");
   if (!settings.devices.empty() && !settings.device.empty())

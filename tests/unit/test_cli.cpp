@@ -487,10 +487,10 @@ TEST(Cli, MmltBootstrapFitsTheRender) {
   }
   // The selective method sizes its bootstrap by its own budget the same way: 32x32 pixels
   // x 4 mutations = 4096 paths, over lengths 3..8 (the direct ones are left to the OMC
-  // method): 4098, the next multiple of 6. (At 8 spp the Cornell box's mask is about
-  // half hard, so MMLT runs.)
+  // method): 4098, the next multiple of 6. (At 8 spp the paper's mask makes about half the
+  // Cornell box hard, so MMLT runs; the default variance mask leaves it to IBPT.)
   CliRun r = Selmlt("render " + box + " -o " + dir + "/s.exr --method selective --max-depth 7 --no-progress "
-                    "--width 32 --height 32 --spp 8 --mask-spp 4 --mutations-per-pixel 4");
+                    "--width 32 --height 32 --spp 8 --mask-spp 4 --mutations-per-pixel 4 --mask paper");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("bootstrap of 4098 paths"), std::string::npos) << r.err;
   ExpectNoProgress(r, "selective");
