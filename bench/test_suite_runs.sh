@@ -29,6 +29,8 @@ if [ "$load" = 1 ]; then
   echo "load: a niced build loop in $ld (pid $loader)"
 fi
 for i in $(seq 1 "$runs"); do
+  # As on a clean CI machine: no test renders cached by an earlier run (checked_render.cpp).
+  rm -rf "${TMPDIR:-/tmp}/selmlt-test-runs-$(id -u)"
   d=$(mktemp -d)
   git clone -q . "$d/x"
   ln -s "$shared" "$d/shared"
