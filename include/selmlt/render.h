@@ -54,8 +54,9 @@ struct RenderSettings {
 
   // The selective method (--method selective, METHOD.md): an OMC method renders direct
   // light and the indirect light of the pixels its mask calls easy, MMLT the rest.
-  // Budget: time_seconds (mask pass included), or spp OMC samples per pixel (default 64,
-  // the mask's included) and mutations_per_pixel of MMLT (default: as many as spp).
+  // Budget: time_seconds (mask pass included), or spp OMC samples per pixel of the image
+  // (default 64; when MMLT runs they come after the mask's, which are dropped) and
+  // mutations_per_pixel of MMLT (default: as many as spp).
   std::string omc = "ibpt";          // the OMC method: ibpt, lt or pt
   long mask_spp = 16;                // OMC samples per pixel of the render the mask is built from
   MaskSettings mask;
@@ -123,7 +124,7 @@ struct RenderStats {
   struct Selective {
     std::string decision;      // "selective", "omc" (no hard pixel), "mmlt everywhere"
     double hard_share = 0;     // share of pixels the mask gives alpha = 1
-    long omc_spp = 0;          // OMC samples per pixel (the mask's included)
+    long omc_spp = 0;          // OMC samples per pixel in the image (the mask's only when MMLT did not run)
     double mask_seconds = 0;   // building the mask on the host (after its OMC passes)
     double omc_seconds = 0, mcmc_seconds = 0;  // sampling time of each
     double mcmc_share = 0;     // MMLT's share of the time at the end (--mcmc-share auto moves it)

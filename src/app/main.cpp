@@ -443,8 +443,8 @@ int RunCommand(int argc, char** argv) {
       ->check(CLI::IsMember(MethodNames()))
       ->capture_default_str();
   auto* spp_opt = render->add_option("--spp", st.spp,
-                                     "Samples per pixel (default 16 unless --time is given; selective: OMC samples, "
-                                     "default 64, the mask's included)")
+                                     "Samples per pixel (default 16 unless --time is given; selective: OMC samples "
+                                     "of the image, default 64, after the mask's when MMLT runs)")
                       ->check(CLI::PositiveNumber);
   render->add_option("--time", st.time_seconds, "Time budget in seconds for sampling")
       ->check(CLI::PositiveNumber)
