@@ -44,7 +44,7 @@ endif()
 # .cpp holding every file as a string), so an installed selmlt needs no source tree.
 file(GLOB_RECURSE SELMLT_KERNEL_FILES CONFIGURE_DEPENDS
      ${CMAKE_SOURCE_DIR}/kernels/*.cl ${CMAKE_SOURCE_DIR}/kernels/*.h
-     ${CMAKE_SOURCE_DIR}/include/selmlt/device_types.h)
+     ${CMAKE_SOURCE_DIR}/include/selmlt/device_types.h ${CMAKE_SOURCE_DIR}/include/selmlt/sobol.h)
 set(SELMLT_EMBEDDED ${CMAKE_BINARY_DIR}/generated/embedded_kernels.cpp)
 string(REPLACE ";" "|" SELMLT_KERNEL_FILE_LIST "${SELMLT_KERNEL_FILES}")
 add_custom_command(

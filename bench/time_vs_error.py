@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 # Same leading columns as ../shared/refs/peers.csv, so both can be read by one reader.
 COLUMNS = ["scene", "renderer", "integrator", "budget_s", "wall_s", "spp", "relMSE", "MSE", "LDR_MSE",
-           "mean_ratio", "reference", "width", "height", "paths_per_s"]
+           "mean_ratio", "reference", "width", "height", "paths_per_s", "efficiency"]
 
 # The size every peers.csv row was rendered at (refs/README.md). Error depends on the
 # image size (fewer pixels = more samples each at equal time), so peers are drawn only
@@ -197,6 +197,11 @@ METHOD_VARIANTS = {
     "selective-paper": ("selective", ["--mask", "paper"]),
     "selective-binary-omcnorm": ("selective", ["--composite", "binary", "--mmlt-normalisation", "omc"]),
     "selective-lt-paper": ("selective", ["--omc", "lt", "--mask", "paper"]),
+    # The independent hashed numbers the OMC methods used before Sobol became the default.
+    "pt-hash": ("pt", ["--sampler", "hash"]),
+    "lt-hash": ("lt", ["--sampler", "hash"]),
+    "ibpt-hash": ("ibpt", ["--sampler", "hash"]),
+    "selective-hash": ("selective", ["--sampler", "hash"]),
 }
 
 
@@ -454,13 +459,15 @@ def main():
                                "relMSE": err["relMSE"], "MSE": err["MSE"], "LDR_MSE": err["LDR_MSE"],
                                "mean_ratio": err["mean_ratio"], "reference": scene.reference_label,
                                "width": scene.width, "height": scene.height,
-                               "paths_per_s": "" if r.paths_per_s is None else f"{r.paths_per_s:.0f}"}
+                               "paths_per_s": "" if r.paths_per_s is None else f"{r.paths_per_s:.0f}",
+                               # 1 / (relMSE x wall seconds): what a user gets per second of waiting.
+                               "efficiency": f"{1.0 / (float(err['relMSE']) * r.wall_s):.4g}" if float(err["relMSE"]) > 0 else ""}
                         writer.writerow(row)
                         f.flush()  # a long run that is stopped keeps its rows
                         rows.append(row)
                         print(f"[{n}/{total}] {scene.name} {scene.width}x{scene.height} {method} "
                               f"{fmt_num(budget)} s: wall {r.wall_s:.2f} s, {row['spp']} spp, "
-                              f"relMSE {err['relMSE']} (mean ratio {err['mean_ratio']}, "
+                              f"relMSE {err['relMSE']}, efficiency {row['efficiency']} (mean ratio {err['mean_ratio']}, "
                               f"ref {scene.reference_label})", flush=True)
                         if not a.keep_renders:
                             exr.unlink(missing_ok=True)

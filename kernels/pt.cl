@@ -1,4 +1,4 @@
-/* Path tracing kernels. Built with SL_SOURCE_HASH (renders) or SL_SOURCE_ARRAY (tests). */
+/* Path tracing kernels. Built with SL_SOURCE_SOBOL or SL_SOURCE_HASH (renders), or SL_SOURCE_ARRAY (tests). */
 #include "common/prelude.h"
 #include "integrators/camera_path.h"
 

@@ -14,8 +14,17 @@
 
 namespace selmlt {
 
+// The random numbers of the OMC methods' paths (PT, LT, IBPT and the selective method's
+// OMC part; kernels/sampling/): Owen-scrambled Sobol points per decision, or independent
+// hashed numbers. MMLT's chains and bootstrap always use their own (source_pss.h).
+enum class Sampler { kSobol, kHash };
+const char* SamplerName(Sampler s);
+// The kernel build option that selects it (kernels/sampling/sampling.h).
+const char* SamplerDefine(Sampler s);
+
 struct RenderSettings {
   std::string method = "pt";  // one of MethodNames(): pt, lt, ibpt, mmlt, mis, selective
+  Sampler sampler = Sampler::kSobol;
   long spp = 0;               // samples per pixel; 0 with time = 0 means 16
   double time_seconds = 0;    // wall-clock budget for the sampling passes; 0 = none
   int max_depth = 64;         // pbrt-v4 maxdepth: scattering events (1 = direct light only)

@@ -32,4 +32,20 @@ inline int camera_dim(int vertex, int offset) { return SL_DIM_CAMERA_VERTEX + ve
 inline int light_dim(int vertex, int offset) { return SL_DIM_LIGHT_VERTEX + vertex * SL_LIGHT_STRIDE + offset; }
 inline int connect_dim(int vertex, int offset) { return vertex * SL_CONNECT_STRIDE + offset; }
 
+/* The first dimension of the 2D decision (sample_2d) that `dim` belongs to, or `dim` itself
+ * for a 1D decision: a low-discrepancy source (source_sobol.h) stratifies each 2D
+ * decision as one pattern, so it must know the pairs. Host tests include this too. */
+inline int sl_decision_dim(int stream, int dim) {
+  if (stream == SL_STREAM_CAMERA) {
+    if (dim < SL_DIM_CAMERA_VERTEX) return SL_DIM_PIXEL;
+    return (dim - SL_DIM_CAMERA_VERTEX) % SL_CAMERA_STRIDE == SL_DIM_DIRECTION + 1 ? dim - 1 : dim;
+  }
+  if (stream == SL_STREAM_LIGHT) {
+    if (dim == SL_DIM_LIGHT_POS + 1 || dim == SL_DIM_LIGHT_DIR + 1) return dim - 1;
+    if (dim < SL_DIM_LIGHT_VERTEX) return dim;
+    return (dim - SL_DIM_LIGHT_VERTEX) % SL_LIGHT_STRIDE == SL_DIM_DIRECTION + 1 ? dim - 1 : dim;
+  }
+  return dim % SL_CONNECT_STRIDE == SL_DIM_NEE_POS + 1 ? dim - 1 : dim;
+}
+
 #endif

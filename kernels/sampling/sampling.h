@@ -9,6 +9,8 @@
 #include "sampling/source_array.h"
 #elif defined(SL_SOURCE_PSS)
 #include "sampling/source_pss.h"
+#elif defined(SL_SOURCE_SOBOL)
+#include "sampling/source_sobol.h"
 #else
 #include "sampling/source_hash.h"
 #endif

@@ -28,7 +28,7 @@
 #include "wavefront/path_state.h"
 
 #if defined(SL_SOURCE_ARRAY) || defined(SL_SOURCE_PSS)
-#error "the wavefront kernels key each path's numbers by (pixel, sample): build them with SL_SOURCE_HASH"
+#error "the wavefront kernels key each path's numbers by (pixel, sample): build them with SL_SOURCE_HASH or SL_SOURCE_SOBOL"
 #endif
 
 /* Path i of the wave is sample first_sample + i / chunk of pixel first_pixel + i % chunk. */

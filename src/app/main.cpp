@@ -173,6 +173,7 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
     attrs["selmlt:mutations_per_pixel"] = std::to_string(r.stats.mmlt.mutations_per_pixel);
     attrs["selmlt:mmlt_b"] = std::to_string(r.stats.mmlt.b);
   }
+  if (st.method != "mmlt" && st.method != "mis") attrs["selmlt:sampler"] = SamplerName(st.sampler);
   if (st.method == "mmlt") attrs["selmlt:mmlt_light"] = st.mmlt_light;
   if (st.method == "selective") {
     attrs["selmlt:omc"] = st.omc;
@@ -456,6 +457,14 @@ int RunCommand(int argc, char** argv) {
       ->check(CLI::Range(1, 1024))
       ->capture_default_str();
   render->add_option("--seed", st.seed, "Random seed")->capture_default_str();
+  const std::map<std::string, Sampler> samplers = {{"sobol", Sampler::kSobol}, {"hash", Sampler::kHash}};
+  render->add_option("--sampler", st.sampler,
+                     "Random numbers of the PT, LT and IBPT paths (and the selective method's OMC part): sobol "
+                     "(Owen-scrambled Sobol points, stratified per pixel) or hash (independent numbers); MMLT's "
+                     "chains keep their own")
+      ->transform(CLI::CheckedTransformer(samplers))
+      ->type_name("TEXT:{sobol,hash}")
+      ->default_str("sobol");
   render->add_option("--device", st.device, "OpenCL device: index or name (see 'selmlt devices'); default SELMLT_DEVICE or the first GPU");
   render->add_option("--devices", st.devices,
                      "Render on several devices at once: 'all' or a comma-separated list of indices or names; each "

@@ -56,7 +56,10 @@ std::vector<float> RegionRelativeVariance(const MaskSamples& samples, const std:
     count = std::max(count, id + 1);
   }
 
-  // The two parts' means per pixel: m1 of k1 samples, m2 of the other k2.
+  // The two parts' means per pixel: m1 of k1 samples, m2 of the other k2. Under the Sobol
+  // source the parts are two blocks of one stratified sequence, negatively correlated, so
+  // (m1 - m2)^2 over-states the variance of smooth light a little; rare bright samples,
+  // what the rule looks for, are not stratified away, so the verdicts are unchanged.
   const double k = double(samples.spp), k1 = double(samples.first_spp), k2 = k - k1;
   const double parts = 1.0 / k1 + 1.0 / k2;
   std::vector<double> var(n, 0.0);

@@ -32,6 +32,10 @@ const Method kMethods[] = {
 
 }  // namespace
 
+const char* SamplerName(Sampler s) { return s == Sampler::kSobol ? "sobol" : "hash"; }
+
+const char* SamplerDefine(Sampler s) { return s == Sampler::kSobol ? "-DSL_SOURCE_SOBOL" : "-DSL_SOURCE_HASH"; }
+
 std::vector<std::string> MethodNames() {
   std::vector<std::string> names;
   for (const Method& m : kMethods) names.push_back(m.name);

@@ -116,7 +116,7 @@ RenderResult RenderSession::JobResult() {
 SamplePasses::SamplePasses(RenderSession& s, const std::string& file, const char* name,
                            std::initializer_list<const cl::Buffer*> film)
     : s_(s), name_(name) {
-  program_ = s.Program(file, "-DSL_SOURCE_HASH");
+  program_ = s.Program(file, SamplerDefine(s.settings.sampler));
   kernel_ = cl::Kernel(program_, name);
   int a = s.dscene.SetArgs(kernel_);
   for (const cl::Buffer* b : film) kernel_.setArg(a++, *b);

@@ -107,7 +107,7 @@ class Wavefront {
     samples_per_wave_ = std::max<size_t>(1, cap / chunk_);
     capacity_ = chunk_ * samples_per_wave_;
     const bool ibpt = method == "ibpt";
-    std::string opts = "-DSL_SOURCE_HASH";
+    std::string opts = SamplerDefine(s.settings.sampler);
     if (design == KernelDesign::kWavefrontSoa) opts += " -DSL_WF_SOA";
     if (ibpt) opts += " -DSL_WF_IBPT";
     const size_t f4 = 4 * sizeof(float), slots = ibpt ? SL_WF_IBPT_SLOTS : SL_WF_SLOTS;

@@ -37,11 +37,12 @@ struct Estimate {
 };
 
 Estimate RenderTwice(const std::string& path, const std::string& method, long spp, int size, uint32_t seed,
-                     const SceneEdit& edit = nullptr) {
+                     const SceneEdit& edit = nullptr, Sampler sampler = Sampler::kSobol) {
   RenderResult r[2];
   for (int i = 0; i < 2; ++i) {
     RenderSettings st;
     st.method = method;
+    st.sampler = sampler;
     st.spp = spp;
     st.seed = seed + 7919u * uint32_t(i);
     st.progress = false;
@@ -210,6 +211,28 @@ TEST(MethodsAgree, PunctualLightsInTheCornellBox) {
   };
   MethodsAgree(test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf", "cornell-box+punctual", 64, 128, 128, 64,
                {Layer::kDirect, Layer::kIndirect, Layer::kAll}, add_lights);
+}
+
+// The two sample sources (--sampler) estimate the same image: the hashed numbers against
+// the Sobol points (the default, which every other test here renders with), per method.
+TEST(SamplersAgree, HashAndSobolInTheCornellBox) {
+  const std::string path = test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf";
+  std::function<bool(int, int)> all = [](int, int) { return true; };
+  for (const char* method : {"pt", "lt", "ibpt"}) {
+    Estimate sobol = RenderTwice(path, method, 128, 64, 404);
+    Estimate hash = RenderTwice(path, method, 128, 64, 505, nullptr, Sampler::kHash);
+    for (Layer layer : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
+      ExpectAgree(sobol, (std::string(method) + " sobol").c_str(), hash, (std::string(method) + " hash").c_str(), layer,
+                  all, "cornell-box");
+    // What the points are for: at equal samples, a lower variance of the direct light
+    // (measured at 128 spp: PT 0.014, IBPT 0.67, LT 0.80 of the hash source's; IBPT's and
+    // LT's splats land on other pixels than the one whose points made them).
+    double vs = 0, vh = 0;
+    for (size_t i = 0; i < sobol.var_direct.data.size(); ++i) vs += sobol.var_direct.data[i], vh += hash.var_direct.data[i];
+    std::printf("cornell-box %s: direct light's variance, sobol / hash = %.3f\n", method, vs / vh);
+    if (std::string(method) == "pt") EXPECT_LT(vs / vh, 0.2);
+    if (std::string(method) == "ibpt") EXPECT_LT(vs / vh, 0.85);
+  }
 }
 
 // Caustics through rough and smooth glass on a floor.

@@ -111,7 +111,7 @@ std::string Num(double v) {
 }
 
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(RenderSettings) == 488,
+static_assert(sizeof(RenderSettings) == 496,
               "RenderSettings changed: add the new setting to RenderKey (tests/support/checked_render.cpp), "
               "then this size, so that renders that differ in it are not shared");
 #endif
@@ -127,7 +127,7 @@ std::string RenderKey(const std::string& path, int size, const RenderSettings& s
   k << "binary " << BinaryKey() << "\nscene " << SceneContentKey(path) << " " << fs::path(path).filename().string()
     << "\nedit " << edit_key << "\nsize " << size << "\ndevice " << (device ? device : "") << " [" << s.device
     << "] [" << s.devices << "]\n";
-  k << "method " << s.method << " spp " << s.spp << " max_depth " << s.max_depth << " rr_depth " << s.rr_depth
+  k << "method " << s.method << " sampler " << SamplerName(s.sampler) << " spp " << s.spp << " max_depth " << s.max_depth << " rr_depth " << s.rr_depth
     << " seed " << s.seed << " pass_size " << s.pass_size << " pass_seconds " << Num(s.pass_seconds) << "\n";
   k << "mmlt mpp " << Num(s.mutations_per_pixel) << " chains " << s.chains << " large " << Num(s.large_step)
     << " small " << Num(s.small_step) << " light " << s.mmlt_light << " bootstrap " << s.bootstrap

@@ -27,7 +27,8 @@ class KernelBuild : public ::testing::TestWithParam<const char*> {};
 TEST_P(KernelBuild, CompilesWithNoFeaturesAndAllFeatures) {
   setenv("SELMLT_CACHE_DIR", test::TempDir().c_str(), 1);
   DeviceContext dc(ChooseDevice(""));
-  for (std::string opts : {kNoOpt, kAllFeatures + (" " + kNoOpt), kAllFeatures + (" -DSL_SOURCE_ARRAY " + kNoOpt)}) {
+  // No define is the hash source; renders build Sobol (the default) or hash, tests the array.
+  for (std::string opts : {kNoOpt, kAllFeatures + (" -DSL_SOURCE_SOBOL " + kNoOpt), kAllFeatures + (" -DSL_SOURCE_ARRAY " + kNoOpt)}) {
     EXPECT_NO_THROW({
       try {
         BuildProgram(dc, GetParam(), opts);

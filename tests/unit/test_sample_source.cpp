@@ -1,12 +1,15 @@
 // The path code draws every random number through the sample source: fed a plain array
-// holding the counter-based generator's numbers, it builds exactly the same path. This
-// is what lets an MMLT chain's primary-sample-space vector drive the same code.
+// holding a render source's numbers (the counter-based hash, or the Sobol points),
+// computed on the host, it builds exactly the same path. This is what lets an MMLT
+// chain's primary-sample-space vector drive the same code.
 #include <gtest/gtest.h>
 
 #include <selmlt/scene.h>
+#include <selmlt/sobol.h>
 
 #include <vector>
 
+#include "../../kernels/sampling/dims.h"
 #include "accel/bvh.h"
 #include "cl/program.h"
 #include "render/device_scene.h"
@@ -50,7 +53,30 @@ Traced TraceOne(DeviceContext& dc, cl::Program& prog, const DeviceScene& ds, con
 }
 }  // namespace
 
-TEST(SampleSource, ArrayOfGeneratorNumbersRebuildsTheSamePath) {
+namespace {
+// The number a source gives decision (stream, dim) of sample `sample` of path `path`,
+// computed on the host from the shared headers.
+using HostNumbers = float (*)(uint32_t seed, uint32_t path, uint32_t sample, int stream, int dim);
+
+float HashNumber(uint32_t seed, uint32_t path, uint32_t sample, int stream, int dim) {
+  return sl_hash_uniform(sl_path_key(seed, path, sample), stream, dim);
+}
+
+float SobolNumber(uint32_t seed, uint32_t path, uint32_t sample, int stream, int dim) {
+  const int first = sl_decision_dim(stream, dim);
+  return sl_sobol_uniform(sl_path_key(seed, path, 0xffffffffu), sample, stream, first, dim - first);
+}
+
+struct Source {
+  const char* define;
+  HostNumbers numbers;
+};
+
+}  // namespace
+
+class SampleSourceReplay : public ::testing::TestWithParam<Source> {};
+
+TEST_P(SampleSourceReplay, ArrayOfTheSourcesNumbersRebuildsTheSamePath) {
   LoadOptions lo;
   lo.width = 64;
   lo.height = 64;
@@ -64,7 +90,7 @@ TEST(SampleSource, ArrayOfGeneratorNumbersRebuildsTheSamePath) {
   DeviceScene ds = UploadScene(dc, scene, bvh);
   // The renderer's options (session.cpp): the hash program is that of a path-traced render of the scene, compiled once.
   std::string opts = FeatureDefines(scene.features) + " -cl-mad-enable -cl-unsafe-math-optimizations";
-  cl::Program hash = BuildProgram(dc, "pt.cl", opts + " -DSL_SOURCE_HASH");
+  cl::Program hash = BuildProgram(dc, "pt.cl", opts + " " + GetParam().define);
   cl::Program array = BuildProgram(dc, "pt.cl", opts + " -DSL_SOURCE_ARRAY");
   const int stride = 2 + 4 * 70;
   const uint32_t seed = 7;
@@ -75,9 +101,8 @@ TEST(SampleSource, ArrayOfGeneratorNumbersRebuildsTheSamePath) {
     Traced a = TraceOne(dc, hash, ds, {}, 0, seed, sample, px, py);
     // The same numbers, computed on the host by the shared header's generator.
     std::vector<float> u(SL_NUM_STREAMS * stride);
-    sl_uint key = sl_path_key(seed, sl_uint(py * 64 + px), sample);
     for (int s = 0; s < SL_NUM_STREAMS; ++s)
-      for (int d = 0; d < stride; ++d) u[s * stride + d] = sl_hash_uniform(key, s, d);
+      for (int d = 0; d < stride; ++d) u[s * stride + d] = GetParam().numbers(seed, sl_uint(py * 64 + px), sample, s, d);
     Traced b = TraceOne(dc, array, ds, u, stride, seed, sample, px, py);
     ASSERT_EQ(a.vertices.size(), b.vertices.size()) << "pixel " << px << "," << py;
     for (size_t v = 0; v < a.vertices.size(); ++v) {
@@ -102,3 +127,9 @@ TEST(SampleSource, ArrayOfGeneratorNumbersRebuildsTheSamePath) {
   EXPECT_TRUE(c.vertices.size() != d.vertices.size() || c.vertices[0].x != d.vertices[0].x ||
               (c.vertices.size() > 1 && c.vertices[1].x != d.vertices[1].x));
 }
+
+INSTANTIATE_TEST_SUITE_P(Sources, SampleSourceReplay,
+                         ::testing::Values(Source{"-DSL_SOURCE_HASH", HashNumber}, Source{"-DSL_SOURCE_SOBOL", SobolNumber}),
+                         [](const ::testing::TestParamInfo<Source>& i) {
+                           return std::string(i.param.numbers == HashNumber ? "Hash" : "Sobol");
+                         });
