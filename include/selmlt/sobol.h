@@ -18,6 +18,12 @@
 
 #include "selmlt/device_types.h"
 
+/* Decisions of path vertices from this one on draw the hash source's numbers instead: the
+ * stratification pays on the first bounces (the pixel, the first directions, the first
+ * light samples) and each Sobol number costs several hashes (bench/RESULTS.md, "Sobol
+ * points"). */
+#define SL_SOBOL_VERTICES 2
+
 SL_INLINE sl_uint sl_reverse_bits(sl_uint x) {
   x = ((x >> 1) & 0x55555555U) | ((x & 0x55555555U) << 1);
   x = ((x >> 2) & 0x33333333U) | ((x & 0x33333333U) << 2);
@@ -26,39 +32,56 @@ SL_INLINE sl_uint sl_reverse_bits(sl_uint x) {
   return (x >> 16) | (x << 16);
 }
 
-/* Nested uniform scramble of the bits of x, most significant first. In reversed bit order
- * a bit of the result depends only on the bits below it (adds and multiplies carry
- * upwards), which is the bits above it in x's order: Burley's Laine-Karras-style hash. */
-SL_INLINE sl_uint sl_owen_scramble(sl_uint x, sl_uint seed) {
-  x = sl_reverse_bits(x);
+/* Burley's Laine-Karras-style hash on reversed bits: a bit of the result depends only on
+ * the bits below it (adds and multiplies carry upwards). */
+SL_INLINE sl_uint sl_laine_karras(sl_uint x, sl_uint seed) {
   x += seed;
   x ^= x * 0x6c50b47cU;
   x ^= x * 0xb82f1e52U;
   x ^= x * 0xc7afe638U;
   x ^= x * 0x8d22f6e6U;
-  return sl_reverse_bits(x);
+  return x;
 }
 
-/* Sobol dimension 0 (van der Corput) and 1 (direction numbers v_k = v_{k-1} ^ v_{k-1} >> 1,
- * primitive polynomial x + 1) of index i, as 32-bit fractions. */
-SL_INLINE sl_uint sl_sobol_0(sl_uint i) { return sl_reverse_bits(i); }
-
-SL_INLINE sl_uint sl_sobol_1(sl_uint i) {
-  sl_uint v = 0x80000000U, r = 0;
-  for (; i != 0; i >>= 1, v ^= v >> 1)
-    if (i & 1U) r ^= v;
-  return r;
+/* Nested uniform scramble of the bits of x, most significant first: in reversed order the
+ * hash's bits depend on the bits below them, which are the bits above them in x's order. */
+SL_INLINE sl_uint sl_owen_scramble(sl_uint x, sl_uint seed) {
+  return sl_reverse_bits(sl_laine_karras(sl_reverse_bits(x), seed));
 }
 
-/* Coordinate `coord` (0 or 1) of sample `index` of the 2D pattern of (stream, pair) for
- * the path key `key` (seed and pixel, or light path; not the sample). 24 bits, as
+/* Sobol dimension 1 (direction numbers v_k = v_{k-1} ^ v_{k-1} >> 1, the rows of Pascal's
+ * triangle mod 2) of index i, in reversed bit order: bit j of the fraction (from the top)
+ * is the xor of the index bits k with C(k, j) odd, that is (Lucas) with j a bit-subset of
+ * k: a sum over supersets, five shift-and-xor steps. Dimension 0 (van der Corput) of i in
+ * reversed order is i itself. */
+SL_INLINE sl_uint sl_sobol_1_reversed(sl_uint i) {
+  i ^= (i >> 1) & 0x55555555U;
+  i ^= (i >> 2) & 0x33333333U;
+  i ^= (i >> 4) & 0x0f0f0f0fU;
+  i ^= (i >> 8) & 0x00ff00ffU;
+  i ^= (i >> 16) & 0x0000ffffU;
+  return i;
+}
+
+/* The seed of the 2D pattern of (stream, pair) for the path key `key` (seed and pixel, or
+ * light path; not the sample), and the scrambled index of sample `index` in it. */
+SL_INLINE sl_uint sl_sobol_seed(sl_uint key, sl_int stream, sl_int pair) {
+  return sl_hash_u32(key ^ sl_hash_u32(((sl_uint)stream << 24) ^ (sl_uint)pair ^ 0x2c1b3c6dU));
+}
+
+/* Coordinate `coord` (0 or 1) of the pattern's point of scrambled index `shuffled`, Owen
+ * scrambled (the reversals of sobol and of the scramble cancel). 24 bits, as
  * sl_hash_uniform, so the float is exact and below 1. */
-SL_INLINE float sl_sobol_uniform(sl_uint key, sl_uint index, sl_int stream, sl_int pair, sl_int coord) {
-  sl_uint seed = sl_hash_u32(key ^ sl_hash_u32(((sl_uint)stream << 24) ^ (sl_uint)pair ^ 0x2c1b3c6dU));
-  sl_uint shuffled = sl_owen_scramble(index, seed);
-  sl_uint x = coord == 0 ? sl_sobol_0(shuffled) : sl_sobol_1(shuffled);
-  x = sl_owen_scramble(x, sl_hash_u32(seed ^ (0x68bc21ebU + (sl_uint)coord)));
+SL_INLINE float sl_sobol_coordinate(sl_uint shuffled, sl_uint seed, sl_int coord) {
+  sl_uint rev = coord == 0 ? shuffled : sl_sobol_1_reversed(shuffled);
+  sl_uint x = sl_reverse_bits(sl_laine_karras(rev, sl_hash_u32(seed ^ (0x68bc21ebU + (sl_uint)coord))));
   return (float)(x >> 8) * (1.0f / 16777216.0f);
+}
+
+/* Coordinate `coord` of sample `index` of the 2D pattern of (stream, pair). */
+SL_INLINE float sl_sobol_uniform(sl_uint key, sl_uint index, sl_int stream, sl_int pair, sl_int coord) {
+  sl_uint seed = sl_sobol_seed(key, stream, pair);
+  return sl_sobol_coordinate(sl_owen_scramble(index, seed), seed, coord);
 }
 
 #endif

@@ -32,6 +32,14 @@ inline int camera_dim(int vertex, int offset) { return SL_DIM_CAMERA_VERTEX + ve
 inline int light_dim(int vertex, int offset) { return SL_DIM_LIGHT_VERTEX + vertex * SL_LIGHT_STRIDE + offset; }
 inline int connect_dim(int vertex, int offset) { return vertex * SL_CONNECT_STRIDE + offset; }
 
+/* The path vertex a decision belongs to: -1 for where the path starts (the film position,
+ * the point and direction of emission), else the vertex of its per-vertex block. */
+inline int sl_decision_vertex(int stream, int dim) {
+  if (stream == SL_STREAM_CAMERA) return dim < SL_DIM_CAMERA_VERTEX ? -1 : (dim - SL_DIM_CAMERA_VERTEX) / SL_CAMERA_STRIDE;
+  if (stream == SL_STREAM_LIGHT) return dim < SL_DIM_LIGHT_VERTEX ? -1 : (dim - SL_DIM_LIGHT_VERTEX) / SL_LIGHT_STRIDE;
+  return dim / SL_CONNECT_STRIDE;
+}
+
 /* The first dimension of the 2D decision (sample_2d) that `dim` belongs to, or `dim` itself
  * for a 1D decision: a low-discrepancy source (source_sobol.h) stratifies each 2D
  * decision as one pattern, so it must know the pairs. Host tests include this too. */

@@ -15,9 +15,11 @@
 #include "sampling/source_hash.h"
 #endif
 
+#ifndef SL_SOURCE_HAS_SAMPLE_2D
 inline float2 sample_2d(SampleSource* s, int stream, int dim) {
   return (float2)(sample_1d(s, stream, dim), sample_1d(s, stream, dim + 1));
 }
+#endif
 
 inline float2 concentric_disk(float2 u) {
   float2 o = 2.0f * u - (float2)(1.0f, 1.0f);

@@ -64,6 +64,7 @@ float HashNumber(uint32_t seed, uint32_t path, uint32_t sample, int stream, int 
 
 float SobolNumber(uint32_t seed, uint32_t path, uint32_t sample, int stream, int dim) {
   const int first = sl_decision_dim(stream, dim);
+  if (sl_decision_vertex(stream, first) >= SL_SOBOL_VERTICES) return sl_hash_uniform(sl_path_key(seed, path, sample), stream, dim);
   return sl_sobol_uniform(sl_path_key(seed, path, 0xffffffffu), sample, stream, first, dim - first);
 }
 

@@ -17,6 +17,7 @@ namespace {
 
 float Number(uint32_t seed, uint32_t path, uint32_t sample, int stream, int dim) {
   const int first = sl_decision_dim(stream, dim);
+  if (sl_decision_vertex(stream, first) >= SL_SOBOL_VERTICES) return sl_hash_uniform(sl_path_key(seed, path, sample), stream, dim);
   return sl_sobol_uniform(sl_path_key(seed, path, 0xffffffffu), sample, stream, first, dim - first);
 }
 
@@ -24,12 +25,12 @@ struct Decision {
   int stream, dim;
 };
 
-// The 2D decisions of the first vertices of each stream (sampling/dims.h).
+// The 2D decisions of each stream's vertices that draw Sobol points (sampling/dims.h).
 std::vector<Decision> TwoDimensional() {
   std::vector<Decision> d = {{SL_STREAM_CAMERA, SL_DIM_PIXEL},
                              {SL_STREAM_LIGHT, SL_DIM_LIGHT_POS},
                              {SL_STREAM_LIGHT, SL_DIM_LIGHT_DIR}};
-  for (int v = 0; v < 4; ++v) {
+  for (int v = 0; v < SL_SOBOL_VERTICES; ++v) {
     d.push_back({SL_STREAM_CAMERA, camera_dim(v, SL_DIM_DIRECTION)});
     d.push_back({SL_STREAM_LIGHT, light_dim(v, SL_DIM_DIRECTION)});
     d.push_back({SL_STREAM_CONNECT, connect_dim(v, SL_DIM_NEE_POS)});
@@ -39,7 +40,7 @@ std::vector<Decision> TwoDimensional() {
 
 std::vector<Decision> OneDimensional() {
   std::vector<Decision> d = {{SL_STREAM_LIGHT, SL_DIM_LIGHT_SELECT}, {SL_STREAM_CONNECT, connect_dim(0, SL_DIM_STRATEGY)}};
-  for (int v = 0; v < 4; ++v) {
+  for (int v = 0; v < SL_SOBOL_VERTICES; ++v) {
     d.push_back({SL_STREAM_CAMERA, camera_dim(v, SL_DIM_LOBE)});
     d.push_back({SL_STREAM_CAMERA, camera_dim(v, SL_DIM_RR)});
     d.push_back({SL_STREAM_LIGHT, light_dim(v, SL_DIM_LOBE)});
@@ -63,6 +64,20 @@ double Pearson(const std::vector<double>& a, const std::vector<double>& b) {
 }
 
 }  // namespace
+
+TEST(SobolPoints, TheSecondDimensionIsSobols) {
+  // By its definition: direction numbers v_1 = 2^31, v_k = v_{k-1} ^ v_{k-1} >> 1, xored
+  // over the index's set bits (the header computes it by sums over bit supersets).
+  for (uint32_t i = 0; i < 70000; i = i < 4096 ? i + 1 : i * 3 + 7) {
+    uint32_t v = 0x80000000u, want = 0;
+    for (uint32_t j = i; j != 0; j >>= 1, v ^= v >> 1)
+      if (j & 1u) want ^= v;
+    ASSERT_EQ(sl_reverse_bits(sl_sobol_1_reversed(i)), want) << "index " << i;
+  }
+  // The sequence's start in index order (not Gray-code order): 0, 1/2, 3/4, 1/4, 5/8, 1/8, 3/8, 7/8.
+  const double start[8] = {0, 0.5, 0.75, 0.25, 0.625, 0.125, 0.375, 0.875};
+  for (uint32_t i = 0; i < 8; ++i) EXPECT_EQ(sl_reverse_bits(sl_sobol_1_reversed(i)) / 4294967296.0, start[i]);
+}
 
 TEST(SobolPoints, PairsFollowTheDimensionLayout) {
   // The second coordinate of each 2D decision belongs to it; 1D decisions to themselves.
