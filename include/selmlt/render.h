@@ -66,7 +66,10 @@ struct RenderSettings {
   // Budget: time_seconds (mask pass included), or spp OMC samples per pixel of the image
   // (default 64; when MMLT runs they come after the mask's, which are dropped) and
   // mutations_per_pixel of MMLT (default: as many as spp).
-  std::string omc = "ibpt";          // the OMC method: ibpt, lt or pt
+  // The OMC method: ibpt, lt, pt, or auto (a short trial of pt and ibpt before the mask;
+  // the one with the lower relMSE per second renders: src/render/omc_choice.h; the choice
+  // is timed, so the image of a seed is the same on every run only with a method named).
+  std::string omc = "ibpt";
   long mask_spp = 16;                // OMC samples per pixel of the render the mask is built from
   MaskSettings mask;
   std::vector<MaskOverride> overrides;
@@ -137,6 +140,8 @@ struct RenderStats {
     double mask_seconds = 0;   // building the mask on the host (after its OMC passes)
     double omc_seconds = 0, mcmc_seconds = 0;  // sampling time of each
     double mcmc_share = 0;     // MMLT's share of the time at the end (--mcmc-share auto moves it)
+    std::string omc;           // the OMC method that rendered (what --omc auto chose)
+    std::vector<double> omc_costs;  // --omc auto: relMSE x seconds of pt, ibpt in the trial
   } selective;
 
   // The job: every device of every process (src/scale/). Counts and rates above are the

@@ -176,7 +176,7 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
   if (st.method != "mmlt" && st.method != "mis") attrs["selmlt:sampler"] = SamplerName(st.sampler);
   if (st.method == "mmlt") attrs["selmlt:mmlt_light"] = st.mmlt_light;
   if (st.method == "selective") {
-    attrs["selmlt:omc"] = st.omc;
+    attrs["selmlt:omc"] = r.stats.selective.omc;
     attrs["selmlt:omc_spp"] = std::to_string(r.stats.selective.omc_spp);
     attrs["selmlt:composite"] = st.composite;
     attrs["selmlt:decision"] = r.stats.selective.decision;
@@ -283,7 +283,7 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
     std::fprintf(stderr,
                  "render %.2f s: %s %ld spp in %.2f s, mmlt %.2f mutations/px in %.2f s (%.3f M mutations/s; share "
                  "%.2f%s); mask %.3f s on the host%s\n",
-                 r.stats.render_seconds, st.omc.c_str(), r.stats.selective.omc_spp, r.stats.selective.omc_seconds,
+                 r.stats.render_seconds, r.stats.selective.omc.c_str(), r.stats.selective.omc_spp, r.stats.selective.omc_seconds,
                  r.stats.mmlt.mutations_per_pixel, r.stats.selective.mcmc_seconds,
                  r.stats.mmlt.mutations_per_second / 1e6, r.stats.selective.mcmc_share,
                  st.mcmc_share_auto ? " auto" : "",
@@ -512,9 +512,10 @@ int RunCommand(int argc, char** argv) {
   auto sel = [&](CLI::Option* o) { selective_opts.push_back(o); };
   const char* group = "Selective method";
   sel(render->add_option("--omc", st.omc,
-                         "Selective: the OMC method, ibpt, lt or pt (pt where light sub-paths cannot connect, as "
-                         "under a water surface)")
-          ->check(CLI::IsMember({"ibpt", "lt", "pt"}))->capture_default_str()->group(group));
+                         "Selective: the OMC method, ibpt, lt, pt, or auto (an experiment: a trial of pt and ibpt "
+                         "of --mask-spp samples each picks the one with the lower error per second; unreliable "
+                         "where light arrives as rare bright paths)")
+          ->check(CLI::IsMember({"auto", "ibpt", "lt", "pt"}))->capture_default_str()->group(group));
   sel(render->add_option("--mask-spp", st.mask_spp, "Selective: OMC samples per pixel of the render the mask is built from")
           ->check(CLI::Range(1L, 1L << 20))->capture_default_str()->group(group));
   const std::map<std::string, MaskRule> mask_rules = {{"variance", MaskRule::kVariance}, {"paper", MaskRule::kPaper}};

@@ -28,6 +28,7 @@
 // that is 1 on those pixels and 0 elsewhere (so the chains of one and two segments go
 // only there).
 #include "render/mmlt_chains.h"
+#include "render/omc_choice.h"
 #include "scale/balance.h"
 #include "scale/merge.h"
 
@@ -61,8 +62,8 @@ bool IsLambertian(const Material& m) {
 }
 
 void Validate(const RenderSettings& st) {
-  if (st.omc != "ibpt" && st.omc != "lt" && st.omc != "pt")
-    throw std::invalid_argument("--omc must be 'ibpt', 'lt' or 'pt', not '" + st.omc + "'");
+  if (st.omc != "auto" && st.omc != "ibpt" && st.omc != "lt" && st.omc != "pt")
+    throw std::invalid_argument("--omc must be 'auto', 'ibpt', 'lt' or 'pt', not '" + st.omc + "'");
   if (st.composite != "blend" && st.composite != "binary")
     throw std::invalid_argument("--composite must be 'blend' or 'binary', not '" + st.composite + "'");
   if (!(st.mcmc_share > 0 && st.mcmc_share < 1)) throw std::invalid_argument("--mcmc-share must be in (0, 1) or auto");
@@ -103,8 +104,11 @@ class Selective {
     auto t0 = std::chrono::steady_clock::now();
     program_seconds_at_start_ = s_.stats.program_seconds;
     RenderStats::Selective& ss = s_.stats.selective;
-    omc_ = std::make_unique<SamplePasses>(OmcSamplePasses(s_, st_.omc));
     const bool timed = st_.time_seconds > 0;
+    omc_name_ = st_.omc == "auto" ? ChooseOmc() : st_.omc;
+    ss.omc = omc_name_;
+    if (s_.stats.interrupted) return Compose();
+    omc_ = std::make_unique<SamplePasses>(OmcSamplePasses(s_, omc_name_));
 
     // ---- 1. the mask --------------------------------------------------------------------
     // In two halves, read back between them: their difference measures the OMC image's
@@ -116,7 +120,7 @@ class Selective {
       PassPlan plan;
       plan.target = target;
       plan.work_per_count = double(pixels_);
-      std::string label = "mask (" + st_.omc + ")";
+      std::string label = "mask (" + omc_name_ + ")";
       PassLoop loop(s_, label.c_str(), plan);
       loop.Run([&](long first, long count) { omc_->Run(first, count); });
       omc_seconds_ += s_.stats.render_seconds;
@@ -157,7 +161,7 @@ class Selective {
       omc_weight_.assign(pixels_, 1.0f);
       if (Speaks())
         std::fprintf(stderr, "selective: no hard pixel in the mask (%ld spp of %s): %s renders the whole image, MMLT is not run\n",
-                     st_.mask_spp, st_.omc.c_str(), st_.omc.c_str());
+                     st_.mask_spp, omc_name_.c_str(), omc_name_.c_str());
     } else {
       const double program_before_mmlt = s_.stats.program_seconds;
       if (mask_.hard_share > st_.mmlt_everywhere_share) {
@@ -167,12 +171,12 @@ class Selective {
           std::fprintf(stderr,
                        "selective: %.1f%% of pixels are hard (above %.0f%%): MMLT renders the indirect light of the "
                        "whole image, %s the direct light\n",
-                       pct, 100.0 * st_.mmlt_everywhere_share, st_.omc.c_str());
+                       pct, 100.0 * st_.mmlt_everywhere_share, omc_name_.c_str());
       } else {
         ss.decision = "selective";
         if (Speaks())
           std::fprintf(stderr, "selective: %.1f%% of pixels are hard (at most %.0f%%): MMLT renders their indirect light, %s the rest\n",
-                       pct, 100.0 * st_.mmlt_everywhere_share, st_.omc.c_str());
+                       pct, 100.0 * st_.mmlt_everywhere_share, omc_name_.c_str());
       }
       omc_weight_.resize(pixels_);
       for (size_t p = 0; p < pixels_; ++p) omc_weight_[p] = 1.0f - mask_.alpha[p];
@@ -282,9 +286,53 @@ class Selective {
     }
   }
 
+  // --omc auto: a trial of PT and of IBPT (omc_choice.h), each two renders of a quarter
+  // of the mask's samples per pixel under seeds of their own (independent of the image's),
+  // and the one whose relMSE per second is lower renders the OMC part. A job of several
+  // devices keeps IBPT (the trial would need the members' films merged).
+  std::string ChooseOmc() {
+    if (s_.team.Shared()) return "ibpt";
+    const long k = std::max<long>(1, st_.mask_spp / 2);
+    std::vector<OmcTrial> trials;
+    for (const char* method : {"pt", "ibpt"}) {
+      SamplePasses passes = OmcSamplePasses(s_, method);
+      OmcTrial t;
+      t.method = method;
+      t.spp = k;
+      for (Image* out : {&t.a, &t.b}) {
+        passes.SetSeed(st_.seed ^ (out == &t.a ? 0x5bd1e995u : 0x27d4eb2fu));
+        PassPlan plan;
+        plan.target = k;
+        plan.work_per_count = double(pixels_);
+        const std::string label = std::string("choosing the OMC method (") + method + ")";
+        s_.spp_done = 0;
+        PassLoop loop(s_, label.c_str(), plan);
+        loop.Run([&](long first, long count) { passes.Run(first, count); });
+        t.seconds += s_.stats.render_seconds;  // not in omc_seconds_: the loop's rates are the image's
+        Image direct, indirect;
+        s_.film->ReadRadiance(&direct, &indirect, double(k));
+        *out = direct;
+        for (size_t i = 0; i < out->data.size(); ++i) out->data[i] += indirect.data[i];
+        s_.film->Clear();
+        if (s_.stats.interrupted) break;
+      }
+      trials.push_back(std::move(t));
+      if (s_.stats.interrupted) break;
+    }
+    s_.spp_done = 0;
+    if (s_.stats.interrupted) return "ibpt";
+    std::vector<double> costs;
+    const size_t best = CheaperTrial(trials, &costs);
+    if (Speaks())
+      std::fprintf(stderr, "selective: --omc auto: relMSE x seconds of pt %.3g, ibpt %.3g (%ld spp twice each): %s\n",
+                   costs[0], costs[1], k, trials[best].method.c_str());
+    s_.stats.selective.omc_costs = costs;
+    return trials[best].method;
+  }
+
   // G-buffer flags of the pixels the OMC method cannot render at all.
   int UnreachableFlags() const {
-    if (st_.omc != "lt") return 0;
+    if (omc_name_ != "lt") return 0;
     return SL_GB_DELTA_CAMERA_VERTEX | (s_.scene.globals.env_light >= 0 ? SL_GB_MISS : 0);
   }
 
@@ -617,7 +665,7 @@ class Selective {
       remaining = f > 0 ? el * (1 - f) / f : 0;
     }
     std::fprintf(stderr, "%sselective [%d devices]  %s %ld spp  mmlt %.4g mutations/px  elapsed %.1f s  remaining %.1f s   ",
-                 tty ? "\r" : "", s_.team.Size(), st_.omc.c_str(), job_spp_, job_mutations_ / double(pixels_), el,
+                 tty ? "\r" : "", s_.team.Size(), omc_name_.c_str(), job_spp_, job_mutations_ / double(pixels_), el,
                  remaining);
     if (final || !tty) std::fprintf(stderr, "\n");
     std::fflush(stderr);
@@ -638,7 +686,7 @@ class Selective {
       remaining = f > 0 ? el * (1 - f) / f : 0;
     }
     std::fprintf(stderr, "%sselective  %s %ld spp  mmlt %.4g mutations/px  elapsed %.1f s  remaining %.1f s   ",
-                 tty ? "\r" : "", st_.omc.c_str(), s_.spp_done, MutationsPerPixel(), el, remaining);
+                 tty ? "\r" : "", omc_name_.c_str(), s_.spp_done, MutationsPerPixel(), el, remaining);
     if (final || !tty) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   }
@@ -733,6 +781,7 @@ class Selective {
 
   RenderSession& s_;
   const RenderSettings& st_;
+  std::string omc_name_;  // the OMC method: st_.omc, or what --omc auto chose
   const size_t pixels_;
   std::unique_ptr<SamplePasses> omc_;
   std::unique_ptr<DeviceFilm> mcmc_film_, mcmc_film_odd_;

@@ -128,6 +128,8 @@ SamplePasses::SamplePasses(RenderSession& s, const std::string& file, const char
   launches_.emplace(pixels, s.work_group_size, s.settings.pass_seconds);
 }
 
+void SamplePasses::SetSeed(uint32_t seed) { kernel_.setArg(first_arg_ - 1, cl_uint(seed)); }
+
 void SamplePasses::Run(long first, long count) {
   // Sample indices from this member's stream base (scale/streams.h).
   if (uint64_t(first) + uint64_t(count) > s_.streams.size)

@@ -143,6 +143,9 @@ class SamplePasses {
   SamplePasses(RenderSession& session, const std::string& file, const char* kernel,
                std::initializer_list<const cl::Buffer*> film);
   void Run(long first, long count);
+  // The seed of the passes from now on (the settings' at first): another seed is an
+  // independent estimate (--omc auto's trials).
+  void SetSeed(uint32_t seed);
 
  private:
   RenderSession& s_;

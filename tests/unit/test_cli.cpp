@@ -722,6 +722,24 @@ TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
 // samples and differ). With the blocks sent to MMLT the composite runs, and its image mean
 // agrees with IBPT's at 1024 spp: measured 0.0-3.1 % apart over six seeds (standard
 // deviation 1.2 %: the MMLT part at 64 mutations per pixel); bound 5 %.
+// --omc auto (an experiment) tries PT and IBPT under seeds of their own, names its choice,
+// and leaves no trace in the image: it is the image of --omc CHOICE at the same seed.
+TEST(Cli, SelectiveOmcAutoNamesItsChoiceAndLeavesNoTrace) {
+  std::string dir = test::TempDir();
+  const std::string common = " --method selective --spp 32 --mask-spp 8 --width 32 --height 32 --pass-size 8 --seed 5 --no-progress";
+  CliRun autorun = Selmlt("render " + CornellBox() + " -o " + dir + "/auto.exr --omc auto" + common);
+  ASSERT_EQ(autorun.code, 0) << autorun.err;
+  const std::string chosen = test::HeaderAttribute(dir + "/auto.exr", "selmlt:omc");
+  ASSERT_TRUE(chosen == "pt" || chosen == "ibpt") << chosen;
+  EXPECT_NE(autorun.err.find("--omc auto: relMSE x seconds of pt "), std::string::npos) << autorun.err;
+  EXPECT_NE(autorun.err.find("each): " + chosen), std::string::npos) << autorun.err;
+  CliRun named = Selmlt("render " + CornellBox() + " -o " + dir + "/named.exr --omc " + chosen + common);
+  ASSERT_EQ(named.code, 0) << named.err;
+  const Image a = ReadImage(dir + "/auto.exr"), b = ReadImage(dir + "/named.exr");
+  ASSERT_EQ(a.data.size(), b.data.size());
+  for (size_t i = 0; i < a.data.size(); ++i) ASSERT_EQ(a.data[i], b.data[i]) << "value " << i;
+}
+
 TEST(Cli, SelectiveWithThePathTracerAsOmc) {
   std::string dir = test::TempDir();
   const std::string common = " --width 32 --height 32 --pass-size 8 --seed 5 --no-progress";

@@ -1,0 +1,88 @@
+// --omc auto: see omc_choice.h. Why per unit time and over the whole image: the selective
+// image's OMC part is what a user waits for, and the method whose relMSE per second is
+// lower gives the better image at any budget (both converge at 1/t). PT wins where light
+// sub-paths cannot connect (under a water surface) or cost more than they add (a diffuse
+// room), IBPT where they carry caustics; ../shared/refs/peers.csv shows the same split for
+// Tungsten's integrators.
+#include "render/omc_choice.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace selmlt {
+
+Image TrialMean(const std::vector<OmcTrial>& trials) {
+  if (trials.empty()) throw std::invalid_argument("TrialMean: no trial");
+  Image mean = trials[0].a;
+  for (float& v : mean.data) v = 0.0f;
+  const float w = 1.0f / float(2 * trials.size());
+  for (const OmcTrial& t : trials) {
+    if (t.a.data.size() != mean.data.size() || t.b.data.size() != mean.data.size())
+      throw std::invalid_argument("TrialMean: trials of different sizes");
+    for (size_t i = 0; i < mean.data.size(); ++i) {
+      const float s = t.a.data[i] + t.b.data[i];
+      if (std::isfinite(s)) mean.data[i] += w * s;
+    }
+  }
+  return mean;
+}
+
+namespace {
+
+double Relative(double d2, double m) { return d2 / (m * m + 0.01); }
+
+// Mean over the image's values of f(i), skipping non-finite terms.
+template <class F>
+double MeanOver(const Image& mean, F&& f) {
+  double sum = 0;
+  for (size_t i = 0; i < mean.data.size(); ++i) {
+    const double v = f(i);
+    if (std::isfinite(v)) sum += v;
+  }
+  return sum / double(mean.data.size());
+}
+
+// The relative variance of the trial's image (a + b) / 2.
+double TrialVariance(const OmcTrial& t, const Image& mean) {
+  return MeanOver(mean, [&](size_t i) {
+    const double d = double(t.a.data[i]) - double(t.b.data[i]);
+    return Relative(0.25 * d * d, mean.data[i]);
+  });
+}
+
+double Total(const OmcTrial& t) {
+  double sum = 0;
+  for (size_t i = 0; i < t.a.data.size(); ++i)
+    if (std::isfinite(t.a.data[i] + t.b.data[i])) sum += double(t.a.data[i]) + double(t.b.data[i]);
+  return sum;
+}
+
+}  // namespace
+
+double TrialCost(const OmcTrial& t, const Image& mean) {
+  if (t.spp < 1 || !(t.seconds > 0)) throw std::invalid_argument("TrialCost: a trial without samples or time");
+  return TrialVariance(t, mean) * t.seconds;
+}
+
+size_t CheaperTrial(const std::vector<OmcTrial>& trials, std::vector<double>* costs) {
+  if (trials.size() != 2) throw std::invalid_argument("CheaperTrial: two trials");
+  const Image mean = TrialMean(trials);
+  std::vector<double> var(2), c(2);
+  for (size_t k = 0; k < 2; ++k) {
+    if (trials[k].spp < 1 || !(trials[k].seconds > 0)) throw std::invalid_argument("CheaperTrial: a trial without samples or time");
+    var[k] = TrialVariance(trials[k], mean);
+  }
+  const OmcTrial &x = trials[0], &y = trials[1];
+  const double between = MeanOver(mean, [&](size_t i) {
+    const double d = 0.5 * (double(x.a.data[i]) + double(x.b.data[i]) - double(y.a.data[i]) - double(y.b.data[i]));
+    return Relative(d * d, mean.data[i]);
+  });
+  const double excess = std::max(0.0, between - var[0] - var[1]);
+  var[Total(x) < Total(y) ? 0 : 1] += excess;
+  for (size_t k = 0; k < 2; ++k) c[k] = var[k] * trials[k].seconds;
+  if (costs) *costs = c;
+  return c[1] < c[0] ? 1 : 0;
+}
+
+}  // namespace selmlt

@@ -1,0 +1,39 @@
+// --omc auto (issue 19, item 4): which OMC method renders a selective image, from a short
+// trial of each candidate before the mask.
+#pragma once
+
+#include <selmlt/image.h>
+
+#include <string>
+#include <vector>
+
+namespace selmlt {
+
+// One candidate's trial: two renders of `spp` samples per pixel each with independent
+// random numbers (two seeds: under the Sobol source two halves of one sequence are not
+// independent), their combined (direct + indirect) images, and the time both took.
+struct OmcTrial {
+  std::string method;
+  Image a, b;
+  long spp = 0;
+  double seconds = 0;
+};
+
+// What a candidate's image costs: relMSE at unit sampling time, that is the relative
+// variance of its trial image (the mean of its two renders) times the seconds that image
+// took. Per pixel value, Var(mean) = E (a - b)^2 / 4, relative to `mean`^2 + 0.01 as
+// relMSE (selmlt compare) is. Non-finite values count as nothing (the kernels drop them).
+double TrialCost(const OmcTrial& t, const Image& mean);
+
+// The mean of every trial's renders: the common image each cost is relative to.
+Image TrialMean(const std::vector<OmcTrial>& trials);
+
+// The index of the cheaper of two trials (the first among equals), with their costs.
+// A method that misses rare bright paths (light in a lampshade, for the path tracer)
+// looks quiet in a few samples: its renders agree with each other and are darker than
+// the other method's. So the two trial images are compared too: E (X1 - X2)^2 is the sum
+// of both variances when both measured theirs truly, and what the difference holds
+// beyond that is added to the cost of the darker one (the one missing light).
+size_t CheaperTrial(const std::vector<OmcTrial>& trials, std::vector<double>* costs = nullptr);
+
+}  // namespace selmlt
