@@ -803,8 +803,10 @@ TEST(Cli, SelectiveLambertianRegionsToOmc) {
 // measured here under a load of 12 on 2 cores).
 TEST(Cli, SelectiveAutomaticTimeSplit) {
   std::string dir = test::TempDir();
+  // The least bootstrap (256 paths per length): the default's 100,000 paths took 3.6 of the
+  // 5 s on a loaded 2-core machine, and no split is measured before MMLT has mutated.
   CliRun r = Selmlt("render " + Spheres() + " -o " + dir + "/a.exr --width 32 --height 32 --method selective "
-                    "--time 5 --mask-spp 4 --mcmc-share auto --chains 512 --max-depth 7 --mask paper",
+                    "--time 5 --mask-spp 4 --mcmc-share auto --chains 512 --bootstrap 1 --max-depth 7 --mask paper",
                     "SELMLT_DEBUG_MMLT=1");
   ASSERT_EQ(r.code, 0) << r.err;
   ASSERT_NE(r.err.find("% of pixels are hard"), std::string::npos) << "MMLT must run for a split: " << r.err;
