@@ -106,8 +106,7 @@ class Selective {
     RenderStats::Selective& ss = s_.stats.selective;
     const bool timed = st_.time_seconds > 0;
     omc_name_ = st_.omc == "auto" ? ChooseOmc() : st_.omc;
-    ss.omc = omc_name_;
-    if (s_.stats.interrupted) return Compose();
+    ss.omc = omc_name_;  // stopped during the trial: the mask's first pass sees it too
     omc_ = std::make_unique<SamplePasses>(OmcSamplePasses(s_, omc_name_));
 
     // ---- 1. the mask --------------------------------------------------------------------
@@ -286,8 +285,8 @@ class Selective {
     }
   }
 
-  // --omc auto: a trial of PT and of IBPT (omc_choice.h), each two renders of a quarter
-  // of the mask's samples per pixel under seeds of their own (independent of the image's),
+  // --omc auto: a trial of PT and of IBPT (omc_choice.h), each two renders of half the
+  // mask's samples per pixel under seeds of their own (independent of the image's),
   // and the one whose relMSE per second is lower renders the OMC part. A job of several
   // devices keeps IBPT (the trial would need the members' films merged).
   std::string ChooseOmc() {

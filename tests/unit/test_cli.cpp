@@ -723,7 +723,8 @@ TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
 // agrees with IBPT's at 1024 spp: measured 0.0-3.1 % apart over six seeds (standard
 // deviation 1.2 %: the MMLT part at 64 mutations per pixel); bound 5 %.
 // --omc auto (an experiment) tries PT and IBPT under seeds of their own, names its choice,
-// and leaves no trace in the image: it is the image of --omc CHOICE at the same seed.
+// and leaves no trace in the image: it is the image of --omc CHOICE at the same seed (a
+// trial's samples left in the film would move values by their noise, percents).
 TEST(Cli, SelectiveOmcAutoNamesItsChoiceAndLeavesNoTrace) {
   std::string dir = test::TempDir();
   const std::string common = " --method selective --spp 32 --mask-spp 8 --width 32 --height 32 --pass-size 8 --seed 5 --no-progress";
@@ -737,7 +738,11 @@ TEST(Cli, SelectiveOmcAutoNamesItsChoiceAndLeavesNoTrace) {
   ASSERT_EQ(named.code, 0) << named.err;
   const Image a = ReadImage(dir + "/auto.exr"), b = ReadImage(dir + "/named.exr");
   ASSERT_EQ(a.data.size(), b.data.size());
-  for (size_t i = 0; i < a.data.size(); ++i) ASSERT_EQ(a.data[i], b.data[i]) << "value " << i;
+  // Equal to float rounding: the order of IBPT's atomic splat adds varies between runs.
+  double mean = 0;
+  for (float v : b.data) mean += v / double(b.data.size());
+  for (size_t i = 0; i < a.data.size(); ++i)
+    ASSERT_NEAR(a.data[i], b.data[i], 1e-5 * (std::fabs(b.data[i]) + mean)) << "value " << i;
 }
 
 TEST(Cli, SelectiveWithThePathTracerAsOmc) {
