@@ -462,7 +462,7 @@ int RunCommand(int argc, char** argv) {
                      "Random numbers of the PT, LT and IBPT paths (and the selective method's OMC part): sobol "
                      "(Owen-scrambled Sobol points, stratified per pixel) or hash (independent numbers); MMLT's "
                      "chains keep their own")
-      ->transform(CLI::CheckedTransformer(samplers))
+      ->transform(CLI::CheckedTransformer(samplers).description(""))
       ->type_name("TEXT:{sobol,hash}")
       ->default_str("sobol");
   render->add_option("--device", st.device, "OpenCL device: index or name (see 'selmlt devices'); default SELMLT_DEVICE or the first GPU");
@@ -523,7 +523,7 @@ int RunCommand(int argc, char** argv) {
                          "Selective: what makes a region hard: variance (the OMC estimate's relative variance per "
                          "sample there, from two independent halves of the mask's samples, at least --hard-variance) "
                          "or paper (impulse noise normalised by the image maximum, --median, --tau, --threshold)")
-          ->transform(CLI::CheckedTransformer(mask_rules))->type_name("TEXT:{variance,paper}")->default_str("variance")->group(group));
+          ->transform(CLI::CheckedTransformer(mask_rules).description(""))->type_name("TEXT:{variance,paper}")->default_str("variance")->group(group));
   sel(render->add_option("--hard-variance", st.mask.hard_variance,
                          "Selective (--mask variance): a region whose relative variance per sample is at least this is "
                          "hard (OMC would need that many samples per pixel for a relative error of 1 there)")

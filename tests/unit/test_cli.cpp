@@ -893,6 +893,7 @@ TEST(Cli, BadOptionsAreRefused) {
   EXPECT_EQ(Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --spp 0").code, 2);
   EXPECT_EQ(Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --width -5").code, 2);
   EXPECT_EQ(Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --method nope").code, 2);
+  EXPECT_EQ(Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --sampler nope").code, 2);
   CliRun dev = Selmlt("render " + CornellBox() + " -o " + dir + "/a.exr --device no-such-device");
   EXPECT_EQ(dev.code, 1);
   EXPECT_EQ(dev.err, "error: no OpenCL device matches 'no-such-device' (see 'selmlt devices')\n");
@@ -905,7 +906,8 @@ TEST(Cli, HelpAndDevices) {
   for (const char* sub : {"render", "devices", "info", "compare"}) EXPECT_NE(r.out.find(sub), std::string::npos) << r.out;
   r = Selmlt("render --help");
   EXPECT_EQ(r.code, 0);
-  for (const char* opt : {"--exposure", "--camera", "--no-progress", "--pass-size", "--small-step", "--mmlt-normalisation"})
+  for (const char* opt : {"--exposure", "--camera", "--no-progress", "--pass-size", "--small-step", "--mmlt-normalisation",
+                          "--sampler TEXT:{sobol,hash}=sobol", "--omc TEXT:{auto,ibpt,lt,pt}=ibpt"})
     EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
   // `devices`: one line per device ("  N: description"), the default marked *, a footer.
   r = Selmlt("devices");
