@@ -156,6 +156,14 @@ def glass(roughness=0.0):
     return dielectric(1.5, roughness)
 
 
+def thin_glass():
+    """Smooth glass without KHR_materials_volume: thin-walled in glTF (a pane, a lantern)."""
+    return {"pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0],
+                                     "metallicFactor": 0.0, "roughnessFactor": 0.0},
+            "extensions": {"KHR_materials_transmission": {"transmissionFactor": 1.0},
+                           "KHR_materials_ior": {"ior": 1.5}}}
+
+
 def water():
     return dielectric(1.33, 0.0, (0.8, 0.95, 0.97), 2.0)
 
@@ -809,12 +817,57 @@ def bathroom():
     return s
 
 
+def lantern():
+    s = Scene("lantern")
+    floor_m = s.material("floor", lambert((0.5, 0.45, 0.4)))
+    wall_m = s.material("wall", lambert((0.8, 0.78, 0.74)))
+    table_m = s.material("table", lambert((0.45, 0.32, 0.22)))
+    frame_m = s.material("lantern-frame", lambert((0.12, 0.12, 0.12)))
+    glass_m = s.material("lantern-glass", thin_glass())
+    bulb_m = s.material("bulb", emitter(2000.0, (1.0, 0.8, 0.55)))
+
+    X, Z, H = 1.6, 1.6, 2.4
+    room = s.mesh("room")
+    room.prim(floor_m).quad((-X, 0, -Z), (-X, 0, Z), (X, 0, Z), (X, 0, -Z), (0, 1, 0))
+    w = room.prim(wall_m)
+    w.quad((-X, H, -Z), (X, H, -Z), (X, H, Z), (-X, H, Z), (0, -1, 0))
+    w.quad((-X, 0, -Z), (X, 0, -Z), (X, H, -Z), (-X, H, -Z), (0, 0, 1))
+    w.quad((-X, 0, Z), (-X, H, Z), (X, H, Z), (X, 0, Z), (0, 0, -1))
+    w.quad((-X, 0, -Z), (-X, H, -Z), (-X, H, Z), (-X, 0, Z), (1, 0, 0))
+    w.quad((X, 0, -Z), (X, 0, Z), (X, H, Z), (X, H, -Z), (-1, 0, 0))
+
+    # a table, and on it a lantern: four thin glass panes, a dark base and roof
+    add_box(s.mesh("table-top", closed=True).prim(table_m), (-0.5, 0.7, -0.9), (0.5, 0.74, -0.3))
+    add_box(s.mesh("table-leg", closed=True).prim(table_m), (-0.06, 0.0, -0.66), (0.06, 0.7, -0.54))
+    cx, cz, hw, y0, y1 = 0.0, -0.6, 0.1, 0.76, 1.06
+    add_box(s.mesh("lantern-base", closed=True).prim(frame_m), (cx - hw - 0.01, 0.74, cz - hw - 0.01),
+            (cx + hw + 0.01, y0, cz + hw + 0.01))
+    add_box(s.mesh("lantern-roof", closed=True).prim(frame_m), (cx - hw - 0.01, y1, cz - hw - 0.01),
+            (cx + hw + 0.01, y1 + 0.02, cz + hw + 0.01))
+    panes = s.mesh("lantern-panes").prim(glass_m)
+    panes.quad((cx - hw, y0, cz - hw), (cx - hw, y1, cz - hw), (cx + hw, y1, cz - hw), (cx + hw, y0, cz - hw),
+               (0, 0, -1))
+    panes.quad((cx - hw, y0, cz + hw), (cx + hw, y0, cz + hw), (cx + hw, y1, cz + hw), (cx - hw, y1, cz + hw),
+               (0, 0, 1))
+    panes.quad((cx - hw, y0, cz - hw), (cx - hw, y0, cz + hw), (cx - hw, y1, cz + hw), (cx - hw, y1, cz - hw),
+               (-1, 0, 0))
+    panes.quad((cx + hw, y0, cz - hw), (cx + hw, y1, cz - hw), (cx + hw, y1, cz + hw), (cx + hw, y0, cz + hw),
+               (1, 0, 0))
+    c = (cx, 0.5 * (y0 + y1), cz)
+    add_sphere(s.mesh("bulb", closed=True, emitterFacing={"outwardFrom": list(c)}).prim(bulb_m, smooth=True),
+               c, 0.02, 24, 14)
+
+    s.set_camera((0.9, 1.45, 1.4), (0.0, 0.8, -0.6), 0.9)
+    return s
+
+
 SCENES = {
     "cornell-box": cornell_box,
     "glass-torus": glass_torus,
     "water-pool": water_pool,
     "floor-lamps": floor_lamps,
     "bathroom": bathroom,
+    "lantern": lantern,
 }
 
 

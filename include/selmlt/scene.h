@@ -28,6 +28,7 @@ enum Feature : unsigned {
   kFeatureEnvironment = 1u << 7,
   kFeatureSpecular = 1u << 8,   // KHR_materials_specular other than the defaults
   kFeatureMetal = 1u << 9,      // any metallic > 0
+  kFeatureThinShades = 1u << 10,  // a thin-walled transmissive material smooth enough for delta transmission
 };
 std::string FeatureNames(unsigned features);    // "textures normal_maps ..." or "none"
 std::string FeatureDefines(unsigned features);  // "-DSL_FEATURE_TEXTURES ..." for the build

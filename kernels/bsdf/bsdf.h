@@ -116,6 +116,17 @@ inline float coat_attenuation(const BsdfParams* b, float3 wo, float3 wi) {
 /* The part of the surface that transmits: the weight of the glass lobe. */
 inline float glass_weight(const BsdfParams* b) { return (1.0f - b->metallic) * b->transmission; }
 
+/* What a thin-walled wall whose glass lobe is a delta lobe lets straight through along wo
+ * (local, from either side): the value of bsdf_sample's straight-through sample times its
+ * probability, base (1 - Fc) w (1 - F) at |cos| of wo, or 0 for any other surface. Shadow
+ * rays of the path tracer cross such walls with it (integrators/shadow_query.h). */
+inline float3 bsdf_thin_pass(const BsdfParams* b, float3 wo) {
+  float w = glass_weight(b);
+  if (!b->thin || !bsdf_is_delta_lobe(b, SL_LOBE_GLASS) || !(w > 0.0f)) return (float3)(0.0f);
+  float c = fabs(wo.z);
+  return b->base * ((1.0f - coat_fresnel(b, c)) * w * (1.0f - fresnel_dielectric(c, b->ior)));
+}
+
 /* Reflection R and transmission T of the interface for a microfacet Fresnel F, as
  * probabilities of the sampler and factors of f: F and 1 - F from outside (co > 0; the
  * glass lobe's weight w comes on top), from inside R = F + (1 - w)(1 - F), T = w (1 - F)

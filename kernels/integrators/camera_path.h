@@ -200,6 +200,11 @@ SL_PATH_STEP bool camera_path_nee(const SceneData* s, SampleSource* ss, const Ca
   q->q = q->finite ? ls.p : ls.wi;
   q->direct = k == 0;
   q->pixel = -1;
+  q->passes = 0;
+#ifdef SL_FEATURE_THIN_SHADES
+  /* As many walls as the BSDF-sampled path could pass before max_depth (shadow_query.h). */
+  if (!light_strategy && !sel.length) q->passes = s->g->max_depth - 1 - k;
+#endif
 #ifdef SL_MIS_PROBE
   q->light = li;
   q->b = ls.b;
@@ -237,10 +242,21 @@ SL_PATH_STEP bool camera_path_scatter(const SceneData* s, SampleSource* ss, Came
   SL_PV_SET(k, mis_probe_vertex(h->tri, h->b1, h->b2, bs.delta));
 #endif
   p->sigma = medium_after(s, sh, wo, wi, p->sigma);
-  p->prev_delta = bs.delta;
-  p->fwd_w = bs.delta ? 1.0f : bs.pdf;
-  p->prev_ng = sh->ng;
-  p->prev_p = sh->p;
+#ifdef SL_FEATURE_THIN_SHADES
+  /* Straight through a thin wall (PT): the next-event rays of the vertex before cross it
+   * too (shadow_query.h), so an emitter reached beyond it is weighed against that vertex's
+   * NEE, with its pdfs and the distance from it: the MIS state is kept. */
+  const bool crossed = !light_strategy && !sel.length && bs.delta && bs.lobe == SL_LOBE_GLASS && sh->bsdf.thin &&
+                       bs.wi.z * wo_l.z < 0.0f;
+#else
+  const bool crossed = false;
+#endif
+  if (!crossed) {
+    p->prev_delta = bs.delta;
+    p->fwd_w = bs.delta ? 1.0f : bs.pdf;
+    p->prev_ng = sh->ng;
+    p->prev_p = sh->p;
+  }
   p->o = offset_ray_origin(sh->p, sh->ng, wi, s->g->ray_epsilon);
   p->d = wi;
 
@@ -280,7 +296,7 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, flo
     if (!scatters) break;
 
     ShadowQuery q;
-    if (camera_path_nee(s, ss, p, &sh, wo, wo_l, light_strategy, sel, &q) && shadow_query_unoccluded(s, &q)) {
+    if (camera_path_nee(s, ss, p, &sh, wo, wo_l, light_strategy, sel, &q) && shadow_query_resolve(s, &q)) {
       add_split(&r, q.c, q.direct);
 #ifdef SL_MIS_PROBE
       if (s->lights[q.light].type == SL_LIGHT_TRIANGLE) {

@@ -127,6 +127,7 @@ SL_PATH_STEP bool light_path_connect_emitter(const SceneData* s, const LightPath
   q->finite = 1;
   q->direct = 1;
   q->pixel = pixel;
+  q->passes = 0;
 #ifdef SL_MIS_PROBE
   q->light = e->index;
   q->w = w;
@@ -219,6 +220,7 @@ SL_PATH_STEP bool light_path_connect(const SceneData* s, const LightPath* p, con
   q->finite = 1;
   q->direct = m <= 1;
   q->pixel = pixel;
+  q->passes = 0;
 #ifdef SL_MIS_PROBE
   q->light = p->e.index;
   q->w = w;
@@ -276,7 +278,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
   LightPath* p = &path;
   if (!light_path_start(s, ss, p)) return;
   ShadowQuery q;
-  if (light_path_connect_emitter(s, p, camera_strategies, sel, &q) && shadow_query_unoccluded(s, &q)) {
+  if (light_path_connect_emitter(s, p, camera_strategies, sel, &q) && shadow_query_resolve(s, &q)) {
     splat_split(splat_direct, splat_indirect, out, q.pixel, q.c, q.direct);
 #ifdef SL_MIS_PROBE
     mis_probe_event(probe, SL_STRATEGY_LIGHT, 1, q.w, q.light, p->pv, true);
@@ -289,7 +291,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
     SurfaceHit sh;
     float3 wo, wo_l;
     if (!light_path_arrive(s, p, &h, &sh, &wo, &wo_l, camera_strategies)) break;
-    if (light_path_connect(s, p, &sh, wo, wo_l, camera_strategies, sel, &q) && shadow_query_unoccluded(s, &q)) {
+    if (light_path_connect(s, p, &sh, wo, wo_l, camera_strategies, sel, &q) && shadow_query_resolve(s, &q)) {
       splat_split(splat_direct, splat_indirect, out, q.pixel, q.c, q.direct);
 #ifdef SL_MIS_PROBE
       SL_PV_SET(p->m, mis_probe_vertex(h.tri, h.b1, h.b2, false));

@@ -190,7 +190,7 @@ __kernel void wf_mmlt_step(SL_SCENE_PARAMS, __global MmltChain* chains, __global
     if (shadowed) {
       ShadowQuery q;
       wf_load_shadow(shadows, path, capacity, &q);
-      if (shadow_query_unoccluded(&s, &q)) {
+      if (shadow_query_resolve(&s, &q)) {
         PathContribution pc = wf_mmlt_load_result(st, path, capacity);
         wf_mmlt_store_result(st, path, capacity, pc.c + q.c, q.pixel);
       }

@@ -288,7 +288,7 @@ inline void wf_load_light_path(__global const float4* st, uint path, uint capaci
 #define SL_WF_SHADOW(f) sq[wf_slot(path, (f), SL_WF_SHADOW_SLOTS, capacity)]
 
 inline void wf_store_shadow(__global float4* sq, uint path, uint capacity, const ShadowQuery* q) {
-  SL_WF_SHADOW(SL_WF_SHADOW_P) = (float4)(q->p, as_float(q->finite | (q->direct ? 2 : 0)));
+  SL_WF_SHADOW(SL_WF_SHADOW_P) = (float4)(q->p, as_float(q->finite | (q->direct ? 2 : 0) | (q->passes << 2)));
   SL_WF_SHADOW(SL_WF_SHADOW_NG) = (float4)(q->ng, as_float(q->pixel));
   SL_WF_SHADOW(SL_WF_SHADOW_Q).xyz = q->q;
   SL_WF_SHADOW(SL_WF_SHADOW_C).xyz = q->c;
@@ -304,6 +304,7 @@ inline void wf_load_shadow(__global const float4* sq, uint path, uint capacity, 
   q->c = SL_WF_SHADOW(SL_WF_SHADOW_C).xyz;
   q->finite = flags & 1;
   q->direct = (flags >> 1) & 1;
+  q->passes = flags >> 2;
 }
 
 /* Queue compaction by atomic counters: a stage appends each path that goes on to the next
@@ -378,7 +379,7 @@ inline bool wf_queued_shadow_visible(const SceneData* s, __global const float4* 
   if (j >= n) return false;
   *path = shadow_queue[j];
   wf_load_shadow(shadows, *path, capacity, q);
-  return shadow_query_unoccluded(s, q);
+  return shadow_query_resolve(s, q);
 }
 
 #endif

@@ -419,6 +419,10 @@ void Loader::ComputeFeatures() {
     if (m.tex[SL_TEX_NORMAL].texture >= 0) f |= kFeatureNormalMaps;
     if (m.transmission > 0) f |= kFeatureTransmission;
     if (m.flags & SL_MAT_VOLUME) f |= kFeatureVolume;
+    // Shadow rays of PT cross such walls (kernels/integrators/shadow_query.h); a texture can
+    // only lower the roughness factor, so the factor decides whether any texel is smooth.
+    if ((m.flags & SL_MAT_THIN_WALLED) && m.transmission > 0 && m.roughness * m.roughness < SL_DELTA_ALPHA)
+      f |= kFeatureThinShades;
     if (m.clearcoat > 0) f |= kFeatureClearcoat;
     if (m.flags & SL_MAT_ALPHA_MASK) f |= kFeatureAlphaMask;
     if (m.specular.w != 1 || m.specular.x != 1 || m.specular.y != 1 || m.specular.z != 1)

@@ -26,6 +26,7 @@ const FeatureName kFeatures[] = {
     {kFeatureEnvironment, "environment", "-DSL_FEATURE_ENVIRONMENT"},
     {kFeatureSpecular, "specular", "-DSL_FEATURE_SPECULAR"},
     {kFeatureMetal, "metal", "-DSL_FEATURE_METAL"},
+    {kFeatureThinShades, "thin_shades", "-DSL_FEATURE_THIN_SHADES"},
 };
 
 constexpr double kPi = 3.14159265358979323846;

@@ -14,6 +14,7 @@
 #include <functional>
 
 #include "checked_render.h"
+#include "scene_builder.h"
 #include "test_support.h"
 
 using selmlt::test::SceneEdit;
@@ -159,9 +160,13 @@ std::function<bool(int, int)> ReachableByLightTracing(const Estimate& e, int wid
 // the other two methods exist; there it is checked on the direct layer only, and away
 // from the lamp's glints in the glass (camera -> glass -> lamp, for which PT and IBPT use
 // the same camera-path estimator, equally heavy-tailed).
+// `pt_sees_more`: on pixels that see a delta surface the path tracer reaches light that the
+// other two cannot (a point light behind a thin wall, seen through glass: every edge of
+// such a path meets a delta vertex but the one next-event rays cross), so there it is
+// held to nothing.
 void MethodsAgree(const std::string& path, const std::string& name, int size, long pt_spp, long lt_spp, long ibpt_spp,
                   std::vector<Layer> pt_layers = {Layer::kDirect, Layer::kIndirect, Layer::kAll},
-                  const SceneEdit& edit = nullptr) {
+                  const SceneEdit& edit = nullptr, bool pt_sees_more = false) {
   Estimate pt = RenderTwice(path, "pt", pt_spp, size, 101, edit);
   Estimate lt = RenderTwice(path, "lt", lt_spp, size, 202, edit);
   Estimate ibpt = RenderTwice(path, "ibpt", ibpt_spp, size, 303, edit);
@@ -170,7 +175,7 @@ void MethodsAgree(const std::string& path, const std::string& name, int size, lo
   for (Layer layer : {Layer::kDirect, Layer::kIndirect, Layer::kAll}) {
     ExpectAgree(lt, "lt", ibpt, "ibpt", layer, reachable, name);
     if (std::find(pt_layers.begin(), pt_layers.end(), layer) == pt_layers.end()) continue;
-    ExpectAgree(pt, "pt", ibpt, "ibpt", layer, pt_layers.size() == 3 ? all : reachable, name);
+    ExpectAgree(pt, "pt", ibpt, "ibpt", layer, pt_layers.size() == 3 && !pt_sees_more ? all : reachable, name);
     ExpectAgree(lt, "lt", pt, "pt", layer, reachable, name);
   }
 }
@@ -233,6 +238,57 @@ TEST(SamplersAgree, HashAndSobolInTheCornellBox) {
     if (std::string(method) == "pt") EXPECT_LT(vs / vh, 0.2);
     if (std::string(method) == "ibpt") EXPECT_LT(vs / vh, 0.85);
   }
+}
+
+// Lanterns of thin smooth glass hanging in the Cornell box. The path tracer's next-event
+// rays cross thin walls (integrators/shadow_query.h), so a point light in a lantern lights
+// the room in PT, which no BSDF-sampled path can reach; light tracing and IBPT sample the
+// glass. `x` is the lantern's place across the box (-1..1); `ior` 1 makes walls without
+// Fresnel reflection: a point light's light reflected inside the glass on its way out is
+// light the path tracer cannot reach at all (its paths would end on the point through a
+// mirror), so the point light's lantern has none, and the area light's has ior 1.5, where
+// PT's BSDF-sampled paths reach it through the reflections and the glass (weighed against
+// the crossing next-event rays). Seen through the glass, the point light's light on the
+// room is PT's alone (MethodsAgree's pt_sees_more; measured: IBPT 1.4 % darker overall).
+SceneEdit AddLantern(float x, float ior, float intensity, float emission) {
+  return [=](Scene& scene) {
+    const float h = scene.bounds_max[1] - scene.bounds_min[1];
+    const float c[3] = {0.5f * (scene.bounds_min[0] + scene.bounds_max[0]) + 0.25f * x * h,
+                        scene.bounds_min[1] + 0.7f * h, 0.5f * (scene.bounds_min[2] + scene.bounds_max[2]) + 0.1f * h};
+    const float tint[3] = {0.95f, 0.85f, 0.7f};
+    test::AddThinGlassLantern(scene, c, 0.08f * h, tint, ior, intensity * h * h, emission);
+  };
+}
+
+TEST(MethodsAgree, ThinGlassLanternsInTheCornellBox) {
+  const SceneEdit point = AddLantern(-1, 1.0f, 0.15f, 0), area = AddLantern(0.6f, 1.5f, 0, 60);
+  MethodsAgree(test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf", "cornell-box+lanterns", 64, 128, 128, 64,
+               {Layer::kDirect, Layer::kIndirect, Layer::kAll}, [&](Scene& scene) {
+                 point(scene);
+                 area(scene);
+               },
+               true);
+}
+
+// The path tracer with and without its shadow rays crossing thin walls, where both
+// converge (a lantern's area light: BSDF sampling through the glass reaches it): the same
+// image, the crossing one with less variance in the light the lantern casts.
+TEST(ThinShades, PathTracingCrossesThemWithoutBias) {
+  const std::string path = test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf";
+  const SceneEdit lantern = AddLantern(0.6f, 1.5f, 0, 60);
+  const SceneEdit blocked = [&](Scene& scene) {
+    lantern(scene);
+    scene.features &= ~kFeatureThinShades;
+  };
+  Estimate crossing = RenderTwice(path, "pt", 128, 64, 606, lantern);
+  Estimate stopping = RenderTwice(path, "pt", 512, 64, 707, blocked);
+  std::function<bool(int, int)> all = [](int, int) { return true; };
+  for (Layer layer : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
+    ExpectAgree(crossing, "pt crossing", stopping, "pt stopping", layer, all, "cornell-box+lantern");
+  double vc = 0, vs = 0;
+  for (size_t i = 0; i < crossing.var_indirect.data.size(); ++i)
+    vc += crossing.var_indirect.data[i], vs += stopping.var_indirect.data[i];
+  std::printf("cornell-box+lantern pt: indirect variance, crossing at 128 spp / stopping at 512 = %.3f\n", vc / vs);
 }
 
 // Caustics through rough and smooth glass on a floor.

@@ -142,4 +142,50 @@ Scene MakeEnvironmentSphere(float albedo, int width, int height, int rings) {
   return s;
 }
 
+void AddThinGlassLantern(Scene& s, const float center[3], float half, const float tint[3], float ior, float intensity,
+                         float emission) {
+  Material glass = Lambert(1, 0);
+  glass.base_color = F4(tint[0], tint[1], tint[2], 1);
+  glass.specular = F4(1, 1, 1, 1);
+  glass.roughness = 0;
+  glass.transmission = 1;
+  glass.ior = ior;
+  glass.flags = SL_MAT_DOUBLE_SIDED | SL_MAT_THIN_WALLED;
+  const int glass_id = int(s.materials.size());
+  s.materials.push_back(glass);
+  s.material_names.push_back("lantern-glass");
+  const float c0 = center[0], c1 = center[1], c2 = center[2], h = half;
+  const float P[8][3] = {{c0 - h, c1 - h, c2 - h}, {c0 + h, c1 - h, c2 - h}, {c0 + h, c1 + h, c2 - h},
+                         {c0 - h, c1 + h, c2 - h}, {c0 - h, c1 - h, c2 + h}, {c0 + h, c1 - h, c2 + h},
+                         {c0 + h, c1 + h, c2 + h}, {c0 - h, c1 + h, c2 + h}};
+  // Counter-clockwise seen from outside: outward front faces, as glTF solids have.
+  const int F[6][4] = {{3, 2, 1, 0}, {4, 5, 6, 7}, {0, 4, 7, 3}, {2, 6, 5, 1}, {0, 1, 5, 4}, {7, 6, 2, 3}};
+  for (auto& f : F) {
+    AddTriangle(s, P[f[0]], P[f[1]], P[f[2]], glass_id, false);
+    AddTriangle(s, P[f[0]], P[f[2]], P[f[3]], glass_id, false);
+  }
+  if (emission > 0) {
+    const int lamp_id = int(s.materials.size());
+    Material lamp = Lambert(0, emission);
+    lamp.flags = 0;  // one-sided: its front faces down
+    s.materials.push_back(lamp);
+    s.material_names.push_back("lantern-lamp");
+    const float y = c1 + 0.8f * h, a = 0.5f * h;
+    const float Q[4][3] = {{c0 - a, y, c2 - a}, {c0 + a, y, c2 - a}, {c0 + a, y, c2 + a}, {c0 - a, y, c2 + a}};
+    AddTriangle(s, Q[0], Q[1], Q[2], lamp_id, true);
+    AddTriangle(s, Q[0], Q[2], Q[3], lamp_id, true);
+  }
+  if (intensity > 0) {
+    Light point{};
+    point.type = SL_LIGHT_POINT;
+    point.triangle = -1;
+    point.position = F4(c0, c1, c2, 1);
+    point.radiance = F4(intensity, intensity, intensity);
+    s.lights.push_back(point);
+    s.features |= kFeaturePunctualLights;
+  }
+  s.features |= kFeatureTransmission | kFeatureThinShades;
+  FinalizeLights(s);
+}
+
 }  // namespace selmlt::test

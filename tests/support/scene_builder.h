@@ -15,4 +15,12 @@ Scene MakeFurnaceBox(float albedo, float emission, int width = 32, int height = 
 // cannot see itself: it reflects radiance `albedo` everywhere; the background is 1.
 Scene MakeEnvironmentSphere(float albedo, int width = 48, int height = 48, int rings = 48);
 
+// Adds to s a closed cube of thin-walled smooth glass (transmission 1, base colour `tint`,
+// index of refraction `ior`) of half size `half` around `center`, a point light of `intensity` (per channel) at its
+// centre and a one-sided emissive square of side `half` and radiance `emission` under its
+// lid, facing down: a lantern whose light leaves only through thin walls. 0 leaves a light
+// out. Sets the features it needs and finalises the lights.
+void AddThinGlassLantern(Scene& s, const float center[3], float half, const float tint[3], float ior, float intensity,
+                         float emission);
+
 }  // namespace selmlt::test

@@ -809,25 +809,33 @@ TEST(Cli, SelectiveLambertianRegionsToOmc) {
 TEST(Cli, SelectiveAutomaticTimeSplit) {
   std::string dir = test::TempDir();
   // The least bootstrap (256 paths per length): the default's 100,000 paths took 3.6 of the
-  // 5 s on a loaded 2-core machine, and no split is measured before MMLT has mutated.
-  CliRun r = Selmlt("render " + Spheres() + " -o " + dir + "/a.exr --width 32 --height 32 --method selective "
-                    "--time 5 --mask-spp 4 --mcmc-share auto --chains 512 --bootstrap 1 --max-depth 7 --mask paper",
-                    "SELMLT_DEBUG_MMLT=1");
-  ASSERT_EQ(r.code, 0) << r.err;
-  ASSERT_NE(r.err.find("% of pixels are hard"), std::string::npos) << "MMLT must run for a split: " << r.err;
+  // 5 s on a loaded 2-core machine, and no split is measured before MMLT has mutated. The
+  // bootstrap is timed too, and its first launch carries PoCL's compile of the kernel
+  // (2.5 s of 5 measured under ctest -j2, leaving MMLT no mutation): a run without a split
+  // is run again with twice the budget, so that the check holds at any rate.
+  CliRun r;
   int updates = 0;
   double last = std::nan("");
-  for (const std::string& l : Lines(r.err)) {
-    double a = 0, b = 0, share = 0;
-    if (std::sscanf(l.c_str(), "auto split: OMC %lf (variance x s), MMLT %lf: share %lf", &a, &b, &share) != 3) continue;
-    ++updates;
-    const double want = std::clamp(std::sqrt(b) / (std::sqrt(a) + std::sqrt(b)), 0.05, 0.95);
-    // A and B are logged to 4 digits, the share to 3: measured |want - share| <= 3.8e-4;
-    // bound 1e-3 (planted: sqrt(A) on top instead of sqrt(B) gave 0.6 off).
-    EXPECT_NEAR(share, want, 1e-3) << l;
-    last = share;
+  for (int budget = 5; budget <= 40 && updates == 0; budget *= 2) {
+    r = Selmlt("render " + Spheres() + " -o " + dir + "/a.exr --width 32 --height 32 --method selective --time " +
+                   std::to_string(budget) +
+                   " --mask-spp 4 --mcmc-share auto --chains 512 --bootstrap 1 --max-depth 7 --mask paper",
+               "SELMLT_DEBUG_MMLT=1");
+    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_NE(r.err.find("% of pixels are hard"), std::string::npos) << "MMLT must run for a split: " << r.err;
+    for (const std::string& l : Lines(r.err)) {
+      double a = 0, b = 0, share = 0;
+      if (std::sscanf(l.c_str(), "auto split: OMC %lf (variance x s), MMLT %lf: share %lf", &a, &b, &share) != 3)
+        continue;
+      ++updates;
+      const double want = std::clamp(std::sqrt(b) / (std::sqrt(a) + std::sqrt(b)), 0.05, 0.95);
+      // A and B are logged to 4 digits, the share to 3: measured |want - share| <= 3.8e-4;
+      // bound 1e-3 (planted: sqrt(A) on top instead of sqrt(B) gave 0.6 off).
+      EXPECT_NEAR(share, want, 1e-3) << l;
+      last = share;
+    }
   }
-  ASSERT_GE(updates, 1) << "no automatic split in the loop: " << r.err;
+  ASSERT_GE(updates, 1) << "no automatic split in the loop, even at 40 s: " << r.err;
   EXPECT_NE(r.err.find(" auto)"), std::string::npos) << r.err;
   EXPECT_NEAR(NumberAfter(r.err, "; share "), last, 0.0051) << r.err;  // the final line's %.2f
   EXPECT_NEAR(std::atof(test::HeaderAttribute(dir + "/a.exr", "selmlt:hard_share").c_str()),

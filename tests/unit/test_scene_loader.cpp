@@ -96,18 +96,18 @@ void CheckShared(const SharedCase& c) {
 constexpr unsigned kTex = kFeatureTextures, kNrm = kFeatureNormalMaps,
                    kTr = kFeatureTransmission, kVol = kFeatureVolume, kCc = kFeatureClearcoat,
                    kPunct = kFeaturePunctualLights, kMask = kFeatureAlphaMask,
-                   kSpec = kFeatureSpecular, kMetal = kFeatureMetal;
+                   kSpec = kFeatureSpecular, kMetal = kFeatureMetal, kThin = kFeatureThinShades;
 
 TEST(SceneLoader, SharedCornellBoxMeasured) {
   CheckShared({"conv-cornell-box-measured/cornell-box.gltf", false, 32, 4, kSpec,
                kTex | kTr | kMetal | kPunct, false});
 }
 // The glass sphere is a thick dielectric (KHR_materials_volume thicknessFactor 1) without
-// attenuation: not thin-walled, but without absorption, so no SL_MAT_VOLUME and no
+// attenuation: not thin-walled (so no "thin_shades"), but without absorption, so no SL_MAT_VOLUME and no
 // "volume" feature (that feature means Beer-Lambert absorption, SL_MAT_VOLUME).
 TEST(SceneLoader, SharedCornellBoxSphere) {
   CheckShared({"conv-CornellBox-Sphere/CornellBox-Sphere.gltf", false, 2188, 8,
-               kTr | kMetal | kSpec, kTex | kVol, false});
+               kTr | kMetal | kSpec, kTex | kVol | kThin, false});
 }
 TEST(SceneLoader, SharedVeachMis) {
   CheckShared({"conv-veach-mis/veach-mis.gltf", false, 11052, 10, kCc | kSpec, kTex, false});
@@ -126,12 +126,14 @@ TEST(SceneLoader, SharedAttenuationTest) {
   CheckShared({"AttenuationTest/AttenuationTest.glb", true, 292, 18, kTr | kVol, kPunct, true});
 }
 TEST(SceneLoader, SharedTransmissionTest) {
-  CheckShared({"TransmissionTest/TransmissionTest.glb", false, 128775, 14, kTr | kTex | kMask,
+  // Smooth transmission without KHR_materials_volume: thin walls PT's shadow rays cross.
+  CheckShared({"TransmissionTest/TransmissionTest.glb", false, 128775, 14, kTr | kTex | kMask | kThin,
                kPunct, false});
 }
 TEST(SceneLoader, SharedLightsPunctualLamp) {
+  // The paper shade is thin but rough (roughness factor 1, textured): no thin_shades.
   CheckShared({"LightsPunctualLamp/LightsPunctualLamp.gltf", false, 6000, 3,
-               kPunct | kTex | kNrm | kTr, 0, true});
+               kPunct | kTex | kNrm | kTr, kThin, true});
 }
 TEST(SceneLoader, SharedGlassVaseFlowers) {
   CheckShared({"GlassVaseFlowers/GlassVaseFlowers.glb", true, 14036, 3,

@@ -18,6 +18,7 @@
 
 #include "checked_render.h"
 #include "cl/program.h"
+#include "scene_builder.h"
 #include "test_support.h"
 
 using namespace selmlt;
@@ -46,7 +47,7 @@ struct ScopedEnv {
 std::string ScenePath(const std::string& rel) { return test::SourceDir() + "/scenes/" + rel; }
 
 RenderResult RenderWith(const std::string& design, const std::string& scene, const std::string& method, int size,
-                        long spp, uint32_t seed, const std::string& wave_paths = "") {
+                        long spp, uint32_t seed, const std::string& wave_paths = "", const test::SceneEdit& edit = nullptr) {
   ScopedEnv kernels("SELMLT_KERNELS", design);
   ScopedEnv waves("SELMLT_WAVEFRONT_PATHS", wave_paths.empty() ? std::string("262144") : wave_paths);
   RenderSettings st;
@@ -54,7 +55,7 @@ RenderResult RenderWith(const std::string& design, const std::string& scene, con
   st.spp = spp;
   st.seed = seed;
   st.progress = false;
-  return test::CheckedRender(scene, size, st);  // also: no NaN, Inf or negative value anywhere
+  return test::CheckedRender(scene, size, st, edit);  // also: no NaN, Inf or negative value anywhere
 }
 
 // Pixel by pixel, both layers: |a - b| <= tol max(|a|, |b|) + 1e-7. Returns the largest
@@ -153,6 +154,20 @@ TEST(Wavefront, PathTracingMatchesTheMegakernelAtOneSeed) {
     for (const char* design : {"wavefront-aos", "wavefront-soa"})
       ExpectSameImage(mega, RenderWith(design, ScenePath(scene), "pt", 48, 6, 11), std::string(scene) + " pt " + design);
   }
+}
+
+// Next-event rays that cross thin walls (queued with the walls they may cross): a point
+// light in a glass lantern, which lights the box only through them.
+TEST(Wavefront, PathTracingThroughThinWallsMatchesTheMegakernel) {
+  const std::string scene = ScenePath("cornell-box/cornell-box.gltf");
+  const test::SceneEdit lantern = [](Scene& s) {
+    const float c[3] = {-0.1f, 0.7f, 0.1f}, tint[3] = {0.9f, 0.8f, 0.7f};
+    s.lights.clear();  // the ceiling lamp stays as a surface, dark, so that only the lantern lights the box
+    for (TriangleInfo& t : s.triangle_info) t.light = -1;
+    test::AddThinGlassLantern(s, c, 0.08f, tint, 1.5f, 0.2f, 30.0f);
+  };
+  RenderResult mega = RenderWith("megakernel", scene, "pt", 48, 6, 11, "", lantern);
+  ExpectSameImage(mega, RenderWith("wavefront-aos", scene, "pt", 48, 6, 11, "", lantern), "lantern pt wavefront-aos");
 }
 
 // Waves smaller than the image: pixel ranges of one sample each, the last one partial.
