@@ -162,7 +162,7 @@ typedef struct {
 #define SL_LIGHT_POINT 1
 #define SL_LIGHT_SPOT 2
 #define SL_LIGHT_DIRECTIONAL 3
-#define SL_LIGHT_ENVIRONMENT 4 /* uniform radiance from every direction (--env-white) */
+#define SL_LIGHT_ENVIRONMENT 4 /* radiance from every direction: uniform (--env-white) or a map (--env) */
 
 typedef struct {
   sl_int type;
@@ -199,12 +199,16 @@ typedef struct {
   sl_int num_lights;
   sl_int num_materials;
   sl_int max_depth;      /* scattering events, pbrt-v4 maxdepth (1 = direct light only) */
-  sl_float4 env_radiance; /* radiance of rays that leave the scene (0 unless --env-white) */
+  sl_float4 env_radiance; /* radiance of rays that leave the scene without a map (--env-white); with one, its mean */
   sl_float4 scene_center; /* bounding sphere, for directional and environment lights */
   float scene_radius;
   float ray_epsilon;     /* offset along the geometric normal, scaled to the scene */
   sl_int env_light;      /* index of the environment Light, or -1 */
   sl_int rr_depth;       /* Russian roulette starts after this many bounces */
+  sl_int env_width;      /* the environment map (--env, kernels/lights/environment.h): texels */
+  sl_int env_height;     /*   across and down; 0 without a map (then env_radiance everywhere) */
+  float env_rot_cos;     /* its turn about +Y (--env-rotate) */
+  float env_rot_sin;
 } SceneGlobals;
 
 /* ---- film -------------------------------------------------------------------------- */

@@ -4,6 +4,7 @@
 
 #include <selmlt/device_types.h>
 
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -29,6 +30,7 @@ enum Feature : unsigned {
   kFeatureSpecular = 1u << 8,   // KHR_materials_specular other than the defaults
   kFeatureMetal = 1u << 9,      // any metallic > 0
   kFeatureThinShades = 1u << 10,  // a thin-walled transmissive material smooth enough for delta transmission
+  kFeatureEnvMap = 1u << 11,      // an environment map (--env); kFeatureEnvironment is set with it
 };
 std::string FeatureNames(unsigned features);    // "textures normal_maps ..." or "none"
 std::string FeatureDefines(unsigned features);  // "-DSL_FEATURE_TEXTURES ..." for the build
@@ -39,10 +41,26 @@ struct ObjectInfo {
   int material = -1; // material of the primitive
 };
 
+// An equirectangular image (RGB, row 0 at +Y), for AddEnvironmentMap.
+struct EnvImage {
+  int width = 0, height = 0;
+  std::vector<float> rgb;
+};
+
+// Reads an environment map (EXR, HDR or any format OpenImageIO reads). Throws ImageError,
+// one line naming the file, when it cannot be read, is not twice as wide as high, or has
+// a NaN, infinite or negative texel. (In src/image: the loader itself reads no image files,
+// so its fuzz target needs no OpenImageIO.)
+EnvImage ReadEnvironmentMap(const std::string& path);
+
 struct LoadOptions {
   bool env_white = false;  // add a uniform white environment (and allow no emitter)
   int camera = 0;          // index among the glTF cameras reached by the scene's nodes
   int width = 0, height = 0;  // 0: from the camera's aspect ratio (default 512 wide)
+  std::shared_ptr<const EnvImage> env_map;  // light the scene with this map (and allow no emitter)
+  std::string env_name;    // where the map came from, for messages
+  float env_strength = 1;  // the map's radiance scale
+  float env_rotate = 0;    // its turn about +Y in degrees (right-handed: -Z towards -X)
 };
 
 struct Scene {
@@ -57,6 +75,7 @@ struct Scene {
   std::vector<TextureInfo> textures;
   std::vector<sl_uint> texels;  // RGBA8, R in the low byte
   std::vector<Light> lights;     // TriangleInfo::light and Light::triangle refer to load order
+  std::vector<float> env_map;    // the environment map's texels and cdfs (kernels/lights/environment.h)
   std::vector<ObjectInfo> objects;
 
   Camera camera{};
@@ -72,6 +91,14 @@ struct Scene {
 // Loads a .gltf or .glb, validates and repairs it, and fills every array above with
 // lights, camera and globals set up. Throws SceneError on anything it cannot render.
 Scene LoadScene(const std::string& path, const LoadOptions& options);
+
+// Adds the environment light of `image` x strength, turned by rotate_deg about +Y: the
+// map and its sampling tables (scene.env_map), the globals that describe it, an
+// SL_LIGHT_ENVIRONMENT light whose radiance is the map's mean (its power for light
+// selection), and the features. Throws SceneError (naming `what`) for a black map. Call
+// FinalizeLights after it.
+void AddEnvironmentMap(Scene& scene, const EnvImage& image, float strength, float rotate_deg,
+                       const std::string& what);
 
 // Sets lights' selection probabilities in proportion to their power and the globals
 // that depend on lights and bounds. Called by LoadScene; exposed for scene builders in

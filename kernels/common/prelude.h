@@ -11,6 +11,7 @@
 #include "scene/traverse.h"
 #include "bsdf/bsdf.h"
 #include "scene/surface.h"
+#include "lights/environment.h"
 #include "lights/lights.h"
 #include "camera/camera.h"
 #endif

@@ -90,7 +90,7 @@ SL_PATH_STEP void camera_path_escaped(const SceneData* s, const CameraPath* p, c
   const float3 d = p->d;
   if (s->g->env_light >= 0 && path_select_takes(sel, k + 1, SL_STRATEGY_IMPLICIT)) {
     const __global Light* el = &s->lights[s->g->env_light];
-    float pl = light_pdf_vertex(el);
+    float pl = light_pdf_vertex(s, el, d);
     float rE = p->prev_delta ? 0.0f : pl / p->fwd_w;
     float rL = 0.0f;
     if (light_strategy && k > 0) {
@@ -99,7 +99,7 @@ SL_PATH_STEP void camera_path_escaped(const SceneData* s, const CameraPath* p, c
                                            p->cos_prev, p->dist2);
       rL = pl * light_emit_density(s, el, (float3)(0.0f), -d, 1.0f, fabs(dot(p->prev_ng, d))) * p->mis_a * rev / p->fwd_w;
     }
-    add_split(r, p->beta * f4to3(s->g->env_radiance) * mis_weight(rE, rL), k <= 1);
+    add_split(r, p->beta * env_radiance(s, d) * mis_weight(rE, rL), k <= 1);
   }
 #endif
 }
@@ -139,7 +139,7 @@ SL_PATH_STEP bool camera_path_arrive(const SceneData* s, CameraPath* p, const Hi
   if (!is_black(sh->emission) && path_select_takes(sel, k + 1, SL_STRATEGY_IMPLICIT)) {
     int li = s->tri_info[h->tri].light;
     const __global Light* l = &s->lights[li];
-    float pl = light_pdf_vertex(l);
+    float pl = light_pdf_vertex(s, l, p->d);
     float rE = p->prev_delta ? 0.0f : pl / fwd_area;
     float rL = 0.0f;
     if (light_strategy) {

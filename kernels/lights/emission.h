@@ -31,7 +31,8 @@ inline bool light_sample_emission(const SceneData* s, SampleSource* ss, LightEmi
   float2 ud = sample_2d(ss, SL_STREAM_LIGHT, SL_DIM_LIGHT_DIR);
   e->index = index;
   e->type = l->type;
-  e->pdf_vertex = light_pdf_vertex(l);
+  /* The environment's depends on the direction it samples: set below. */
+  e->pdf_vertex = l->type == SL_LIGHT_ENVIRONMENT ? 1.0f : light_pdf_vertex(s, l, (float3)(0.0f));
   e->n = (float3)(0.0f);
   e->b = (float2)(0.0f);
   if (!(e->pdf_vertex > 0.0f)) return false;
@@ -66,8 +67,15 @@ inline bool light_sample_emission(const SceneData* s, SampleSource* ss, LightEmi
   if (light_is_distant(l->type)) {
 #if defined(SL_FEATURE_PUNCTUAL_LIGHTS) || defined(SL_FEATURE_ENVIRONMENT)
     float R = s->g->scene_radius;
-    float3 w = l->type == SL_LIGHT_DIRECTIONAL ? f4to3(l->direction) : -uniform_sphere(ud);
-    float pdf_w = l->type == SL_LIGHT_DIRECTIONAL ? 1.0f : SL_INV_4PI;
+    float pdf_w = 1.0f;
+    float3 w = f4to3(l->direction), le = f4to3(l->radiance);
+    if (l->type == SL_LIGHT_ENVIRONMENT) {
+      float3 d = env_sample(s, ud, &pdf_w); /* towards the environment; light travels along -d */
+      w = -d;
+      le = env_radiance(s, d);
+      e->pdf_vertex = l->pdf_select * pdf_w;
+      if (!(pdf_w > 0.0f)) return false;
+    }
     Frame f = frame_from_normal(w);
     float2 d = concentric_disk(up);
     e->p = f4to3(s->g->scene_center) - w * R + (f.t * d.x + f.b * d.y) * R;
@@ -75,8 +83,7 @@ inline bool light_sample_emission(const SceneData* s, SampleSource* ss, LightEmi
     e->pdf_dir = 1.0f / (SL_PI * R * R);
     /* Directional: irradiance E over the disk area; environment: radiance L per
      * direction and per unit disk area. */
-    if (l->type == SL_LIGHT_ENVIRONMENT) e->beta = f4to3(l->radiance) / (l->pdf_select * pdf_w * e->pdf_dir);
-    else e->beta = f4to3(l->radiance) / (l->pdf_select * e->pdf_dir);
+    e->beta = le / (l->pdf_select * pdf_w * e->pdf_dir);
     return R > 0.0f && is_valid_radiance(e->beta) && !is_black(e->beta);
 #else
     return false;

@@ -78,11 +78,12 @@ inline bool light_sample_li(const SceneData* s, int index, float3 p, float2 u, L
   }
 #ifdef SL_FEATURE_ENVIRONMENT
   if (l->type == SL_LIGHT_ENVIRONMENT) {
-    ls->wi = uniform_sphere(u);
+    float pdf_w;
+    ls->wi = env_sample(s, u, &pdf_w);
     ls->dist = SL_INF;
-    ls->li = f4to3(l->radiance);
-    ls->pdf = l->pdf_select * SL_INV_4PI;
-    return true;
+    ls->li = env_radiance(s, ls->wi);
+    ls->pdf = l->pdf_select * pdf_w;
+    return ls->pdf > 0.0f && !is_black(ls->li);
   }
 #endif
 #ifdef SL_FEATURE_PUNCTUAL_LIGHTS
@@ -120,17 +121,14 @@ inline float light_pdf_triangle(const SceneData* s, int index, float3 p, float3 
   return l->pdf_select * d2 / (l->area * cos_l);
 }
 
-inline float light_pdf_environment(const SceneData* s) {
-  return s->g->env_light >= 0 ? s->lights[s->g->env_light].pdf_select * SL_INV_4PI : 0.0f;
-}
-
 /* The density with which light selection picks the light vertex itself: per unit area on
- * a triangle, per unit solid angle for the environment, the bare selection probability
- * for lights that are a delta in position or direction (it cancels between the two
- * strategies that can sample them). Bidirectional MIS uses it as the light vertex's pdf. */
-inline float light_pdf_vertex(const __global Light* l) {
+ * a triangle, per unit solid angle of the direction d towards the environment (unused for
+ * the others), the bare selection probability for lights that are a delta in position or
+ * direction (it cancels between the two strategies that can sample them). Bidirectional
+ * MIS uses it as the light vertex's pdf. */
+inline float light_pdf_vertex(const SceneData* s, const __global Light* l, float3 d) {
   if (l->type == SL_LIGHT_TRIANGLE) return l->area > 0.0f ? l->pdf_select / l->area : 0.0f;
-  if (l->type == SL_LIGHT_ENVIRONMENT) return l->pdf_select * SL_INV_4PI;
+  if (l->type == SL_LIGHT_ENVIRONMENT) return l->pdf_select * env_pdf(s, d);
   return l->pdf_select;
 }
 

@@ -15,6 +15,7 @@ typedef struct {
   __global const uint* texels;
   __global const Light* lights;
   __global const float* light_cdf; /* num_lights + 1 entries, cdf[0] = 0, cdf[n] = 1 */
+  __global const float* env;       /* the environment map and its cdfs (lights/environment.h) */
   __constant SceneGlobals* g;
   __constant Camera* cam;
 } SceneData;
@@ -24,7 +25,8 @@ typedef struct {
       __global const TriangleInfo *sl_tri_info, __global const Vertex *sl_verts,        \
       __global const Material *sl_mats, __global const TextureInfo *sl_tex_info,        \
       __global const uint *sl_texels, __global const Light *sl_lights,                  \
-      __global const float *sl_light_cdf, __constant SceneGlobals *sl_globals,          \
+      __global const float *sl_light_cdf, __global const float *sl_env,                 \
+      __constant SceneGlobals *sl_globals,                                              \
       __constant Camera *sl_camera
 
 #define SL_SCENE_INIT(s)        \
@@ -38,6 +40,7 @@ typedef struct {
   s.texels = sl_texels;         \
   s.lights = sl_lights;         \
   s.light_cdf = sl_light_cdf;   \
+  s.env = sl_env;               \
   s.g = sl_globals;             \
   s.cam = sl_camera
 

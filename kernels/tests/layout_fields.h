@@ -24,7 +24,8 @@
   X(SceneGlobals, num_triangles) X(SceneGlobals, num_lights) X(SceneGlobals, num_materials)    \
   X(SceneGlobals, max_depth) X(SceneGlobals, env_radiance) X(SceneGlobals, scene_center)       \
   X(SceneGlobals, scene_radius) X(SceneGlobals, ray_epsilon) X(SceneGlobals, env_light)        \
-  X(SceneGlobals, rr_depth)                                                                    \
+  X(SceneGlobals, rr_depth) X(SceneGlobals, env_width) X(SceneGlobals, env_height)             \
+  X(SceneGlobals, env_rot_cos) X(SceneGlobals, env_rot_sin)                                    \
   X(GBufferTexel, object) X(GBufferTexel, material) X(GBufferTexel, depth)                     \
   X(GBufferTexel, flags) X(GBufferTexel, normal)                                              \
   X(PssCoord, value) X(PssCoord, last_mod) X(PssCoord, backup) X(PssCoord, backup_mod)         \

@@ -84,7 +84,7 @@ __kernel void mis_probe_reference(SL_SCENE_PARAMS, __global const float4* events
   for (int j = 2; j <= k; ++j) lc[j] = probe_log_density(&x[j - 1], delta[j - 1], j == 2 ? cam : x[j - 2].p, &x[j]);
   float lI = 0.0f;
   for (int j = 1; j <= k; ++j) lI += lc[j];
-  float lL_vertex = log(light_pdf_vertex(l));
+  float lL_vertex = log(light_pdf_vertex(&s, l, (float3)(0.0f, 1.0f, 0.0f))); /* a triangle light: no direction */
   float lE = -INFINITY, lL = -INFINITY;
   if (k >= 2 && !delta[k - 1]) lE = lI - lc[k] + lL_vertex;
   if (k == 1) {

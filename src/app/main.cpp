@@ -223,11 +223,37 @@ std::vector<float> ReadImportance(const std::string& path, int width, int height
   return a;
 }
 
-// Scene options of `render`.
-struct SceneOptions {
-  int width = 0, height = 0, camera = 0;
-  bool env_white = false;
+// Scene options of `render` and `info`: LoadOptions, with the --env map's path (read by
+// Loaded, before the scene).
+struct SceneOptions : LoadOptions {
+  std::string env_path;
 };
+
+Scene Loaded(const std::string& path, SceneOptions so) {
+  if (!so.env_path.empty()) {
+    so.env_map = std::make_shared<const EnvImage>(ReadEnvironmentMap(so.env_path));
+    so.env_name = so.env_path;
+  }
+  return LoadScene(path, so);
+}
+
+// --env FILE, --env-strength, --env-rotate and --env-white of `render` and `info`.
+void AddEnvironmentOptions(CLI::App* cmd, SceneOptions& lo, bool info) {
+  auto* env = cmd->add_option("--env", lo.env_path,
+                              info ? "As for render"
+                                   : "Light the scene with an equirectangular environment map (EXR or HDR, twice as "
+                                     "wide as high, row 0 up (+Y), its middle towards -Z), importance sampled");
+  cmd->add_option("--env-strength", lo.env_strength, "Scale of the --env map's radiance")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str()
+      ->needs(env);
+  cmd->add_option("--env-rotate", lo.env_rotate, "Turn the --env map by DEG about +Y (right-handed: -Z towards -X)")
+      ->capture_default_str()
+      ->needs(env);
+  cmd->add_flag("--env-white", lo.env_white,
+                info ? "As for render" : "Light the scene with a uniform white environment (radiance 1)")
+      ->excludes(env);
+}
 
 int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSettings st, const SceneOptions& so,
               double checkpoint, const std::string& importance, const std::vector<std::string>& overrides,
@@ -249,12 +275,7 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
   if (!png.empty()) CheckWritable(png, "--png");
   // A device that is not there fails before the scene is read: one line, no scene summary.
   ChooseDevices(st.devices.empty() ? st.device : st.devices);
-  LoadOptions lo;
-  lo.env_white = so.env_white;
-  lo.camera = so.camera;
-  lo.width = so.width;
-  lo.height = so.height;
-  Scene scene = LoadScene(scene_path, lo);
+  Scene scene = Loaded(scene_path, so);
   if (rank0) PrintWarnings(scene);
   if (!importance.empty()) st.importance = ReadImportance(importance, scene.camera.width, scene.camera.height);
   std::signal(SIGINT, OnSignal);
@@ -350,10 +371,8 @@ int CmdDevices() {
   return 0;
 }
 
-int CmdInfo(const std::string& path, bool env_white) {
-  LoadOptions lo;
-  lo.env_white = env_white;
-  Scene s = LoadScene(path, lo);
+int CmdInfo(const std::string& path, const SceneOptions& so) {
+  Scene s = Loaded(path, so);
   PrintWarnings(s);
   int emissive = 0, punctual = 0, env = 0;
   for (auto& l : s.lights) {
@@ -471,7 +490,7 @@ int RunCommand(int argc, char** argv) {
                      "renders its own share (samples, chains) and the films are merged. Under mpirun, per rank");
   render->add_option("--camera", so.camera, "Index of the glTF camera")->check(CLI::Range(0, 1 << 20))->capture_default_str();
   render->add_option("--exposure", out.exposure, "Exposure in EV for the PNG")->capture_default_str();
-  render->add_flag("--env-white", so.env_white, "Light the scene with a uniform white environment (radiance 1)");
+  AddEnvironmentOptions(render, so, false);
   render->add_option("--checkpoint", checkpoint, "Write the outputs every SECONDS while rendering")->check(CLI::PositiveNumber);
   render->add_flag("!--no-progress", st.progress, "No progress line");
   render->add_option("--pass-size", st.pass_size,
@@ -581,9 +600,9 @@ int RunCommand(int argc, char** argv) {
 
   auto* info = app.add_subcommand("info", "Describe a scene: counts, bounds, materials, lights, camera, features");
   std::string info_path;
-  bool info_env = false;
+  SceneOptions info_scene;
   info->add_option("scene", info_path, "Scene file")->required();
-  info->add_flag("--env-white", info_env, "As for render");
+  AddEnvironmentOptions(info, info_scene, true);
 
   auto* compare = app.add_subcommand("compare", "Error of image A against reference B: relMSE, MSE, LDR MSE, mean ratio");
   std::string ca, cb;
@@ -610,7 +629,7 @@ int RunCommand(int argc, char** argv) {
       return CmdRender(scene_path, out, st, so, checkpoint, importance, overrides, selective_only);
     }
     if (*devices) return CmdDevices();
-    if (*info) return CmdInfo(info_path, info_env);
+    if (*info) return CmdInfo(info_path, info_scene);
     if (*compare) return CmdCompare(ca, cb, block);
   } catch (const SceneError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

@@ -43,6 +43,7 @@ DeviceScene UploadScene(DeviceContext& dc, const Scene& scene, const Bvh& bvh) {
   d.texels = Upload(dc, scene.texels, &d.bytes, "texels");
   d.lights = Upload(dc, scene.lights, &d.bytes, "lights");
   d.light_cdf = Upload(dc, LightCdf(scene), &d.bytes, "light cdf");
+  d.env = Upload(dc, scene.env_map, &d.bytes, "environment map");
   d.globals = Upload(dc, std::vector<SceneGlobals>{scene.globals}, &d.bytes, "globals");
   d.camera = Upload(dc, std::vector<Camera>{scene.camera}, &d.bytes, "camera");
   return d;
@@ -50,7 +51,7 @@ DeviceScene UploadScene(DeviceContext& dc, const Scene& scene, const Bvh& bvh) {
 
 int DeviceScene::SetArgs(cl::Kernel& k, int i) const {
   for (const cl::Buffer* b : {&nodes, &tris, &tri_info, &verts, &mats, &tex_info, &texels, &lights, &light_cdf,
-                              &globals, &camera})
+                              &env, &globals, &camera})
     k.setArg(i++, *b);
   return i;
 }

@@ -10,10 +10,10 @@
 namespace selmlt {
 
 struct DeviceScene {
-  cl::Buffer nodes, tris, tri_info, verts, mats, tex_info, texels, lights, light_cdf, globals, camera;
+  cl::Buffer nodes, tris, tri_info, verts, mats, tex_info, texels, lights, light_cdf, env, globals, camera;
   size_t bytes = 0;
 
-  // Sets the scene's buffers as kernel arguments first .. first+10; returns the next index.
+  // Sets the scene's buffers as kernel arguments first .. first+11; returns the next index.
   int SetArgs(cl::Kernel& k, int first = 0) const;
 };
 

@@ -89,9 +89,11 @@ void Loader::BuildLights() {
     l.radiance = {1, 1, 1, 0};
     scene_.lights.push_back(l);
   }
+  if (options_.env_map)
+    AddEnvironmentMap(scene_, *options_.env_map, options_.env_strength, options_.env_rotate, options_.env_name);
   if (scene_.lights.empty())
-    Fail("no emitter (no emissive material and no KHR_lights_punctual light); pass --env-white "
-         "to light it with a uniform white environment");
+    Fail("no emitter (no emissive material and no KHR_lights_punctual light); pass --env FILE or "
+         "--env-white to light it with an environment");
   FinalizeLights(scene_);
 }
 

@@ -434,6 +434,7 @@ void Loader::ComputeFeatures() {
       f |= kFeaturePunctualLights;
     if (l.type == SL_LIGHT_ENVIRONMENT) f |= kFeatureEnvironment;
   }
+  if (!scene_.env_map.empty()) f |= kFeatureEnvMap;
   scene_.features = f;
 }
 

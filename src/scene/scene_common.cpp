@@ -27,6 +27,7 @@ const FeatureName kFeatures[] = {
     {kFeatureSpecular, "specular", "-DSL_FEATURE_SPECULAR"},
     {kFeatureMetal, "metal", "-DSL_FEATURE_METAL"},
     {kFeatureThinShades, "thin_shades", "-DSL_FEATURE_THIN_SHADES"},
+    {kFeatureEnvMap, "environment_map", "-DSL_FEATURE_ENV_MAP"},
 };
 
 constexpr double kPi = 3.14159265358979323846;

@@ -176,3 +176,120 @@ TEST(CornellReference, PathTracingMatchesTungstenBlockByBlock) {
               n, chi / double(n), std::sqrt(sum_rel2 / double(n)), std::sqrt(noise_rel2 / double(n)), excess,
               im.mean_ratio);
 }
+
+// ---- environment maps (--env) ------------------------------------------------------------
+
+namespace {
+
+// An equirectangular map: a sky brighter towards +Y and to one side, and one texel of sun.
+EnvImage SkyAndSun(int W, int H, int sun_col, int sun_row, float sun, bool sky = true) {
+  EnvImage m{W, H, std::vector<float>(size_t(W) * H * 3, 0.f)};
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      float* t = &m.rgb[(size_t(y) * W + x) * 3];
+      const float v = (y + 0.5f) / H, u = (x + 0.5f) / W;
+      const float b = sky ? (0.2f + 0.8f * (1 - v)) * (1 + 0.5f * std::sin(6.2831853f * u)) : 0.f;
+      t[0] = 0.6f * b, t[1] = 0.8f * b, t[2] = 1.0f * b;
+      if (x == sun_col && y == sun_row) t[0] = sun, t[1] = 0.9f * sun, t[2] = 0.7f * sun;
+    }
+  return m;
+}
+
+// Luminance of the irradiance that map m (turned by rotate_deg about +Y) sends onto a
+// surface of normal n, integrated texel by texel (midpoint rule, q x q per texel) with
+// the conventions of kernels/lights/environment.h: row 0 at +Y, u = 0.5 towards -Z.
+double MapIrradiance(const EnvImage& m, float rotate_deg, const double n[3], int q = 24) {
+  const double pi = 3.14159265358979323846, a = rotate_deg * pi / 180;
+  double e = 0;
+  for (int y = 0; y < m.height; ++y)
+    for (int x = 0; x < m.width; ++x) {
+      const float* t = &m.rgb[(size_t(y) * m.width + x) * 3];
+      const double lum = 0.2126 * t[0] + 0.7152 * t[1] + 0.0722 * t[2];
+      if (lum == 0) continue;
+      double sum = 0;
+      for (int i = 0; i < q; ++i)
+        for (int j = 0; j < q; ++j) {
+          const double th = pi * (y + (i + 0.5) / q) / m.height, ph = 2 * pi * (x + (j + 0.5) / q) / m.width - pi;
+          const double mx = std::sin(th) * std::sin(ph), my = std::cos(th), mz = -std::sin(th) * std::cos(ph);
+          const double wx = mx * std::cos(a) + mz * std::sin(a), wz = -mx * std::sin(a) + mz * std::cos(a);
+          sum += std::max(0.0, n[0] * wx + n[1] * my + n[2] * wz) * std::sin(th);
+        }
+      e += lum * sum * (pi / m.height) * (2 * pi / m.width) / (q * q);
+    }
+  return e;
+}
+
+Scene PlaneUnder(const EnvImage& map, float rotate_deg, bool facing_x, float albedo) {
+  Scene scene = test::MakeOpenPlane(albedo, facing_x);
+  AddEnvironmentMap(scene, map, 1.0f, rotate_deg, "<test map>");
+  FinalizeLights(scene);
+  return scene;
+}
+
+}  // namespace
+
+// A Lambertian plane under a sky and a one-texel sun: every point of it reflects
+// albedo / pi x the map's irradiance on it, which every method must reach. PT samples the
+// map by its luminance for next-event estimation (weighed against BSDF rays that escape),
+// light tracing and IBPT start light sub-paths in its directions from a disk outside the
+// scene, MMLT's chains draw their light and directions by the same calls. With the sun (most of the light), next-event estimation carries it; with the sky
+// alone, BSDF rays that escape carry much of it, weighed by the map's density (planted:
+// env_sample's density without its sin(theta) put PT 21 % off with the sun; env_pdf's,
+// which only MIS weights use, 10 % off on the sky alone and 0.1 % with the sun).
+TEST(EnvironmentMap, SkyAndSunLightAPlaneAsIntegrated) {
+  const double n[3] = {0, 1, 0};
+  for (bool sun : {true, false}) {
+    const EnvImage map = SkyAndSun(64, 32, 40, 9, sun ? 3000.0f : 0.0f);
+    const double want = 0.7 / M_PI * MapIrradiance(map, 0, n);
+    for (const char* method : {"pt", "lt", "ibpt", "mmlt"}) {
+      Scene scene = PlaneUnder(map, 0, false, 0.7f);
+      RenderSettings st = Quiet(64);
+      st.method = method;
+      if (st.method == "mmlt") st.spp = 0, st.mutations_per_pixel = 64, st.pass_size = 8;
+      MeanAndError m = PixelMean(Render(scene, st).Combined(), [](size_t) { return true; });
+      std::printf("%s, %s: plane %.5f, integrated %.5f (+- %.5f)\n", sun ? "sky and sun" : "sky", method, m.mean, want,
+                  m.standard_error);
+      // MMLT's mean is its normalisation b's, whose bootstrap error the pixels' spread does
+      // not show (measured 0.3 % and 1.3 % off here): 5 %, at a fixed pass size.
+      const double bound = st.method == "mmlt" ? 0.05 * want : 0.005 * want + 4 * m.standard_error;
+      EXPECT_NEAR(m.mean, want, bound) << method << (sun ? " sky and sun" : " sky");
+    }
+  }
+}
+
+// The map's conventions and --env-rotate: a sun at u = 0.78 (towards +X, 45 degrees up)
+// lights a plane facing +X as integrated; turned 180 degrees about +Y it is behind it.
+TEST(EnvironmentMap, TurnedAboutUp) {
+  const EnvImage map = SkyAndSun(32, 16, 25, 4, 1000.0f, false);
+  const double n[3] = {1, 0, 0};
+  const double want = 0.5 / M_PI * MapIrradiance(map, 0, n);
+  ASSERT_GT(want, 0.5);
+  RenderSettings st = Quiet(16);
+  Scene lit = PlaneUnder(map, 0, true, 0.5f);
+  MeanAndError m = PixelMean(Render(lit, st).Combined(), [](size_t) { return true; });
+  std::printf("facing the sun: %.5f, integrated %.5f (+- %.5f)\n", m.mean, want, m.standard_error);
+  EXPECT_NEAR(m.mean, want, 0.005 * want + 4 * m.standard_error);
+  Scene turned = PlaneUnder(map, 180, true, 0.5f);
+  EXPECT_EQ(MapIrradiance(map, 180, n), 0.0);
+  MeanAndError dark = PixelMean(Render(turned, st).Combined(), [](size_t) { return true; });
+  EXPECT_EQ(dark.mean, 0.0) << "the sun turned behind the plane still lights it";
+}
+
+// A constant map is --env-white times its value: the plane reflects albedo x value.
+TEST(EnvironmentMap, ConstantMapIsEnvWhiteTimesItsValue) {
+  EnvImage map{16, 8, std::vector<float>(16 * 8 * 3, 0.4f)};
+  Scene white = test::MakeOpenPlane(0.7f, false);
+  Light env{};
+  env.type = SL_LIGHT_ENVIRONMENT;
+  env.triangle = -1;
+  env.radiance = {1, 1, 1, 0};
+  white.lights.push_back(env);
+  white.features |= kFeatureEnvironment;
+  FinalizeLights(white);
+  Scene mapped = PlaneUnder(map, 30, false, 0.7f);
+  MeanAndError a = PixelMean(Render(white, Quiet(64)).Combined(), [](size_t) { return true; });
+  MeanAndError b = PixelMean(Render(mapped, Quiet(64, 64, 2)).Combined(), [](size_t) { return true; });
+  std::printf("env-white %.5f, constant map 0.4: %.5f (ratio %.5f)\n", a.mean, b.mean, b.mean / a.mean);
+  EXPECT_NEAR(a.mean, 0.7, 0.003 + 4 * a.standard_error);
+  EXPECT_NEAR(b.mean, 0.4 * a.mean, 4 * std::hypot(b.standard_error, 0.4 * a.standard_error) + 1e-3);
+}

@@ -142,6 +142,24 @@ Scene MakeEnvironmentSphere(float albedo, int width, int height, int rings) {
   return s;
 }
 
+Scene MakeOpenPlane(float albedo, bool facing_x, int width, int height) {
+  Scene s;
+  s.path = "<open plane>";
+  s.materials.push_back(Lambert(albedo, 0));
+  // Corners counter-clockwise seen from the side the normal points to.
+  const float Y[4][3] = {{-1, 0, -1}, {-1, 0, 1}, {1, 0, 1}, {1, 0, -1}};
+  const float X[4][3] = {{0, -1, -1}, {0, 1, -1}, {0, 1, 1}, {0, -1, 1}};
+  const auto& P = facing_x ? X : Y;
+  AddTriangle(s, P[0], P[1], P[2], 0, false);
+  AddTriangle(s, P[0], P[2], P[3], 0, false);
+  if (facing_x)
+    SetCamera(s, 3, 0, 0, -1, 0, 0, 0.3f, width, height);
+  else
+    SetCamera(s, 0, 3, 0, 0, -1, 0, 0.3f, width, height);
+  Finish(s, -1, 1);
+  return s;
+}
+
 void AddThinGlassLantern(Scene& s, const float center[3], float half, const float tint[3], float ior, float intensity,
                          float emission) {
   Material glass = Lambert(1, 0);

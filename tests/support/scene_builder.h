@@ -15,6 +15,11 @@ Scene MakeFurnaceBox(float albedo, float emission, int width = 32, int height = 
 // cannot see itself: it reflects radiance `albedo` everywhere; the background is 1.
 Scene MakeEnvironmentSphere(float albedo, int width = 48, int height = 48, int rings = 48);
 
+// A Lambertian square of `albedo` (side 2, centred at the origin) facing +Y (`facing_x`
+// false) or +X, and nothing else: no light (a test adds its environment). The camera
+// looks at its centre along its normal from 3 away and sees only the square.
+Scene MakeOpenPlane(float albedo, bool facing_x, int width = 32, int height = 32);
+
 // Adds to s a closed cube of thin-walled smooth glass (transmission 1, base colour `tint`,
 // index of refraction `ior`) of half size `half` around `center`, a point light of `intensity` (per channel) at its
 // centre and a one-sided emissive square of side `half` and radiance `emission` under its

@@ -1079,3 +1079,55 @@ TEST(Cli, SecondSignalDuringAWriteLeavesNoTemporaryFile) {
   EXPECT_FALSE(fs::exists(fs::symlink_status(tmp))) << "the half-written temporary file was left";
   EXPECT_FALSE(fs::exists(out));
 }
+
+// --env: a map lights a scene that has no emitter of its own (info lists the feature); a
+// map that cannot serve is one line naming it and the problem, exit 2, before any render
+// and with nothing written; the map's options need --env, which excludes --env-white.
+TEST(Cli, EnvironmentMapsAndTheirRefusals) {
+  const std::string dir = test::TempDir();
+  // Float EXRs written by OpenImageIO itself (WriteExr writes NaN as 0).
+  auto map = [&](const std::string& name, int w, int h, float value, float odd) {
+    std::vector<float> px(size_t(w) * h * 3, value);
+    px[5] = odd;
+    auto out = OIIO::ImageOutput::create(dir + "/" + name);
+    OIIO::ImageSpec spec(w, h, 3, OIIO::TypeDesc::FLOAT);
+    EXPECT_TRUE(out && out->open(dir + "/" + name, spec) && out->write_image(OIIO::TypeDesc::FLOAT, px.data()) &&
+                out->close());
+    return dir + "/" + name;
+  };
+  test::MiniGltf g = test::Quad();
+  g.material = R"({"name":"grey","pbrMetallicRoughness":{"baseColorFactor":[0.5,0.5,0.5,1]}})";
+  const std::string scene = test::Write(dir, "dark.gltf", g.Json());
+  const std::string base = "render " + scene + " --spp 2 --width 8 --height 8 --no-progress -o " + dir + "/out.exr";
+
+  CliRun r = Selmlt(base);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("pass --env FILE or --env-white"), std::string::npos) << r.err;
+  r = Selmlt(base + " --env " + map("sky.exr", 16, 8, 0.5f, 2.0f) + " --env-strength 2 --env-rotate 45");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir + "/out.exr"));
+  fs::remove(dir + "/out.exr");
+  r = Selmlt("info " + scene + " --env " + dir + "/sky.exr");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("environment_map"), std::string::npos) << r.out;
+
+  const struct {
+    std::string path, needle;
+  } bad[] = {
+      {dir + "/none.exr", "none.exr: cannot open"},
+      {map("wide.exr", 12, 4, 0.5f, 0.5f), "wide.exr: is 12x4, not an equirectangular image twice as wide as high"},
+      {map("nan.exr", 16, 8, 0.5f, std::nanf("")), "nan.exr: texel (1, 0) is not finite"},
+      {map("negative.exr", 16, 8, 0.5f, -1.0f), "negative.exr: texel (1, 0) is negative"},
+      {map("black.exr", 16, 8, 0.0f, 0.0f), "black.exr: black (no texel sends light)"},
+  };
+  for (const auto& b : bad) {
+    r = Selmlt(base + " --env " + b.path);
+    EXPECT_EQ(r.code, 2) << b.path << ": " << r.err;
+    EXPECT_NE(r.err.find("error: environment map " + dir), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(b.needle), std::string::npos) << r.err;
+    EXPECT_EQ(Lines(r.err).size(), 1u) << r.err;
+    EXPECT_FALSE(fs::exists(dir + "/out.exr")) << b.path;
+  }
+  EXPECT_EQ(Selmlt(base + " --env-strength 2").code, 2);
+  EXPECT_EQ(Selmlt(base + " --env " + dir + "/sky.exr --env-white").code, 2);
+}

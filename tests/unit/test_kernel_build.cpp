@@ -17,7 +17,7 @@ namespace {
 const char* kAllFeatures =
     "-DSL_FEATURE_TEXTURES -DSL_FEATURE_NORMAL_MAPS -DSL_FEATURE_TRANSMISSION -DSL_FEATURE_VOLUME "
     "-DSL_FEATURE_CLEARCOAT -DSL_FEATURE_PUNCTUAL_LIGHTS -DSL_FEATURE_ALPHA_MASK -DSL_FEATURE_ENVIRONMENT "
-    "-DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL -DSL_FEATURE_THIN_SHADES";
+    "-DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL -DSL_FEATURE_THIN_SHADES -DSL_FEATURE_ENV_MAP";
 // Whether a variant compiles is the front end's answer; without LLVM's optimiser a cold build of pt.cl takes 3.2 s of CPU, not 7.2.
 const std::string kNoOpt = "-cl-opt-disable";
 }

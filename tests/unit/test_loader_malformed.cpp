@@ -121,7 +121,7 @@ TEST(SceneLoader, ErrorNoEmitter) {
   g.material = R"({"name":"grey"})";
   std::string path = Write(dir, "dark.gltf", g.Json());
   ExpectError(path, "no emitter (no emissive material and no KHR_lights_punctual light); pass "
-                    "--env-white");
+                    "--env FILE or --env-white");
   LoadOptions opt;
   opt.env_white = true;
   Scene s = LoadScene(path, opt);

@@ -40,6 +40,7 @@ size_t SceneAndGBufferBytes(const Scene& s) {
          b(s.triangle_info.size() * sizeof(TriangleInfo)) + b(s.vertices.size() * sizeof(Vertex)) +
          b(s.materials.size() * sizeof(Material)) + b(s.textures.size() * sizeof(TextureInfo)) +
          b(s.texels.size() * sizeof(sl_uint)) + b(s.lights.size() * sizeof(Light)) + b(LightCdf(s).size() * sizeof(float)) +
+         b(s.env_map.size() * sizeof(float)) +
          b(sizeof(SceneGlobals)) + b(sizeof(Camera)) + size_t(kSize) * kSize * sizeof(GBufferTexel);
 }
 
