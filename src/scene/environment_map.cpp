@@ -31,9 +31,15 @@ void AddEnvironmentMap(Scene& scene, const EnvImage& image, float strength, floa
     throw SceneError("environment map " + what + ": inconsistent image");
   if (!(strength >= 0) || !std::isfinite(strength))
     throw SceneError("environment map " + what + ": strength must be finite and >= 0");
+  if (!std::isfinite(rotate_deg)) throw SceneError("environment map " + what + ": the turn must be finite");
   std::vector<float>& m = scene.env_map;
   m.assign(image.rgb.begin(), image.rgb.end());
-  for (float& v : m) v *= strength;
+  for (size_t i = 0; i < m.size(); ++i) {
+    m[i] *= strength;
+    if (!std::isfinite(m[i]))
+      throw SceneError("environment map " + what + ": strength " + std::to_string(strength) + " makes texel (" +
+                       std::to_string(i / 3 % size_t(W)) + ", " + std::to_string(i / 3 / size_t(W)) + ") infinite");
+  }
   // Row and column weights: luminance x sin(theta) at the texel centres (the map's
   // solid angle per texel is 2 pi^2 sin(theta) / (W H)); the mean radiance for the
   // light's power is the same sum over the sphere's 4 pi.

@@ -1128,6 +1128,15 @@ TEST(Cli, EnvironmentMapsAndTheirRefusals) {
     EXPECT_EQ(Lines(r.err).size(), 1u) << r.err;
     EXPECT_FALSE(fs::exists(dir + "/out.exr")) << b.path;
   }
+  // Values no texel can take: a strength that overflows a texel, a turn that is not finite.
+  r = Selmlt(base + " --env " + dir + "/sky.exr --env-strength 3e38");  // 0.5 x 3e38 is a float, 2 x 3e38 is not
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("sky.exr: strength "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("makes texel (1, 0) infinite"), std::string::npos) << r.err;
+  r = Selmlt(base + " --env " + dir + "/sky.exr --env-rotate nan");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(Lines(r.err).size(), 1u) << r.err;
+  EXPECT_FALSE(fs::exists(dir + "/out.exr"));
   EXPECT_EQ(Selmlt(base + " --env-strength 2").code, 2);
   EXPECT_EQ(Selmlt(base + " --env " + dir + "/sky.exr --env-white").code, 2);
 }
