@@ -94,7 +94,10 @@ typedef struct {
 #define SL_TEX_TRANSMISSION 4
 #define SL_TEX_CLEARCOAT 5
 #define SL_TEX_CLEARCOAT_ROUGHNESS 6
-#define SL_TEX_SLOTS 7
+#define SL_TEX_ANISOTROPY 7       /* rg: direction in tangent space, b: strength */
+#define SL_TEX_SHEEN_COLOR 8
+#define SL_TEX_SHEEN_ROUGHNESS 9  /* a */
+#define SL_TEX_SLOTS 10
 
 /* A material's use of one texture (glTF textureInfo plus KHR_texture_transform). */
 typedef struct {
@@ -130,6 +133,8 @@ typedef struct {
   sl_float4 emission;       /* rgb = emissiveFactor * emissiveStrength, w unused */
   sl_float4 specular;       /* rgb = specularColorFactor, w = specularFactor */
   sl_float4 sigma_a;        /* rgb = absorption coefficient per metre (Beer-Lambert) */
+  sl_float4 sheen;          /* rgb = sheenColorFactor, w = sheenRoughnessFactor */
+  sl_float4 anisotropy;     /* x = anisotropyStrength, y, z = cos, sin of anisotropyRotation */
   float metallic;
   float roughness;          /* perceptual; alpha = roughness^2 */
   float ior;

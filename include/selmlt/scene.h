@@ -31,6 +31,8 @@ enum Feature : unsigned {
   kFeatureMetal = 1u << 9,      // any metallic > 0
   kFeatureThinShades = 1u << 10,  // a thin-walled transmissive material smooth enough for delta transmission
   kFeatureEnvMap = 1u << 11,      // an environment map (--env); kFeatureEnvironment is set with it
+  kFeatureAnisotropy = 1u << 12,  // KHR_materials_anisotropy with a strength > 0 (factor or texture)
+  kFeatureSheen = 1u << 13,       // KHR_materials_sheen with a colour > 0 (factor or texture)
 };
 std::string FeatureNames(unsigned features);    // "textures normal_maps ..." or "none"
 std::string FeatureDefines(unsigned features);  // "-DSL_FEATURE_TEXTURES ..." for the build

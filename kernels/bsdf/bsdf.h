@@ -4,8 +4,12 @@
  * Layers, top to bottom (all in the local shading frame, z = shading normal, the normal
  * facing the outside of the object):
  *   clearcoat   GGX reflection, F0 = 0.04, weight `clearcoat`;
- *   base        attenuated by the coat: A = (1 - cc Fc(cos_o)) (1 - cc Fc(cos_i)),
- *               which keeps the model reciprocal;
+ *   sheen       (KHR_materials_sheen) Charlie sheen under the coat (sheen.h);
+ *   base        attenuated by the coat and the sheen: A = (1 - cc Fc(cos_o)) (1 - cc
+ *               Fc(cos_i)) min(1 - S(cos_o), 1 - S(cos_i)), S the sheen's share, which
+ *               keeps the model reciprocal; the GGX lobes below are anisotropic
+ *               (KHR_materials_anisotropy: alpha along the frame's tangent, alpha_y
+ *               along its bitangent);
  *     metal       weight metallic: GGX reflection with Schlick F0 = base colour;
  *     dielectric  weight 1 - metallic, split by transmission t:
  *       (1 - t)  GGX specular reflection with F = s (F0 + (1 - F0) (1 - cos)^5),
@@ -41,20 +45,29 @@
 
 #include "bsdf/fresnel.h"
 #include "bsdf/microfacet.h"
+#include "bsdf/sheen.h"
 
 #define SL_LOBE_CLEARCOAT 0
 #define SL_LOBE_METAL 1
 #define SL_LOBE_SPECULAR 2
 #define SL_LOBE_DIFFUSE 3
 #define SL_LOBE_GLASS 4
+#define SL_LOBE_SHEEN 5
+#ifdef SL_FEATURE_SHEEN
+#define SL_NUM_LOBES 6
+#else
 #define SL_NUM_LOBES 5
+#endif
 
 typedef struct {
   float3 base;
   float3 spec_f0;      /* dielectric specular F0 (already times specular colour) */
+  float3 sheen;        /* KHR_materials_sheen colour (0: no sheen) */
   float spec_weight;   /* specularFactor */
   float metallic;
-  float alpha;         /* GGX alpha of base lobes */
+  float alpha;         /* GGX alpha of base lobes along the frame's tangent (the larger) */
+  float alpha_y;       /* and along its bitangent (KHR_materials_anisotropy; = alpha without) */
+  float sheen_alpha;   /* Charlie sheen roughness^2 */
   float ior;
   float transmission;
   float clearcoat;
@@ -70,9 +83,14 @@ typedef struct {
   int lobe;
 } BsdfSample;
 
+/* The GGX alphas of the base lobes (metal, specular, glass): alpha >= alpha_y, so a lobe
+ * is a delta lobe when alpha is below SL_DELTA_ALPHA. */
+inline float2 base_alphas(const BsdfParams* b) { return (float2)(b->alpha, b->alpha_y); }
+inline float2 coat_alphas(const BsdfParams* b) { return (float2)(b->cc_alpha); }
+
 inline bool bsdf_is_delta_lobe(const BsdfParams* b, int lobe) {
   return lobe == SL_LOBE_CLEARCOAT ? b->cc_alpha < SL_DELTA_ALPHA
-                                   : (lobe != SL_LOBE_DIFFUSE && b->alpha < SL_DELTA_ALPHA);
+                                   : (lobe != SL_LOBE_DIFFUSE && lobe != SL_LOBE_SHEEN && b->alpha < SL_DELTA_ALPHA);
 }
 
 inline float spec_fresnel(const BsdfParams* b, float c) {
@@ -82,6 +100,19 @@ inline float3 spec_fresnel3(const BsdfParams* b, float c) {
   return b->spec_weight * fresnel_schlick3(b->spec_f0, c);
 }
 inline float coat_fresnel(const BsdfParams* b, float c) { return b->clearcoat * fresnel_schlick(0.04f, c); }
+
+/* The sheen's share of light at |cos| c (max(colour) E(c), at most 1) and what it lets
+ * through to the lobes below it, 1 - that (sheen.h). 0 and 1 without KHR_materials_sheen. */
+inline float sheen_share(const BsdfParams* b, float c) {
+#ifdef SL_FEATURE_SHEEN
+  return fmin(1.0f, max3(b->sheen) * sheen_albedo(c, b->sheen_alpha));
+#else
+  return 0.0f;
+#endif
+}
+inline float sheen_scaling(const BsdfParams* b, float3 wo, float3 wi) {
+  return fmin(1.0f - sheen_share(b, fabs(wo.z)), 1.0f - sheen_share(b, fabs(wi.z)));
+}
 
 /* Lobe selection probabilities for wo (local). Returns false when nothing scatters. */
 inline bool bsdf_lobe_probs(const BsdfParams* b, float3 wo, float* p) {
@@ -93,9 +124,13 @@ inline bool bsdf_lobe_probs(const BsdfParams* b, float3 wo, float* p) {
   }
   float c = fmax(wo.z, 0.0f);
   float pc = coat_fresnel(b, c);
-  float a = 1.0f - pc;
+  float ps = sheen_share(b, c);
+  float a = (1.0f - pc) * (1.0f - ps);
   float diel = (1.0f - b->metallic);
   p[SL_LOBE_CLEARCOAT] = pc;
+#ifdef SL_FEATURE_SHEEN
+  p[SL_LOBE_SHEEN] = (1.0f - pc) * ps;
+#endif
   p[SL_LOBE_METAL] = a * b->metallic * fmax(luminance(fresnel_schlick3(b->base, c)), 0.02f);
   float fs = spec_fresnel(b, c);
   p[SL_LOBE_SPECULAR] = a * diel * (1.0f - b->transmission) * fs;
@@ -108,9 +143,17 @@ inline bool bsdf_lobe_probs(const BsdfParams* b, float3 wo, float* p) {
   return true;
 }
 
-/* Coat attenuation of the base layers for a pair of directions. */
+/* Coat attenuation of the layers under it (sheen and base) for a pair of directions. */
 inline float coat_attenuation(const BsdfParams* b, float3 wo, float3 wi) {
   return (1.0f - coat_fresnel(b, fabs(wo.z))) * (1.0f - coat_fresnel(b, fabs(wi.z)));
+}
+/* What reaches the base lobes through the coat and the sheen, for a pair of directions
+ * (reflection: both cross both layers) and for one crossing at |cos| c (transmission). */
+inline float base_attenuation(const BsdfParams* b, float3 wo, float3 wi) {
+  return coat_attenuation(b, wo, wi) * sheen_scaling(b, wo, wi);
+}
+inline float base_crossing(const BsdfParams* b, float c) {
+  return (1.0f - coat_fresnel(b, c)) * (1.0f - sheen_share(b, c));
 }
 
 /* The part of the surface that transmits: the weight of the glass lobe. */
@@ -124,7 +167,7 @@ inline float3 bsdf_thin_pass(const BsdfParams* b, float3 wo) {
   float w = glass_weight(b);
   if (!b->thin || !bsdf_is_delta_lobe(b, SL_LOBE_GLASS) || !(w > 0.0f)) return (float3)(0.0f);
   float c = fabs(wo.z);
-  return b->base * ((1.0f - coat_fresnel(b, c)) * w * (1.0f - fresnel_dielectric(c, b->ior)));
+  return b->base * (base_crossing(b, c) * w * (1.0f - fresnel_dielectric(c, b->ior)));
 }
 
 /* Reflection R and transmission T of the interface for a microfacet Fresnel F, as
@@ -137,16 +180,16 @@ inline void glass_split(const BsdfParams* b, float F, float co, float* R, float*
   *T = w * (1.0f - F);
 }
 
-/* The coat over the glass lobe: crossed once, along the outside direction, by
+/* The coat and sheen over the glass lobe: crossed once, along the outside direction, by
  * transmission; twice by reflection outside; not at all by reflection inside. */
 inline float glass_coat(const BsdfParams* b, float3 wo, float3 wi) {
-  if (wo.z * wi.z < 0.0f) return 1.0f - coat_fresnel(b, wo.z > 0.0f ? wo.z : wi.z);
-  return wo.z > 0.0f ? coat_attenuation(b, wo, wi) : 1.0f;
+  if (wo.z * wi.z < 0.0f) return base_crossing(b, wo.z > 0.0f ? wo.z : wi.z);
+  return wo.z > 0.0f ? base_attenuation(b, wo, wi) : 1.0f;
 }
 
 /* Rough GGX reflection with a scalar/colour Fresnel computed by the caller from wo.h;
  * returns D G / (4 cos_o cos_i) and the visible-normal pdf of wi. */
-inline float ggx_reflection(float3 wo, float3 wi, float alpha, float* pdf, float* cos_oh) {
+inline float ggx_reflection(float3 wo, float3 wi, float2 alpha, float* pdf, float* cos_oh) {
   *pdf = 0.0f;
   if (wo.z <= 0.0f || wi.z <= 0.0f) return 0.0f;
   float3 h = wo + wi;
@@ -172,7 +215,7 @@ inline float glass_rough(const BsdfParams* b, float3 wo, float3 wi, int radiance
     float3 wo_u = co > 0.0f ? wo : -wo;
     float3 wr_u = co > 0.0f ? wr : -wr;
     float p, oh = 1.0f;
-    float f = ggx_reflection(wo_u, wr_u, b->alpha, &p, &oh);
+    float f = ggx_reflection(wo_u, wr_u, base_alphas(b), &p, &oh);
     float R, T;
     glass_split(b, fresnel_dielectric(oh, b->ior), co, &R, &T);
     float w = co * ci > 0.0f ? R : T;
@@ -191,8 +234,9 @@ inline float glass_rough(const BsdfParams* b, float3 wo, float3 wi, int radiance
   if (ih * ci < 0.0f || oh * co < 0.0f) return 0.0f;
   float R, T;
   glass_split(b, fresnel_dielectric(oh, b->ior), co, &R, &T);
-  float D = ggx_d(h, b->alpha), G = ggx_g(wo, wi, b->alpha);
-  float pv = ggx_pdf_visible(wo, h, b->alpha);
+  float2 al = base_alphas(b);
+  float D = ggx_d(h, al), G = ggx_g(wo, wi, al);
+  float pv = ggx_pdf_visible(wo, h, al);
   if (reflect) {
     *pdf = pv / (4.0f * fabs(oh)) * R;
     return D * G * R / fabs(4.0f * ci * co);
@@ -218,17 +262,25 @@ inline float3 bsdf_lobe_eval(const BsdfParams* b, int lobe, float3 wo, float3 wi
   }
   if (wo.z <= 0.0f || wi.z <= 0.0f) return (float3)(0.0f);
   if (lobe == SL_LOBE_CLEARCOAT) {
-    float f = ggx_reflection(wo, wi, b->cc_alpha, pdf, &oh);
+    float f = ggx_reflection(wo, wi, coat_alphas(b), pdf, &oh);
     return (float3)(f * coat_fresnel(b, oh));
   }
-  float a = coat_attenuation(b, wo, wi);
+#ifdef SL_FEATURE_SHEEN
+  if (lobe == SL_LOBE_SHEEN) {
+    /* Renormalised where the lobe would reflect more than it receives (sheen.h). */
+    float e = fmax(1.0f, fmax(sheen_albedo(wo.z, b->sheen_alpha), sheen_albedo(wi.z, b->sheen_alpha)));
+    *pdf = wi.z * SL_INV_PI;
+    return b->sheen * (sheen_brdf(wo, wi, b->sheen_alpha) * coat_attenuation(b, wo, wi) / e);
+  }
+#endif
+  float a = base_attenuation(b, wo, wi);
   if (lobe == SL_LOBE_METAL) {
-    float f = ggx_reflection(wo, wi, b->alpha, pdf, &oh);
+    float f = ggx_reflection(wo, wi, base_alphas(b), pdf, &oh);
     return fresnel_schlick3(b->base, oh) * (f * a * b->metallic);
   }
   float w = a * (1.0f - b->metallic) * (1.0f - b->transmission);
   if (lobe == SL_LOBE_SPECULAR) {
-    float f = ggx_reflection(wo, wi, b->alpha, pdf, &oh);
+    float f = ggx_reflection(wo, wi, base_alphas(b), pdf, &oh);
     return spec_fresnel3(b, oh) * (f * w);
   }
   /* diffuse */
@@ -250,7 +302,9 @@ inline float3 bsdf_eval(const BsdfParams* b, float3 wo, float3 wi, int radiance,
       pdf += p[l] * lp;
     }
   }
-  *pdf_out = pdf;
+  /* Where nothing scatters bsdf_sample fails, so the density of its samples is 0 there
+   * (a sheen that takes all the light at grazing angles and returns none of it). */
+  *pdf_out = is_black(f) ? 0.0f : pdf;
   return f;
 }
 
@@ -314,7 +368,7 @@ inline bool bsdf_sample(const BsdfParams* b, float3 wo, float u_lobe, float2 u_d
       if (lobe == SL_LOBE_CLEARCOAT) {
         f_cos = (float3)(coat_fresnel(b, wo.z));
       } else {
-        float a = coat_attenuation(b, wo, wi);
+        float a = base_attenuation(b, wo, wi);
         f_cos = lobe == SL_LOBE_METAL ? fresnel_schlick3(b->base, wo.z) * (a * b->metallic)
                                       : spec_fresnel3(b, wo.z) * (a * (1.0f - b->metallic) * (1.0f - b->transmission));
       }
@@ -326,10 +380,10 @@ inline bool bsdf_sample(const BsdfParams* b, float3 wo, float u_lobe, float2 u_d
 
   out->delta = 0;
   float3 wi;
-  if (lobe == SL_LOBE_DIFFUSE) {
+  if (lobe == SL_LOBE_DIFFUSE || lobe == SL_LOBE_SHEEN) {
     wi = cosine_hemisphere(u_dir);
   } else {
-    float alpha = lobe == SL_LOBE_CLEARCOAT ? b->cc_alpha : b->alpha;
+    float2 alpha = lobe == SL_LOBE_CLEARCOAT ? coat_alphas(b) : base_alphas(b);
     float3 h = ggx_sample_visible(wo, alpha, u_dir);
     if (lobe == SL_LOBE_GLASS) {
       /* A thin wall is entered from air on either side (as in glass_rough and the smooth

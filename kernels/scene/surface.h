@@ -31,8 +31,10 @@ inline float3 material_emission(const SceneData* s, const __global Material* m, 
   return e;
 }
 
-/* BSDF parameters of a material at a uv. */
-inline BsdfParams material_bsdf(const SceneData* s, const __global Material* m, float4 uv) {
+/* BSDF parameters of a material at a uv, and (with anisotropy) the direction of the
+ * larger roughness in the tangent frame (tangent, bitangent), rotated as
+ * KHR_materials_anisotropy says: alpha along it mix(r^2, 1, strength^2), across r^2. */
+inline BsdfParams material_bsdf(const SceneData* s, const __global Material* m, float4 uv, float2* aniso_dir) {
   BsdfParams b;
   float3 base = f4to3(m->base_color);
   float metallic = m->metallic, roughness = m->roughness;
@@ -79,14 +81,80 @@ inline BsdfParams material_bsdf(const SceneData* s, const __global Material* m, 
 #ifndef SL_FEATURE_METAL
   b.metallic = 0.0f;
 #endif
+  b.alpha_y = b.alpha;
+  *aniso_dir = (float2)(1.0f, 0.0f);
+#ifdef SL_FEATURE_ANISOTROPY
+  float strength = m->anisotropy.x;
+  float2 dir = (float2)(1.0f, 0.0f);
+#ifdef SL_FEATURE_TEXTURES
+  if (SL_HAS_TEX(m, SL_TEX_ANISOTROPY)) {
+    float4 t = texture_lookup(s, &m->tex[SL_TEX_ANISOTROPY], uv);
+    float2 d = (float2)(t.x, t.y) * 2.0f - (float2)(1.0f);
+    if (dot(d, d) > 1e-12f) dir = normalize(d);
+    strength *= t.z;
+  }
+#endif
+  strength = clamp(strength, 0.0f, 1.0f);
+  *aniso_dir = (float2)(m->anisotropy.y * dir.x - m->anisotropy.z * dir.y, m->anisotropy.z * dir.x + m->anisotropy.y * dir.y);
+  b.alpha = mix(b.alpha_y, 1.0f, strength * strength);
+  /* A smooth bitangent under a rough tangent is a ridge, not a delta: keep it finite. */
+  b.alpha_y = fmax(b.alpha_y, SL_DELTA_ALPHA);
+#endif
+  b.sheen = (float3)(0.0f);
+  b.sheen_alpha = 1.0f;
+#ifdef SL_FEATURE_SHEEN
+  float3 sheen = f4to3(m->sheen);
+  float sheen_r = m->sheen.w;
+#ifdef SL_FEATURE_TEXTURES
+  if (SL_HAS_TEX(m, SL_TEX_SHEEN_COLOR)) sheen *= f4to3(texture_lookup(s, &m->tex[SL_TEX_SHEEN_COLOR], uv));
+  if (SL_HAS_TEX(m, SL_TEX_SHEEN_ROUGHNESS)) sheen_r *= texture_lookup(s, &m->tex[SL_TEX_SHEEN_ROUGHNESS], uv).w;
+#endif
+  b.sheen = clamp(sheen, 0.0f, 1.0f);
+  b.sheen_alpha = sqr(clamp(sheen_r, SL_SHEEN_MIN_ROUGHNESS, 1.0f));
+#endif
   return b;
 }
 
 /* True when every lobe of b is a delta lobe (a mirror or smooth glass): light tracing
  * cannot connect such a vertex to anything. */
 inline bool bsdf_all_delta(const BsdfParams* b) {
-  return sl_all_delta_lobes(b->alpha, b->metallic, b->transmission, b->clearcoat, b->cc_alpha);
+  return sl_all_delta_lobes(b->alpha, b->metallic, b->transmission, b->clearcoat, b->cc_alpha) && max3(b->sheen) <= 0.0f;
 }
+
+#ifdef SL_FEATURE_ANISOTROPY
+/* The shading frame whose tangent is the anisotropy direction dir (tangent-frame
+ * coordinates): the TANGENT attribute (bitangent cross(n, t) w, as glTF defines it), or
+ * without it the direction of increasing u on the triangle (bitangent: increasing v);
+ * without uvs either, an arbitrary frame. */
+inline Frame anisotropy_frame(const SceneData* s, const __global Triangle* tri, const __global TriangleInfo* info,
+                              const Hit* h, float3 ns, float2 dir) {
+  float3 t, bt;
+  if (info->flags & SL_TRI_HAS_TANGENTS) {
+    float b0 = 1.0f - h->b1 - h->b2;
+    float4 t0 = s->verts[info->v[0]].tangent;
+    t = f4to3(t0) * b0 + f4to3(s->verts[info->v[1]].tangent) * h->b1 + f4to3(s->verts[info->v[2]].tangent) * h->b2;
+    bt = cross(ns, t) * (t0.w < 0.0f ? -1.0f : 1.0f);
+  } else if (info->flags & SL_TRI_HAS_UV0) {
+    float4 u0 = s->verts[info->v[0]].uv, u1 = s->verts[info->v[1]].uv, u2 = s->verts[info->v[2]].uv;
+    float du1 = u1.x - u0.x, dv1 = u1.y - u0.y, du2 = u2.x - u0.x, dv2 = u2.y - u0.y;
+    float det = du1 * dv2 - du2 * dv1;
+    if (!(fabs(det) > 1e-20f)) return frame_from_normal(ns);
+    float3 e1 = f4to3(tri->e1), e2 = f4to3(tri->e2);
+    t = (e1 * dv2 - e2 * dv1) / det;
+    float3 dpdv = (e2 * du1 - e1 * du2) / det;
+    bt = cross(ns, t) * (dot(cross(ns, t), dpdv) < 0.0f ? -1.0f : 1.0f);
+  } else {
+    return frame_from_normal(ns);
+  }
+  /* Unit tangent and bitangent in the shading plane, so that dir's angle is kept. */
+  t -= ns * dot(ns, t);
+  float tl = length(t);
+  if (!(tl > 1e-12f)) return frame_from_normal(ns);
+  t /= tl;
+  bt = cross(ns, t) * (dot(bt, cross(ns, t)) < 0.0f ? -1.0f : 1.0f);
+  return frame_from_normal_tangent(ns, t * dir.x + bt * dir.y);
+}
+#endif
 
 inline void surface_from_hit(const SceneData* s, const Hit* h, float3 d, SurfaceHit* sh) {
   const __global Triangle* tri = &s->tris[h->tri];
@@ -107,7 +175,8 @@ inline void surface_from_hit(const SceneData* s, const Hit* h, float3 d, Surface
   sh->uv = (info->flags & (SL_TRI_HAS_UV0 | SL_TRI_HAS_UV1)) ? interpolate_uv(s, info, h->b1, h->b2) : (float4)(0.0f);
   sh->tri = h->tri;
   sh->material = info->material;
-  sh->bsdf = material_bsdf(s, m, sh->uv);
+  float2 aniso_dir;
+  sh->bsdf = material_bsdf(s, m, sh->uv, &aniso_dir);
   sh->front = dot(d, ng) < 0.0f;
 
 #ifdef SL_FEATURE_NORMAL_MAPS
@@ -133,6 +202,9 @@ inline void surface_from_hit(const SceneData* s, const Hit* h, float3 d, Surface
   sh->ng = ng;
   sh->ns = ns;
   sh->frame = frame_from_normal(ns);
+#ifdef SL_FEATURE_ANISOTROPY
+  if (m->anisotropy.x > 0.0f) sh->frame = anisotropy_frame(s, tri, info, h, ns, aniso_dir);
+#endif
 
   sh->emission = (float3)(0.0f);
   if (info->light >= 0 && (sh->front || (m->flags & SL_MAT_DOUBLE_SIDED))) sh->emission = material_emission(s, m, sh->uv);

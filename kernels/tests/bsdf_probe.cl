@@ -2,7 +2,8 @@
  *
  * A material arrives as a flat float array (no host mirror of BsdfParams):
  *   [0..2] base  [3..5] spec_f0  [6] spec_weight  [7] metallic  [8] alpha  [9] ior
- *   [10] transmission  [11] clearcoat  [12] cc_alpha  [13] thin (0 or 1)
+ *   [10] transmission  [11] clearcoat  [12] cc_alpha  [13] thin (0 or 1)  [14] alpha_y
+ *   [15..17] sheen  [18] sheen_alpha
  * Directions are 3 floats each, random numbers 3 floats per sample (u_lobe, u_dir.x, u_dir.y). */
 #include "common/prelude.h"
 
@@ -21,6 +22,9 @@ inline BsdfParams probe_params(__global const float* p) {
   b.clearcoat = p[11];
   b.cc_alpha = p[12];
   b.thin = p[13] != 0.0f;
+  b.alpha_y = p[14];
+  b.sheen = (float3)(p[15], p[16], p[17]);
+  b.sheen_alpha = p[18];
   return b;
 }
 
@@ -67,3 +71,11 @@ __kernel void bsdf_probe_eval(__global const float* params, __global const float
   r[2] = f.z;
   r[3] = bsdf_pdf(&b, o, d);
 }
+
+#ifdef SL_FEATURE_SHEEN
+/* The sheen albedo table's lookup (bsdf/sheen.h) at cos[i] for sheen alpha a. */
+__kernel void bsdf_probe_sheen_albedo(__global const float* cos_o, float a, __global float* out, int n) {
+  int i = get_global_id(0);
+  if (i < n) out[i] = sheen_albedo(cos_o[i], a);
+}
+#endif

@@ -12,6 +12,7 @@
   X(TextureRef, texture) X(TextureRef, texcoord) X(TextureRef, scale) X(TextureRef, rotation)  \
   X(TextureRef, offset) X(TextureRef, uv_scale)                                                \
   X(Material, base_color) X(Material, emission) X(Material, specular) X(Material, sigma_a)     \
+  X(Material, sheen) X(Material, anisotropy)                                                   \
   X(Material, metallic) X(Material, roughness) X(Material, ior) X(Material, transmission)      \
   X(Material, clearcoat) X(Material, clearcoat_roughness) X(Material, alpha_cutoff)            \
   X(Material, flags) X(Material, tex)                                                          \

@@ -6,8 +6,8 @@
 #define SL_WF_LAYOUT_H
 
 #define SL_WF_SLOTS 8        /* a path's state (camera or light path) for PT and LT */
-#define SL_WF_IBPT_SLOTS 17  /* the same with IBPT's MIS state (programs built with SL_WF_IBPT) */
-#define SL_WF_MMLT_SLOTS 18  /* the IBPT state, then the proposal's contribution (SL_WF_MMLT) */
+#define SL_WF_IBPT_SLOTS 19  /* the same with IBPT's MIS state (programs built with SL_WF_IBPT) */
+#define SL_WF_MMLT_SLOTS 20  /* the IBPT state, then the proposal's contribution (SL_WF_MMLT) */
 #define SL_WF_SHADOW_SLOTS 4 /* its pending shadow ray */
 
 /* Wavefront MMLT's queue counters (kernels/wavefront/mmlt.cl): the next-path and shadow

@@ -89,12 +89,20 @@ inline void wf_extend(const SceneData* s, __global float4* st, __global const ui
  * (textures included) per bounce. Slots 8..15 of both kinds of path:
  *   8 base, spec_weight     9 spec_f0, metallic     10 alpha, ior, transmission, clearcoat
  *   11 frame t, cc_alpha    12 frame b, thin        13 frame n, cos_prev
- *   14 prev.wo, dist2       15 prev_ng, ratio */
+ *   14 prev.wo, dist2       15 prev_ng, ratio
+ * and, written and read only by programs with anisotropy or sheen (after slot 16):
+ *   17 sheen, sheen_alpha   18 alpha_y */
 #define SL_WF_MIS_VERTEX 8
+#define SL_WF_MIS_VERTEX_MORE 17
+#if defined(SL_FEATURE_ANISOTROPY) || defined(SL_FEATURE_SHEEN)
+#define SL_WF_MIS_MORE 1
+#else
+#define SL_WF_MIS_MORE 0
+#endif
 
 /* Every member of BsdfParams and Frame is in the list above: a field added
  * to either changes its size, and these lines stop the build until the record holds it. */
-typedef char sl_wf_mis_vertex_holds_every_bsdf_field[sizeof(BsdfParams) == 64 ? 1 : -1];
+typedef char sl_wf_mis_vertex_holds_every_bsdf_field[sizeof(BsdfParams) == 96 ? 1 : -1];
 typedef char sl_wf_mis_vertex_holds_every_frame_field[sizeof(Frame) == 48 ? 1 : -1];
 
 #define SL_WF_MV(i) st[wf_slot(path, SL_WF_MIS_VERTEX + (i), SL_WF_PATH_SLOTS, capacity)]
@@ -109,6 +117,10 @@ inline void wf_store_mis_vertex(__global float4* st, uint path, uint capacity, c
   SL_WF_MV(5) = (float4)(f->n, cos_prev);
   SL_WF_MV(6) = (float4)(wo, dist2);
   SL_WF_MV(7) = (float4)(ng, ratio);
+#if SL_WF_MIS_MORE
+  SL_WF_MV(SL_WF_MIS_VERTEX_MORE - SL_WF_MIS_VERTEX) = (float4)(b->sheen, b->sheen_alpha);
+  SL_WF_MV(SL_WF_MIS_VERTEX_MORE + 1 - SL_WF_MIS_VERTEX) = (float4)(b->alpha_y, 0.0f, 0.0f, 0.0f);
+#endif
 }
 
 inline void wf_load_mis_vertex(__global const float4* st, uint path, uint capacity, BsdfParams* b, Frame* f,
@@ -133,6 +145,16 @@ inline void wf_load_mis_vertex(__global const float4* st, uint path, uint capaci
   *dist2 = v6.w;
   *ng = v7.xyz;
   *ratio = v7.w;
+#if SL_WF_MIS_MORE
+  float4 v8 = SL_WF_MV(SL_WF_MIS_VERTEX_MORE - SL_WF_MIS_VERTEX);
+  b->sheen = v8.xyz;
+  b->sheen_alpha = v8.w;
+  b->alpha_y = SL_WF_MV(SL_WF_MIS_VERTEX_MORE + 1 - SL_WF_MIS_VERTEX).x;
+#else
+  b->sheen = (float3)(0.0f);
+  b->sheen_alpha = 1.0f;
+  b->alpha_y = b->alpha;
+#endif
 }
 
 #undef SL_WF_MV

@@ -402,9 +402,13 @@ int CmdInfo(const std::string& path, const SceneOptions& so) {
   // Light tracing cannot connect a purely specular surface to the camera (mirror or smooth
   // glass). Textures may change this per texel; the material's factors decide here.
   int specular_only = 0;
-  for (const Material& m : s.materials)
-    specular_only += sl_all_delta_lobes(m.roughness * m.roughness, m.metallic, m.transmission, m.clearcoat,
-                                        m.clearcoat_roughness * m.clearcoat_roughness);
+  for (const Material& m : s.materials) {
+    // Anisotropy roughens the tangent direction (surface.h's material_bsdf); sheen is never smooth.
+    const float a = m.roughness * m.roughness, strength = m.anisotropy.x;
+    const bool sheen = m.sheen.x > 0 || m.sheen.y > 0 || m.sheen.z > 0;
+    specular_only += !sheen && sl_all_delta_lobes(a + (1 - a) * strength * strength, m.metallic, m.transmission,
+                                                  m.clearcoat, m.clearcoat_roughness * m.clearcoat_roughness);
+  }
   if (specular_only)
     std::printf("light tracing: %d purely specular material(s) (mirror or smooth glass); with --method lt, pixels "
                 "that see them first stay black\n", specular_only);

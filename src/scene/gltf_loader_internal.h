@@ -56,7 +56,8 @@ inline int ToIndex(double v) {
 inline const std::set<std::string> kSupportedExtensions = {
     "KHR_materials_emissive_strength", "KHR_materials_ior",      "KHR_materials_transmission",
     "KHR_materials_volume",            "KHR_materials_specular", "KHR_materials_clearcoat",
-    "KHR_texture_transform",           "KHR_lights_punctual"};
+    "KHR_texture_transform",           "KHR_lights_punctual",    "KHR_materials_anisotropy",
+    "KHR_materials_sheen"};
 inline const std::set<std::string> kMetadataExtensions = {"KHR_xmp", "KHR_xmp_json_ld"};
 
 inline std::string FirstLine(const std::string& s) {

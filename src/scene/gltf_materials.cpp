@@ -175,6 +175,8 @@ Material DefaultMaterial() {
   m.emission = {0, 0, 0, 0};
   m.specular = {1, 1, 1, 1};
   m.sigma_a = {0, 0, 0, 0};
+  m.sheen = {0, 0, 0, 0};
+  m.anisotropy = {0, 1, 0, 0};
   m.metallic = 0;
   m.roughness = 1;
   m.ior = 1.5f;
@@ -235,6 +237,21 @@ void Loader::ConvertMaterial(const tinygltf::Material& src, Material& m, int& cl
     m.clearcoat = Clamp(Number(cc, "clearcoatFactor", 0), 0, 1, clamped);
     m.clearcoat_roughness = Clamp(Number(cc, "clearcoatRoughnessFactor", 0), 0, 1, clamped);
   }
+  const tinygltf::Value* an = FindExt(src.extensions, "KHR_materials_anisotropy");
+  if (an) {
+    const double rot = Number(an, "anisotropyRotation", 0);
+    const bool finite = std::isfinite(rot);
+    if (!finite) ++clamped;
+    m.anisotropy = {Clamp(Number(an, "anisotropyStrength", 0), 0, 1, clamped), float(std::cos(finite ? rot : 0)),
+                    float(std::sin(finite ? rot : 0)), 0};
+  }
+  const tinygltf::Value* sh = FindExt(src.extensions, "KHR_materials_sheen");
+  if (sh) {
+    double scol[3] = {0, 0, 0};
+    NumberArray(sh, "sheenColorFactor", scol, 3);
+    m.sheen = {Clamp(scol[0], 0, 1, clamped), Clamp(scol[1], 0, 1, clamped), Clamp(scol[2], 0, 1, clamped),
+               Clamp(Number(sh, "sheenRoughnessFactor", 0), 0, 1, clamped)};
+  }
   bool has_volume = false;
   if (const auto* vol = FindExt(src.extensions, "KHR_materials_volume")) {
     double thickness = Number(vol, "thicknessFactor", 0);
@@ -280,6 +297,9 @@ void Loader::ConvertMaterial(const tinygltf::Material& src, Material& m, int& cl
   SetTexRef(ViewOf(tr, "transmissionTexture"), SL_TEX_TRANSMISSION, false, m, what);
   SetTexRef(ViewOf(cc, "clearcoatTexture"), SL_TEX_CLEARCOAT, false, m, what);
   SetTexRef(ViewOf(cc, "clearcoatRoughnessTexture"), SL_TEX_CLEARCOAT_ROUGHNESS, false, m, what);
+  SetTexRef(ViewOf(an, "anisotropyTexture"), SL_TEX_ANISOTROPY, false, m, what);
+  SetTexRef(ViewOf(sh, "sheenColorTexture"), SL_TEX_SHEEN_COLOR, true, m, what);
+  SetTexRef(ViewOf(sh, "sheenRoughnessTexture"), SL_TEX_SHEEN_ROUGHNESS, false, m, what);
 }
 
 void Loader::ConvertMaterials() {

@@ -28,6 +28,8 @@ const FeatureName kFeatures[] = {
     {kFeatureMetal, "metal", "-DSL_FEATURE_METAL"},
     {kFeatureThinShades, "thin_shades", "-DSL_FEATURE_THIN_SHADES"},
     {kFeatureEnvMap, "environment_map", "-DSL_FEATURE_ENV_MAP"},
+    {kFeatureAnisotropy, "anisotropy", "-DSL_FEATURE_ANISOTROPY"},
+    {kFeatureSheen, "sheen", "-DSL_FEATURE_SHEEN"},
 };
 
 constexpr double kPi = 3.14159265358979323846;

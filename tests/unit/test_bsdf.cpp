@@ -39,19 +39,28 @@ V3 Dir(double cos_theta, double phi) {
   return {s * std::cos(phi), s * std::sin(phi), cos_theta};
 }
 
-// A material in glTF terms; Params() is the probe's flat layout (bsdf_probe.cl's comment).
+// A material in glTF terms; Params() is the probe's flat layout (bsdf_probe.cl's comment),
+// with the alphas kernels/scene/surface.h's material_bsdf derives.
 struct Material {
   std::string name;
   std::array<double, 3> base{1, 1, 1};
   double metallic = 0, roughness = 0.5, spec_weight = 1, ior = 1.5;
   double transmission = 0, clearcoat = 0, cc_roughness = 0;
   bool thin = false;
+  double anisotropy = 0;  // KHR_materials_anisotropy strength
+  std::array<double, 3> sheen{0, 0, 0};
+  double sheen_roughness = 0;
+  // Anisotropy or sheen: the probe built with SL_FEATURE_ANISOTROPY and SL_FEATURE_SHEEN.
+  bool Featured() const { return anisotropy > 0 || sheen[0] > 0 || sheen[1] > 0 || sheen[2] > 0; }
   std::vector<float> Params() const {
     double f0 = std::pow((ior - 1) / (ior + 1), 2);
+    double a = roughness * roughness, a_t = a + (1 - a) * anisotropy * anisotropy;
+    double a_y = Featured() ? std::max(a, 1e-3) : a;
+    double sr = std::max(sheen_roughness, 0.07);
     return {float(base[0]), float(base[1]), float(base[2]), float(f0), float(f0), float(f0),
-            float(spec_weight), float(metallic), float(roughness * roughness), float(ior),
+            float(spec_weight), float(metallic), float(a_t), float(ior),
             float(transmission), float(clearcoat), float(cc_roughness * cc_roughness), thin ? 1.0f : 0.0f,
-            0.0f, 0.0f};
+            float(a_y), float(sheen[0]), float(sheen[1]), float(sheen[2]), float(sr * sr), 0.0f};
   }
 };
 
@@ -119,6 +128,44 @@ Material MixedGlass(double transmission, double metallic, double roughness, doub
 }
 Material CoatedGlass() { return MixedGlass(0.7, 0, 0.25, 1, false, "CoatedGlass"); }
 Material ThinMixture() { return MixedGlass(0.5, 0.4, 0.3, 0, true, "ThinMixture"); }
+// KHR_materials_anisotropy: brushed metal (alpha 0.67 along the tangent, 0.09 across), a
+// smooth one (a ridge: alpha 0.64 along, 1e-3 across) and rough anisotropic glass.
+Material BrushedMetal(double roughness, const std::string& name) {
+  Material m = Metal(roughness, name);
+  m.anisotropy = 0.8;
+  return m;
+}
+Material AnisotropicGlass() {
+  Material m = Glass(0.3, false, "AnisotropicGlass");
+  m.anisotropy = 0.6;
+  return m;
+}
+// KHR_materials_sheen: velvet over a diffuse base, a smooth sheen over a dielectric under a
+// clear coat, and a sheen too bright for its albedo (renormalised, sheen.h).
+Material Velvet() {
+  Material m = Lambert();
+  m.name = "Velvet";
+  m.sheen = {0.9, 0.5, 0.7};
+  m.sheen_roughness = 0.6;
+  return m;
+}
+Material CoatedSheen() {
+  Material m = Dielectric();
+  m.name = "CoatedSheen";
+  m.sheen = {0.8, 0.8, 0.8};
+  m.sheen_roughness = 0.15;
+  m.clearcoat = 0.7;
+  m.cc_roughness = 0.2;
+  return m;
+}
+Material WhiteSmoothSheen() {
+  Material m = Lambert();
+  m.name = "WhiteSmoothSheen";
+  m.base = {1, 1, 1};
+  m.sheen = {1, 1, 1};
+  m.sheen_roughness = 0;
+  return m;
+}
 
 struct Sample {
   V3 wi;
@@ -149,13 +196,14 @@ class Probe {
     cl::Buffer ub(dc_.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, u.size() * sizeof(float), u.data());
     cl::Buffer ob(dc_.context, CL_MEM_WRITE_ONLY, 12 * n * sizeof(float));
     cl_float4 w = {{float(wo.x), float(wo.y), float(wo.z), 0.0f}};
-    sample_.setArg(0, pb);
-    sample_.setArg(1, w);
-    sample_.setArg(2, cl_int(radiance));
-    sample_.setArg(3, ub);
-    sample_.setArg(4, ob);
-    sample_.setArg(5, cl_int(n));
-    dc_.queue.enqueueNDRangeKernel(sample_, cl::NullRange, Global(n), cl::NDRange(kLocal));
+    cl::Kernel& sample = m.Featured() ? featured_sample_ : sample_;
+    sample.setArg(0, pb);
+    sample.setArg(1, w);
+    sample.setArg(2, cl_int(radiance));
+    sample.setArg(3, ub);
+    sample.setArg(4, ob);
+    sample.setArg(5, cl_int(n));
+    dc_.queue.enqueueNDRangeKernel(sample, cl::NullRange, Global(n), cl::NDRange(kLocal));
     std::vector<float> out(12 * n);
     dc_.queue.enqueueReadBuffer(ob, CL_TRUE, 0, out.size() * sizeof(float), out.data());
     std::vector<Sample> s(n);
@@ -172,7 +220,9 @@ class Probe {
   }
 
   // wo has one entry (the same for every wi) or one per wi.
-  std::vector<Eval> EvalMany(const Material& m, const std::vector<V3>& wo, const std::vector<V3>& wi, int radiance) {
+  // featured: the program built with anisotropy and sheen, whatever the material.
+  std::vector<Eval> EvalMany(const Material& m, const std::vector<V3>& wo, const std::vector<V3>& wi, int radiance,
+                             bool featured = false) {
     size_t n = wi.size();
     if (n == 0) return {};
     std::vector<float> wof, wif(3 * n);
@@ -187,14 +237,15 @@ class Probe {
     cl::Buffer ob_wo(dc_.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, wof.size() * sizeof(float), wof.data());
     cl::Buffer ob_wi(dc_.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, wif.size() * sizeof(float), wif.data());
     cl::Buffer ob(dc_.context, CL_MEM_WRITE_ONLY, 4 * n * sizeof(float));
-    eval_.setArg(0, pb);
-    eval_.setArg(1, ob_wo);
-    eval_.setArg(2, cl_int(wo.size() == 1 ? 0 : 3));
-    eval_.setArg(3, ob_wi);
-    eval_.setArg(4, cl_int(radiance));
-    eval_.setArg(5, ob);
-    eval_.setArg(6, cl_int(n));
-    dc_.queue.enqueueNDRangeKernel(eval_, cl::NullRange, Global(n), cl::NDRange(kLocal));
+    cl::Kernel& eval = featured || m.Featured() ? featured_eval_ : eval_;
+    eval.setArg(0, pb);
+    eval.setArg(1, ob_wo);
+    eval.setArg(2, cl_int(wo.size() == 1 ? 0 : 3));
+    eval.setArg(3, ob_wi);
+    eval.setArg(4, cl_int(radiance));
+    eval.setArg(5, ob);
+    eval.setArg(6, cl_int(n));
+    dc_.queue.enqueueNDRangeKernel(eval, cl::NullRange, Global(n), cl::NDRange(kLocal));
     std::vector<float> out(4 * n);
     dc_.queue.enqueueReadBuffer(ob, CL_TRUE, 0, out.size() * sizeof(float), out.data());
     std::vector<Eval> e(n);
@@ -205,19 +256,37 @@ class Probe {
     return e;
   }
 
+  // The sheen albedo table's lookup (kernels/bsdf/sheen.h) at each cosine, for sheen alpha a.
+  std::vector<double> SheenAlbedo(const std::vector<double>& cos_o, double a) {
+    std::vector<float> c(cos_o.begin(), cos_o.end()), out(c.size());
+    cl::Buffer cb(dc_.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, c.size() * sizeof(float), c.data());
+    cl::Buffer ob(dc_.context, CL_MEM_WRITE_ONLY, c.size() * sizeof(float));
+    cl::Kernel k(featured_program_, "bsdf_probe_sheen_albedo");
+    k.setArg(0, cb);
+    k.setArg(1, cl_float(a));
+    k.setArg(2, ob);
+    k.setArg(3, cl_int(c.size()));
+    dc_.queue.enqueueNDRangeKernel(k, cl::NullRange, Global(c.size()), cl::NDRange(kLocal));
+    dc_.queue.enqueueReadBuffer(ob, CL_TRUE, 0, out.size() * sizeof(float), out.data());
+    return {out.begin(), out.end()};
+  }
+
  private:
   // One work-group size for every launch, so PoCL compiles each kernel once.
   static constexpr size_t kLocal = 64;
   static cl::NDRange Global(size_t n) { return cl::NDRange((n + kLocal - 1) / kLocal * kLocal); }
   Probe() : dc_(ChooseDevice("")) {
-    program_ = BuildProgram(dc_, "tests/bsdf_probe.cl",
-                            "-DSL_FEATURE_TRANSMISSION -DSL_FEATURE_CLEARCOAT -DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL");
+    const std::string base = "-DSL_FEATURE_TRANSMISSION -DSL_FEATURE_CLEARCOAT -DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL";
+    program_ = BuildProgram(dc_, "tests/bsdf_probe.cl", base);
     sample_ = cl::Kernel(program_, "bsdf_probe_sample");
     eval_ = cl::Kernel(program_, "bsdf_probe_eval");
+    featured_program_ = BuildProgram(dc_, "tests/bsdf_probe.cl", base + " -DSL_FEATURE_ANISOTROPY -DSL_FEATURE_SHEEN");
+    featured_sample_ = cl::Kernel(featured_program_, "bsdf_probe_sample");
+    featured_eval_ = cl::Kernel(featured_program_, "bsdf_probe_eval");
   }
   DeviceContext dc_;
-  cl::Program program_;
-  cl::Kernel sample_, eval_;
+  cl::Program program_, featured_program_;
+  cl::Kernel sample_, eval_, featured_sample_, featured_eval_;
 };
 
 // ---------------------------------------------------------------------------------------
@@ -401,7 +470,14 @@ std::vector<Case> NonDeltaCases() {
           {Mixture(), true},
           {CoatedGlass()},
           {CoatedGlass(), true},
-          {ThinMixture(), true}};
+          {ThinMixture(), true},
+          {BrushedMetal(0.3, "BrushedMetal")},
+          {BrushedMetal(0.0, "BrushedSmoothMetal")},
+          {AnisotropicGlass()},
+          {AnisotropicGlass(), true},
+          {Velvet()},
+          {CoatedSheen()},
+          {WhiteSmoothSheen()}};
 }
 
 const std::vector<double> kChi2Cosines = {0.9, 0.5, 0.1};
@@ -872,3 +948,78 @@ TEST(Bsdf, SmoothMixtureFromInsideKeepsItsEnergy) {
 }
 
 }  // namespace
+
+// The anisotropic forms of microfacet.h (SL_FEATURE_ANISOTROPY) reduce to the isotropic ones
+// at zero strength: every isotropic material evaluates the same in both programs.
+TEST(Bsdf, AnisotropicFormsAtZeroStrengthAreTheIsotropic) {
+  Probe& probe = Probe::Get();
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<V3> wo, wi;
+  for (int i = 0; i < 4000; ++i) {
+    wo.push_back(Dir(u(rng), 2 * kPi * u(rng)));
+    wi.push_back(Dir(2 * u(rng) - 1, 2 * kPi * u(rng)));
+  }
+  for (const Material& m : {Dielectric(), Metal(0.3, "RoughMetal"), Glass(0.3, false, "RoughGlass"),
+                            Glass(0.3, true, "ThinGlass"), Clearcoat(), Mixture()}) {
+    std::vector<Eval> iso = probe.EvalMany(m, wo, wi, 1), aniso = probe.EvalMany(m, wo, wi, 1, true);
+    int bad = 0, positive = 0;
+    for (size_t i = 0; i < wi.size(); ++i) {
+      positive += iso[i].f[0] > 0;
+      bool good = Close(iso[i].pdf, aniso[i].pdf, 1e-4, 1e-7);
+      for (int ch = 0; ch < 3; ++ch) good = good && Close(iso[i].f[ch], aniso[i].f[ch], 1e-4, 1e-7);
+      if (!good && ++bad <= 3)
+        ADD_FAILURE() << m.name << ": f " << iso[i].f[0] << " vs " << aniso[i].f[0] << ", pdf " << iso[i].pdf
+                      << " vs " << aniso[i].pdf;
+    }
+    EXPECT_EQ(bad, 0) << m.name;
+    EXPECT_GT(positive, 1000) << m.name;
+  }
+}
+
+// KHR_materials_anisotropy's strength widens the lobe along the frame's tangent (x) and
+// keeps the material's roughness across it: seen from the normal, a brushed metal's
+// reflections spread along x, an isotropic one's equally.
+TEST(Bsdf, AnisotropyStretchesTheLobeAlongTheTangent) {
+  auto spread = [](const Material& m) {
+    std::vector<Sample> s = Probe::Get().SampleMany(m, {0, 0, 1}, 1, 100000, 31);
+    double xx = 0, yy = 0;
+    for (const Sample& x : s)
+      if (x.ok) xx += x.wi.x * x.wi.x, yy += x.wi.y * x.wi.y;
+    return xx / yy;
+  };
+  const double brushed = spread(BrushedMetal(0.3, "BrushedMetal")), iso = spread(Metal(0.3, "RoughMetal"));
+  std::printf("<x^2> / <y^2> of reflected directions: brushed %.2f, isotropic %.3f\n", brushed, iso);
+  EXPECT_GT(brushed, 4.0);
+  EXPECT_NEAR(iso, 1.0, 0.03);
+}
+
+// The sheen's albedo table (kernels/bsdf/sheen_albedo.h, from scripts/make_sheen_albedo.py)
+// is the sheen lobe's own directional albedo: a white sheen over a black base reflects E(cos)
+// of the light, measured by the mean sample weight. A table integrated from another lobe
+// (or rows swapped) is off by far more than the bilinear lookup's error.
+TEST(Bsdf, SheenAlbedoTableIsTheLobesAlbedo) {
+  Probe& probe = Probe::Get();
+  const std::vector<double> cosines = {0.2, 0.5, 0.9};
+  for (double r : {0.3, 0.6, 1.0}) {
+    Material m = Lambert();
+    m.name = "SheenOnBlack";
+    m.base = {0, 0, 0};
+    m.sheen = {1, 1, 1};
+    m.sheen_roughness = r;
+    std::vector<double> table = probe.SheenAlbedo(cosines, r * r);
+    for (size_t k = 0; k < cosines.size(); ++k) {
+      const size_t n = 200000;
+      std::vector<Sample> s = probe.SampleMany(m, Dir(cosines[k], 0.4), 0, n, 600 + k);
+      double sum = 0, sum2 = 0;
+      for (const Sample& x : s)
+        if (x.ok) sum += x.weight[0], sum2 += x.weight[0] * x.weight[0];
+      const double mean = sum / n, sigma = std::sqrt(std::max(0.0, sum2 / n - mean * mean) / n);
+      std::printf("sheen r %.1f cos %.1f: albedo %.4f +- %.4f, table %.4f\n", r, cosines[k], mean, sigma, table[k]);
+      // The bilinear lookup between nodes 1/31 apart: measured within 0.7 % (r 0.3, cos 0.2)
+      // and 2e-4 where the albedo is small (r 0.3, cos 0.9: 0.0054).
+      EXPECT_GT(table[k], 1e-3);
+      EXPECT_NEAR(mean, table[k], 0.01 * table[k] + 5e-4 + 4 * sigma) << "r " << r << " cos " << cosines[k];
+    }
+  }
+}

@@ -127,6 +127,38 @@ TEST(SceneLoader, MaterialClampingOneWarning) {
             kFeatureAlphaMask | kFeatureTransmission | kFeatureClearcoat);
 }
 
+// KHR_materials_anisotropy and KHR_materials_sheen are read (strength, rotation as its
+// cosine and sine, sheen colour and roughness), turn their kernel features on and are not
+// reported unsupported; a zero strength or a black sheen leaves the feature off.
+TEST(SceneLoader, AnisotropyAndSheen) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.material =
+      R"({"pbrMetallicRoughness":{"metallicFactor":1,"roughnessFactor":0.2},"extensions":{)"
+      R"("KHR_materials_anisotropy":{"anisotropyStrength":0.6,"anisotropyRotation":0.5236},)"
+      R"("KHR_materials_sheen":{"sheenColorFactor":[0.9,0.5,2],"sheenRoughnessFactor":0.4}}})";
+  g.top = R"("extensionsUsed":["KHR_materials_anisotropy","KHR_materials_sheen"],)";
+  Scene s = LoadScene(Write(dir, "aniso.gltf", g.Json()), LoadOptions{true, 0, 0, 0});
+  const Material& m = s.materials[0];
+  EXPECT_FLOAT_EQ(m.anisotropy.x, 0.6f);
+  EXPECT_NEAR(m.anisotropy.y, std::cos(0.5236), 1e-6);
+  EXPECT_NEAR(m.anisotropy.z, std::sin(0.5236), 1e-6);
+  EXPECT_FLOAT_EQ(m.sheen.x, 0.9f);
+  EXPECT_FLOAT_EQ(m.sheen.z, 1.0f);  // clamped
+  EXPECT_FLOAT_EQ(m.sheen.w, 0.4f);
+  EXPECT_EQ(m.tex[SL_TEX_ANISOTROPY].texture, -1);
+  EXPECT_EQ(s.features & (kFeatureAnisotropy | kFeatureSheen), kFeatureAnisotropy | kFeatureSheen);
+  EXPECT_TRUE(s.unsupported_extensions.empty()) << AllWarnings(s);
+  EXPECT_NE(FeatureNames(s.features).find("anisotropy"), std::string::npos);
+  EXPECT_NE(FeatureDefines(s.features).find("-DSL_FEATURE_SHEEN"), std::string::npos);
+
+  g.material =
+      R"({"extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":0},)"
+      R"("KHR_materials_sheen":{"sheenColorFactor":[0,0,0]}}})";
+  Scene off = LoadScene(Write(dir, "aniso-off.gltf", g.Json()), LoadOptions{true, 0, 0, 0});
+  EXPECT_EQ(off.features & (kFeatureAnisotropy | kFeatureSheen), 0u);
+}
+
 TEST(SceneLoader, PunctualLightsAndEnvironment) {
   std::string dir = TempDir();
   MiniGltf g = Quad();
