@@ -59,15 +59,25 @@
 #define SL_NUM_LOBES 5
 #endif
 
+/* Programs for scenes with anisotropy or sheen carry their parameters; the others keep
+ * the smaller record (and the registers and wavefront slots it costs). */
+#if defined(SL_FEATURE_ANISOTROPY) || defined(SL_FEATURE_SHEEN)
+#define SL_BSDF_EXTENDED 1
+#else
+#define SL_BSDF_EXTENDED 0
+#endif
+
 typedef struct {
   float3 base;
   float3 spec_f0;      /* dielectric specular F0 (already times specular colour) */
+#if SL_BSDF_EXTENDED
   float3 sheen;        /* KHR_materials_sheen colour (0: no sheen) */
+  float alpha_y;       /* GGX alpha of base lobes along the frame's bitangent (anisotropy) */
+  float sheen_alpha;   /* Charlie sheen roughness^2 */
+#endif
   float spec_weight;   /* specularFactor */
   float metallic;
-  float alpha;         /* GGX alpha of base lobes along the frame's tangent (the larger) */
-  float alpha_y;       /* and along its bitangent (KHR_materials_anisotropy; = alpha without) */
-  float sheen_alpha;   /* Charlie sheen roughness^2 */
+  float alpha;         /* GGX alpha of base lobes (with anisotropy: along the frame's tangent, the larger) */
   float ior;
   float transmission;
   float clearcoat;
@@ -85,7 +95,13 @@ typedef struct {
 
 /* The GGX alphas of the base lobes (metal, specular, glass): alpha >= alpha_y, so a lobe
  * is a delta lobe when alpha is below SL_DELTA_ALPHA. */
-inline float2 base_alphas(const BsdfParams* b) { return (float2)(b->alpha, b->alpha_y); }
+inline float2 base_alphas(const BsdfParams* b) {
+#ifdef SL_FEATURE_ANISOTROPY
+  return (float2)(b->alpha, b->alpha_y);
+#else
+  return (float2)(b->alpha);
+#endif
+}
 inline float2 coat_alphas(const BsdfParams* b) { return (float2)(b->cc_alpha); }
 
 inline bool bsdf_is_delta_lobe(const BsdfParams* b, int lobe) {

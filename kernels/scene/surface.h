@@ -81,7 +81,11 @@ inline BsdfParams material_bsdf(const SceneData* s, const __global Material* m, 
 #ifndef SL_FEATURE_METAL
   b.metallic = 0.0f;
 #endif
+#if SL_BSDF_EXTENDED
   b.alpha_y = b.alpha;
+  b.sheen = (float3)(0.0f);
+  b.sheen_alpha = 1.0f;
+#endif
   *aniso_dir = (float2)(1.0f, 0.0f);
 #ifdef SL_FEATURE_ANISOTROPY
   float strength = m->anisotropy.x;
@@ -100,8 +104,6 @@ inline BsdfParams material_bsdf(const SceneData* s, const __global Material* m, 
   /* A smooth bitangent under a rough tangent is a ridge, not a delta: keep it finite. */
   b.alpha_y = fmax(b.alpha_y, SL_DELTA_ALPHA);
 #endif
-  b.sheen = (float3)(0.0f);
-  b.sheen_alpha = 1.0f;
 #ifdef SL_FEATURE_SHEEN
   float3 sheen = f4to3(m->sheen);
   float sheen_r = m->sheen.w;
@@ -118,7 +120,10 @@ inline BsdfParams material_bsdf(const SceneData* s, const __global Material* m, 
 /* True when every lobe of b is a delta lobe (a mirror or smooth glass): light tracing
  * cannot connect such a vertex to anything. */
 inline bool bsdf_all_delta(const BsdfParams* b) {
-  return sl_all_delta_lobes(b->alpha, b->metallic, b->transmission, b->clearcoat, b->cc_alpha) && max3(b->sheen) <= 0.0f;
+#ifdef SL_FEATURE_SHEEN
+  if (max3(b->sheen) > 0.0f) return false;
+#endif
+  return sl_all_delta_lobes(b->alpha, b->metallic, b->transmission, b->clearcoat, b->cc_alpha);
 }
 
 #ifdef SL_FEATURE_ANISOTROPY

@@ -22,9 +22,11 @@ inline BsdfParams probe_params(__global const float* p) {
   b.clearcoat = p[11];
   b.cc_alpha = p[12];
   b.thin = p[13] != 0.0f;
+#if SL_BSDF_EXTENDED
   b.alpha_y = p[14];
   b.sheen = (float3)(p[15], p[16], p[17]);
   b.sheen_alpha = p[18];
+#endif
   return b;
 }
 

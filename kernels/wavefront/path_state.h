@@ -94,15 +94,11 @@ inline void wf_extend(const SceneData* s, __global float4* st, __global const ui
  *   17 sheen, sheen_alpha   18 alpha_y */
 #define SL_WF_MIS_VERTEX 8
 #define SL_WF_MIS_VERTEX_MORE 17
-#if defined(SL_FEATURE_ANISOTROPY) || defined(SL_FEATURE_SHEEN)
-#define SL_WF_MIS_MORE 1
-#else
-#define SL_WF_MIS_MORE 0
-#endif
+#define SL_WF_MIS_MORE SL_BSDF_EXTENDED
 
 /* Every member of BsdfParams and Frame is in the list above: a field added
  * to either changes its size, and these lines stop the build until the record holds it. */
-typedef char sl_wf_mis_vertex_holds_every_bsdf_field[sizeof(BsdfParams) == 96 ? 1 : -1];
+typedef char sl_wf_mis_vertex_holds_every_bsdf_field[sizeof(BsdfParams) == (SL_BSDF_EXTENDED ? 96 : 64) ? 1 : -1];
 typedef char sl_wf_mis_vertex_holds_every_frame_field[sizeof(Frame) == 48 ? 1 : -1];
 
 #define SL_WF_MV(i) st[wf_slot(path, SL_WF_MIS_VERTEX + (i), SL_WF_PATH_SLOTS, capacity)]
@@ -150,10 +146,6 @@ inline void wf_load_mis_vertex(__global const float4* st, uint path, uint capaci
   b->sheen = v8.xyz;
   b->sheen_alpha = v8.w;
   b->alpha_y = SL_WF_MV(SL_WF_MIS_VERTEX_MORE + 1 - SL_WF_MIS_VERTEX).x;
-#else
-  b->sheen = (float3)(0.0f);
-  b->sheen_alpha = 1.0f;
-  b->alpha_y = b->alpha;
 #endif
 }
 

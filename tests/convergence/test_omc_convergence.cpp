@@ -291,6 +291,48 @@ TEST(ThinShades, PathTracingCrossesThemWithoutBias) {
   std::printf("cornell-box+lantern pt: indirect variance, crossing at 128 spp / stopping at 512 = %.3f\n", vc / vs);
 }
 
+// KHR_materials_anisotropy and KHR_materials_sheen, rendered by estimators that use their
+// BSDF in different ways (PT: radiance, samples and next-event evaluation; LT: importance
+// and connections to the camera; IBPT: both and their reverse pdfs): the tall block becomes
+// brushed gold (strength 0.8, turned 30 degrees, its tangent from uvs on four faces and an
+// arbitrary frame on the top and bottom, which have none), the short block grey velvet.
+TEST(MethodsAgree, AnisotropyAndSheenInTheCornellBox) {
+  const SceneEdit brushed_and_velvet = [](Scene& scene) {
+    Material brushed = scene.materials[0], velvet = scene.materials[0];
+    brushed.base_color = {0.95f, 0.8f, 0.5f, 1};
+    brushed.metallic = 1;
+    brushed.roughness = 0.25f;
+    brushed.anisotropy = {0.8f, std::cos(0.5236f), std::sin(0.5236f), 0};
+    velvet.base_color = {0.5f, 0.5f, 0.55f, 1};
+    velvet.sheen = {0.9f, 0.5f, 0.7f, 0.4f};
+    const int b = int(scene.materials.size());
+    scene.materials.push_back(brushed);
+    scene.materials.push_back(velvet);
+    scene.material_names.push_back("brushed");
+    scene.material_names.push_back("velvet");
+    for (TriangleInfo& t : scene.triangle_info) {
+      const std::string& object = scene.objects[size_t(t.object)].name;
+      if (object.find("tall-block") != std::string::npos) {
+        t.material = b;
+        t.flags |= SL_TRI_HAS_UV0;
+        for (int k = 0; k < 3; ++k) {
+          Vertex& v = scene.vertices[size_t(t.v[k])];
+          const Triangle& tri = scene.triangles[size_t(&t - scene.triangle_info.data())];
+          const float p[3] = {tri.v0.x + (k == 1 ? tri.e1.x : k == 2 ? tri.e2.x : 0.0f),
+                              tri.v0.y + (k == 1 ? tri.e1.y : k == 2 ? tri.e2.y : 0.0f),
+                              tri.v0.z + (k == 1 ? tri.e1.z : k == 2 ? tri.e2.z : 0.0f)};
+          v.uv = {p[0] + p[2], p[1], 0, 0};
+        }
+      } else if (object.find("short-block") != std::string::npos) {
+        t.material = b + 1;
+      }
+    }
+    scene.features |= kFeatureAnisotropy | kFeatureSheen | kFeatureMetal;
+  };
+  MethodsAgree(test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf", "cornell-box+brushed+velvet", 64, 128, 128,
+               64, {Layer::kDirect, Layer::kIndirect, Layer::kAll}, brushed_and_velvet);
+}
+
 // Caustics through rough and smooth glass on a floor.
 TEST(MethodsAgree, GlassTorus) {
   MethodsAgree(test::SourceDir() + "/scenes/glass-torus/glass-torus.gltf", "glass-torus", 64, 256, 256, 128,

@@ -91,7 +91,8 @@ TEST(Wavefront, ProgramsBuildInEveryVariant) {
   const std::string all =
       "-DSL_FEATURE_TEXTURES -DSL_FEATURE_NORMAL_MAPS -DSL_FEATURE_TRANSMISSION -DSL_FEATURE_VOLUME "
       "-DSL_FEATURE_CLEARCOAT -DSL_FEATURE_PUNCTUAL_LIGHTS -DSL_FEATURE_ALPHA_MASK -DSL_FEATURE_ENVIRONMENT "
-      "-DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL";
+      "-DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL -DSL_FEATURE_THIN_SHADES -DSL_FEATURE_ENV_MAP -DSL_FEATURE_ANISOTROPY "
+      "-DSL_FEATURE_SHEEN";
   // The layout is independent of the features: the leanest variant in one, the fullest in
   // the other (the renders below build the scenes' own variants in both).
   // SL_WF_IBPT: the same programs as IBPT's camera and light waves.
