@@ -293,3 +293,93 @@ TEST(EnvironmentMap, ConstantMapIsEnvWhiteTimesItsValue) {
   EXPECT_NEAR(a.mean, 0.7, 0.003 + 4 * a.standard_error);
   EXPECT_NEAR(b.mean, 0.4 * a.mean, 4 * std::hypot(b.standard_error, 0.4 * a.standard_error) + 1e-3);
 }
+
+namespace {
+
+// A brushed metal square (KHR_materials_anisotropy strength 0.5 at `rotation_deg`) seen
+// along its normal, a point light beside the camera. The direction comes from a TANGENT
+// of +X with bitangent sign w (1 or -1), or (w = 0) from uvs that increase along +X (u)
+// and +Z (v).
+Scene BrushedPlane(float rotation_deg, int w) {
+  Scene s = test::MakeOpenPlane(0.5f, false, 64, 64);
+  Material& m = s.materials[0];
+  m.base_color = {1, 1, 1, 1};
+  m.metallic = 1;
+  m.roughness = 0.15f;
+  const float r = rotation_deg * float(M_PI) / 180;
+  m.anisotropy = {0.5f, std::cos(r), std::sin(r), 0};
+  for (size_t i = 0; i < s.triangle_info.size(); ++i) {
+    TriangleInfo& t = s.triangle_info[i];
+    const Triangle& tri = s.triangles[i];
+    t.flags |= w != 0 ? SL_TRI_HAS_TANGENTS : SL_TRI_HAS_UV0;
+    for (int k = 0; k < 3; ++k) {
+      Vertex& v = s.vertices[size_t(t.v[k])];
+      const float x = tri.v0.x + (k == 1 ? tri.e1.x : k == 2 ? tri.e2.x : 0.0f);
+      const float z = tri.v0.z + (k == 1 ? tri.e1.z : k == 2 ? tri.e2.z : 0.0f);
+      v.tangent = {1, 0, 0, float(w)};
+      v.uv = {x, z, 0, 0};
+    }
+  }
+  Light point{};
+  point.type = SL_LIGHT_POINT;
+  point.triangle = -1;
+  point.position = {0.05f, 2.9f, 0, 1};
+  point.radiance = {10, 10, 10, 0};
+  s.lights.clear();
+  s.lights.push_back(point);
+  s.features |= kFeatureAnisotropy | kFeatureMetal | kFeaturePunctualLights;
+  FinalizeLights(s);
+  return s;
+}
+
+// The highlight's long axis in the image (degrees, from its second moments) and how much
+// longer than wide it is (the ratio of the moments' eigenvalues).
+std::pair<double, double> HighlightAxis(const Image& img) {
+  double sw = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const double v = img.at(x, y, 0) + img.at(x, y, 1) + img.at(x, y, 2);
+      sw += v, sx += v * x, sy += v * y, sxx += v * x * x, syy += v * y * y, sxy += v * x * y;
+    }
+  const double mx = sx / sw, my = sy / sw;
+  const double cxx = sxx / sw - mx * mx, cyy = syy / sw - my * my, cxy = sxy / sw - mx * my;
+  const double angle = 0.5 * std::atan2(2 * cxy, cxx - cyy) * 180 / M_PI;
+  const double mid = 0.5 * (cxx + cyy), d = std::sqrt(0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy);
+  return {angle, (mid + d) / (mid - d)};
+}
+
+// Two axes' difference in degrees, in (-90, 90].
+double AxisTurn(double from, double to) {
+  double d = std::fmod(to - from, 180.0);
+  if (d > 90) d -= 180;
+  if (d <= -90) d += 180;
+  return d;
+}
+
+}  // namespace
+
+// KHR_materials_anisotropy's frame (kernels/scene/surface.h, anisotropy_frame): the
+// highlight stretches along the anisotropy direction, which anisotropyRotation turns from
+// TANGENT towards the bitangent cross(normal, tangent) w: by 90 degrees it turns the axis
+// 90 degrees, with w = -1 the same rotation turns it the other way, and uvs give the
+// tangent of increasing u and the bitangent of increasing v (here w = -1's).
+TEST(Anisotropy, TangentRotationAndHandedness) {
+  auto axis = [](float rotation, int w) {
+    Scene scene = BrushedPlane(rotation, w);
+    auto a = HighlightAxis(Render(scene, Quiet(64)).Combined());
+    std::printf("rotation %.0f, w %d: axis %.1f deg, elongation %.1f\n", rotation, w, a.first, a.second);
+    return a;
+  };
+  const std::pair<double, double> base = axis(0, 1), quarter = axis(90, 1), plus = axis(30, 1), minus = axis(30, -1);
+  const std::pair<double, double> uv0 = axis(0, 0), uv30 = axis(30, 0);
+  EXPECT_GT(base.second, 3.0);
+  EXPECT_NEAR(std::fabs(AxisTurn(base.first, quarter.first)), 90, 4);
+  EXPECT_NEAR(std::fabs(AxisTurn(base.first, plus.first)), 30, 4);
+  EXPECT_NEAR(AxisTurn(base.first, plus.first), -AxisTurn(base.first, minus.first), 4);
+  EXPECT_NEAR(AxisTurn(base.first, uv0.first), 0, 4);
+  EXPECT_NEAR(AxisTurn(minus.first, uv30.first), 0, 4);
+  // The camera looks down -Y with up +Z, so the image's x runs along world -X and its rows
+  // down along -Z: the direction (cos 30, 0, -sin 30) of T = +X turned towards B = -Z is
+  // the image axis at -30 degrees.
+  EXPECT_NEAR(AxisTurn(-30, plus.first), 0, 4);
+}
