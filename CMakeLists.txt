@@ -62,6 +62,9 @@ target_compile_definitions(selmlt_core PUBLIC CL_TARGET_OPENCL_VERSION=120
 target_link_libraries(selmlt_core PUBLIC OpenCL::OpenCL PkgConfig::OIIO tinygltf
                       embree Threads::Threads)
 target_compile_options(selmlt_core PRIVATE -Wall -Wextra -Wno-unused-parameter)
+# Headers most of its files include (the OpenCL C++ bindings above all): parsed once.
+target_precompile_headers(selmlt_core PRIVATE ${CMAKE_SOURCE_DIR}/src/cl/cl.h <selmlt/render.h>
+                          <algorithm> <cmath> <cstdio> <cstring> <functional> <memory> <string> <vector>)
 
 add_subdirectory(src/scene)
 add_subdirectory(src/accel)

@@ -3,18 +3,40 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 set(SELMLT_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The shared/ folder beside the checkout")
+# The support code, compiled once for the three executables (an object library, so that
+# every object is linked as before). It holds the precompiled headers they all reuse.
+add_library(selmlt_test_support OBJECT support/test_support.cpp support/scene_builder.cpp
+            support/checked_render.cpp)
+target_include_directories(selmlt_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(selmlt_test_support PUBLIC selmlt_core GTest::gtest)
+target_compile_definitions(selmlt_test_support PUBLIC
+  SELMLT_SHARED_DIR="${SELMLT_SHARED_DIR}" SELMLT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  SELMLT_BINARY="$<TARGET_FILE:selmlt>" SELMLT_MPIEXEC="${SELMLT_MPIEXEC}")
+# Headers most test files include: parsed once per build instead of once per file.
+target_precompile_headers(selmlt_test_support PRIVATE
+  <gtest/gtest.h> <selmlt/render.h> <selmlt/image.h> <selmlt/scene.h> <algorithm> <cmath>
+  <cstdio> <cstdlib> <filesystem> <fstream> <map> <sstream> <string> <vector>)
+
+# tests/unit files (names without .cpp) left out of test_unit, for a build that runs only
+# some of its tests (scripts/sanitized-tests.sh); empty, the default: none.
+set(SELMLT_UNIT_TESTS_LEFT_OUT "" CACHE STRING "tests/unit files not built into test_unit")
 foreach(label unit convergence stress)
   file(GLOB SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*.cpp)
+  if(label STREQUAL "unit")
+    foreach(f ${SELMLT_UNIT_TESTS_LEFT_OUT})
+      set(f ${CMAKE_CURRENT_SOURCE_DIR}/unit/${f}.cpp)
+      if(NOT f IN_LIST SRC)
+        message(FATAL_ERROR "SELMLT_UNIT_TESTS_LEFT_OUT: there is no ${f}")
+      endif()
+      list(REMOVE_ITEM SRC ${f})
+    endforeach()
+  endif()
   if(SRC)
-    add_executable(test_${label} ${SRC} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp
-                   ${CMAKE_CURRENT_SOURCE_DIR}/support/scene_builder.cpp
-                   ${CMAKE_CURRENT_SOURCE_DIR}/support/checked_render.cpp)
-    target_include_directories(test_${label} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
-    target_link_libraries(test_${label} PRIVATE selmlt_core GTest::gtest GTest::gtest_main)
-    target_compile_definitions(test_${label} PRIVATE
-      SELMLT_SHARED_DIR="${SELMLT_SHARED_DIR}" SELMLT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-      SELMLT_BINARY="$<TARGET_FILE:selmlt>" SELMLT_MPIEXEC="${SELMLT_MPIEXEC}")
-    add_dependencies(test_${label} selmlt)
+    add_executable(test_${label} ${SRC})
+    target_link_libraries(test_${label} PRIVATE selmlt_test_support selmlt_core GTest::gtest GTest::gtest_main)
+    target_precompile_headers(test_${label} REUSE_FROM selmlt_test_support)
+    # No build order on selmlt, which the Cli tests run (`all` and `unit_tests` build it),
+    # so that the tests compile beside its main.cpp, the longest file of the build.
     # A hung test fails by its TIMEOUT instead of holding CI to its limit: ten times or
     # more the slowest test of the label on the slowest machine of our kind.
     set(_timeout 600)
@@ -79,4 +101,12 @@ else()
   message(STATUS "Fuzz target: skipped (${_why})")
   add_test(NAME Fuzz.SceneLoaderShortRun COMMAND ${CMAKE_COMMAND} -E echo "skipped: ${_why}")
   set_tests_properties(Fuzz.SceneLoaderShortRun PROPERTIES LABELS unit TIMEOUT 60 SKIP_REGULAR_EXPRESSION "skipped:")
+endif()
+
+# What `ctest -L unit` runs, built in one go: `--target selmlt test_unit` would build one
+# target after the other.
+add_custom_target(unit_tests)
+add_dependencies(unit_tests selmlt test_unit)
+if(SELMLT_FUZZ_FOUND)
+  add_dependencies(unit_tests fuzz_scene_loader)
 endif()
