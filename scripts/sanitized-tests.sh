@@ -26,8 +26,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD="${SANITIZE_BUILD:-build-sanitize}"
-cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Debug -DSELMLT_SANITIZE=ON -DSELMLT_BUILD_BENCH=OFF -DSELMLT_FUZZ=OFF >/dev/null
-cmake --build "$BUILD" -j2 --target selmlt test_unit
+# The tests/unit files none of whose tests the selection below runs are not built (a test
+# added to the selection from one of them must take its file off this list).
+LEFT_OUT="test_bsdf;test_layout;test_mis;test_mmlt_chains;test_omc_choice;test_sample_source;test_skip_work;test_sobol_points"
+cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Debug -DSELMLT_SANITIZE=ON -DSELMLT_BUILD_BENCH=OFF -DSELMLT_FUZZ=OFF \
+  "-DSELMLT_UNIT_TESTS_LEFT_OUT=$LEFT_OUT" >/dev/null
+cmake --build "$BUILD" -j2 --target unit_tests
 export ASAN_OPTIONS="exitcode=86:detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=86"
 ctest --test-dir "$BUILD" -L unit -j2 --output-on-failure --no-tests=error \
