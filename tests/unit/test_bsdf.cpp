@@ -947,7 +947,6 @@ TEST(Bsdf, SmoothMixtureFromInsideKeepsItsEnergy) {
   }
 }
 
-}  // namespace
 
 // The anisotropic forms of microfacet.h (SL_FEATURE_ANISOTROPY) reduce to the isotropic ones
 // at zero strength: every isotropic material evaluates the same in both programs.
@@ -1023,3 +1022,5 @@ TEST(Bsdf, SheenAlbedoTableIsTheLobesAlbedo) {
     }
   }
 }
+
+}  // namespace
