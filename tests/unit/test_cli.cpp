@@ -366,6 +366,44 @@ TEST(Cli, ExrHeaderAndGBufferAsTheCliWritesThem) {
   }
 }
 
+// A material with KHR_materials_anisotropy and KHR_materials_sheen, end to end: `info` names
+// the features and the material's layers, and PT and MMLT render it to a finite, lit image
+// (every program's build with both features: KernelBuild; the methods' agreement on them:
+// MethodsAgree.AnisotropyAndSheenInTheCornellBox).
+TEST(Cli, AnisotropyAndSheenFromInfoToImage) {
+  std::string dir = test::TempDir();
+  test::MiniGltf q = test::Quad();
+  q.uvs = {0, 0, 1, 0, 1, 1, 0, 1};
+  q.material =
+      R"({"name":"brushed-velvet","pbrMetallicRoughness":{"metallicFactor":0.5,"roughnessFactor":0.3},)"
+      R"("extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":0.6,"anisotropyRotation":0.5236},)"
+      R"("KHR_materials_sheen":{"sheenColorFactor":[0.8,0.4,0.2],"sheenRoughnessFactor":0.5}}})";
+  q.top = R"("extensionsUsed":["KHR_materials_anisotropy","KHR_materials_sheen"],)";
+  q.scene_nodes = "[0,1]";
+  q.top += R"("cameras":[{"type":"perspective","perspective":{"yfov":0.8,"znear":0.1}}],)";
+  q.extra_nodes = R"(,{"camera":0,"translation":[0.5,0.5,2]})";
+  const std::string scene = test::Write(dir, "brushed-velvet.gltf", q.Json());
+  CliRun info = Selmlt("info " + scene + " --env-white");
+  ASSERT_EQ(info.code, 0) << info.err;
+  EXPECT_NE(info.out.find("anisotropy sheen"), std::string::npos) << info.out;
+  EXPECT_NE(info.out.find("anisotropy 0.6 at 30 deg sheen (0.8 0.4 0.2) roughness 0.5"), std::string::npos) << info.out;
+  EXPECT_EQ(info.err.find("KHR_materials"), std::string::npos) << "reported unsupported: " << info.err;
+  for (const char* method : {"pt", "mmlt"}) {
+    const std::string m = method, f = dir + "/" + m + ".exr";
+    const std::string budget = m == "mmlt" ? " --mutations-per-pixel 4" : " --spp 4";
+    CliRun r = Selmlt("render " + scene + " --env-white --method " + m + budget + " --width 16 --height 16 --no-progress -o " + f);
+    ASSERT_EQ(r.code, 0) << m << ": " << r.err;
+    std::vector<float> rgb = ExrChannel(f, "R");
+    ASSERT_EQ(rgb.size(), 256u) << m;
+    double sum = 0;
+    for (float v : rgb) {
+      ASSERT_TRUE(std::isfinite(v)) << m;
+      sum += v;
+    }
+    EXPECT_GT(sum, 0.0) << m;
+  }
+}
+
 // --camera picks the glTF camera: two cameras 3 and 5 in front of a unit quad, seen in
 // the G-buffer's depth at the middle pixel and a miss (flag 2, object -1) at a corner;
 // a camera the scene lacks is one line, exit 2, nothing written.
