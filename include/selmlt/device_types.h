@@ -113,6 +113,7 @@ typedef struct {
 #define SL_MAT_ALPHA_MASK 2
 #define SL_MAT_THIN_WALLED 4 /* transmission without KHR_materials_volume */
 #define SL_MAT_VOLUME 8      /* KHR_materials_volume with finite attenuation */
+#define SL_MAT_DISPERSIVE 16 /* transmissive, not thin-walled, dispersion > 0: its ior depends on the wavelength */
 
 /* Below this GGX alpha (roughness^2) a lobe is perfectly smooth: a delta lobe. The host
  * needs it too (selmlt info says which materials light tracing cannot see). */
@@ -144,7 +145,17 @@ typedef struct {
   float alpha_cutoff;
   sl_int flags;             /* SL_MAT_* */
   TextureRef tex[SL_TEX_SLOTS];
+  float dispersion;         /* KHR_materials_dispersion: 20 / Abbe number; > 0 only with SL_MAT_DISPERSIVE */
+  float pad[3];
 } Material;
+
+/* KHR_materials_dispersion's index of refraction at wavelength `nm` (nanometres): Cauchy's
+ * A + B / lambda^2 through n_d = `ior` at 587.6 nm with Abbe number 20 / `dispersion`, as
+ * the extension writes it (never below 1). */
+SL_INLINE float sl_dispersion_ior(float ior, float dispersion, float nm) {
+  float n = ior + (ior - 1.0f) * (dispersion / 20.0f) * (523655.0f / (nm * nm) - 1.5168f);
+  return n > 1.0f ? n : 1.0f;
+}
 
 #define SL_TEXF_SRGB 1
 #define SL_TEXF_CLAMP_U 2

@@ -33,6 +33,7 @@ enum Feature : unsigned {
   kFeatureEnvMap = 1u << 11,      // an environment map (--env); kFeatureEnvironment is set with it
   kFeatureAnisotropy = 1u << 12,  // KHR_materials_anisotropy with a strength > 0 (factor or texture)
   kFeatureSheen = 1u << 13,       // KHR_materials_sheen with a colour > 0 (factor or texture)
+  kFeatureDispersion = 1u << 14,  // KHR_materials_dispersion on a transmissive volume (SL_MAT_DISPERSIVE)
 };
 std::string FeatureNames(unsigned features);    // "textures normal_maps ..." or "none"
 std::string FeatureDefines(unsigned features);  // "-DSL_FEATURE_TEXTURES ..." for the build

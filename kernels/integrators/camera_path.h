@@ -9,6 +9,7 @@
 #ifndef SL_CAMERA_PATH_H
 #define SL_CAMERA_PATH_H
 
+#include "integrators/dispersion.h"
 #include "integrators/mis.h"
 #include "integrators/path_select.h"
 #include "integrators/path_step.h"
@@ -51,6 +52,7 @@ typedef struct {
   float eta_scale;
   int k;          /* loop index: scattering events so far */
   int prev_delta; /* x(k) is the camera or scattered by a delta lobe: no explicit strategy */
+  int dispersed;  /* beta carries its wavelength's weight (integrators/dispersion.h) */
   float3 prev_p;
   float fwd_w;
   float3 prev_ng;
@@ -73,6 +75,7 @@ SL_PATH_STEP void camera_path_start(const SceneData* s, float2 film, CameraPath*
   p->eta_scale = 1.0f;
   p->k = 0;
   p->prev_delta = 1;
+  p->dispersed = 0;
   p->prev_p = p->o;
   p->prev_ng = (float3)(0.0f);
   p->fwd_w = camera_pdf_dir(s->cam, dot(p->d, f4to3(s->cam->forward)));
@@ -163,6 +166,12 @@ SL_PATH_STEP bool camera_path_arrive(const SceneData* s, CameraPath* p, const Hi
   *wo_out = wo;
   *wo_l_out = wo_l;
   return true;
+}
+
+/* The path scatters at sh (camera_path_arrive said so): a dispersive material there takes
+ * the sample's wavelength before its BSDF is used (integrators/dispersion.h). */
+SL_PATH_STEP void camera_path_disperse(const SceneData* s, SampleSource* ss, CameraPath* p, SurfaceHit* sh) {
+  p->beta *= path_disperse(s, ss, sh, &p->dispersed);
 }
 
 /* Next-event estimation at the vertex sh (the explicit strategy): true when it makes a
@@ -294,6 +303,7 @@ inline SplitRadiance camera_path_trace(const SceneData* s, SampleSource* ss, flo
     bool scatters = camera_path_arrive(s, p, &h, &sh, &wo, &wo_l, light_strategy, sel, &r SL_PROBE_PASS);
     if (record && nrec < max_record) record[nrec++] = (float4)(sh.p, (float)h.tri);
     if (!scatters) break;
+    camera_path_disperse(s, ss, p, &sh);
 
     ShadowQuery q;
     if (camera_path_nee(s, ss, p, &sh, wo, wo_l, light_strategy, sel, &q) && shadow_query_resolve(s, &q)) {

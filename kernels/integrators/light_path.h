@@ -16,6 +16,7 @@
 #define SL_LIGHT_PATH_H
 
 #include "film/splat.h"
+#include "integrators/dispersion.h"
 #include "integrators/mis.h"
 #include "integrators/path_select.h"
 #include "integrators/path_step.h"
@@ -64,6 +65,7 @@ typedef struct {
   LightEmission e;
   float mis_b, r0_over_f0, cos_prev, dist2;
   int y1_delta, prev_delta;
+  int dispersed; /* beta carries its wavelength's weight (integrators/dispersion.h) */
   MisScatterVertex prev; /* the last vertex's BSDF, frame and direction back (mis.h) */
 #ifdef SL_MIS_PROBE
   float4 pv[SL_PROBE_VERTS + 2];
@@ -92,6 +94,7 @@ SL_PATH_STEP bool light_path_start(const SceneData* s, SampleSource* ss, LightPa
   p->cos_prev = 1.0f;
   p->dist2 = 1.0f;
   p->y1_delta = p->prev_delta = 0;
+  p->dispersed = 0;
   p->prev.wo = (float3)(0.0f);
 #ifdef SL_MIS_PROBE
   SL_PV_SET(0, mis_probe_vertex(s->lights[e->index].triangle, e->b.x, e->b.y, false));
@@ -176,6 +179,14 @@ SL_PATH_STEP bool light_path_arrive(const SceneData* s, LightPath* p, const Hit*
   *wo_out = wo;
   *wo_l_out = wo_l;
   return true;
+}
+
+/* The path can leave y_m (light_path_arrive said so): a dispersive material there takes
+ * the sample's wavelength before its BSDF is used (integrators/dispersion.h). */
+SL_PATH_STEP void light_path_disperse(const SceneData* s, SampleSource* ss, LightPath* p, SurfaceHit* sh) {
+  float3 w = path_disperse(s, ss, sh, &p->dispersed);
+  p->beta *= w;
+  p->throughput *= w;
 }
 
 /* Connects y_m to the camera: the light strategy, a path of m + 1 segments. True when it
@@ -291,6 +302,7 @@ inline void light_path_trace(const SceneData* s, SampleSource* ss, __global floa
     SurfaceHit sh;
     float3 wo, wo_l;
     if (!light_path_arrive(s, p, &h, &sh, &wo, &wo_l, camera_strategies)) break;
+    light_path_disperse(s, ss, p, &sh);
     if (light_path_connect(s, p, &sh, wo, wo_l, camera_strategies, sel, &q) && shadow_query_resolve(s, &q)) {
       splat_split(splat_direct, splat_indirect, out, q.pixel, q.c, q.direct);
 #ifdef SL_MIS_PROBE

@@ -27,10 +27,12 @@
 #define SL_DIM_NEE_SELECT 0
 #define SL_DIM_NEE_POS 1
 #define SL_DIM_STRATEGY 3      /* vertex 0's spare: MMLT's choice of strategy (integrators/mmlt_path.h) */
+#define SL_DIM_WAVELENGTH 3    /* vertex 1's spare: the sample's wavelength (integrators/dispersion.h) */
 
 inline int camera_dim(int vertex, int offset) { return SL_DIM_CAMERA_VERTEX + vertex * SL_CAMERA_STRIDE + offset; }
 inline int light_dim(int vertex, int offset) { return SL_DIM_LIGHT_VERTEX + vertex * SL_LIGHT_STRIDE + offset; }
 inline int connect_dim(int vertex, int offset) { return vertex * SL_CONNECT_STRIDE + offset; }
+inline int wavelength_dim(void) { return connect_dim(1, SL_DIM_WAVELENGTH); }
 
 /* The path vertex a decision belongs to: -1 for where the path starts (the film position,
  * the point and direction of emission), else the vertex of its per-vertex block. */

@@ -31,6 +31,19 @@ inline float3 material_emission(const SceneData* s, const __global Material* m, 
   return e;
 }
 
+/* The index of refraction and the dielectric specular layer's F0, which follows from it
+ * (without KHR_materials_specular every dielectric has the default layer). Dispersion
+ * sets it again per wavelength (integrators/dispersion.h). */
+inline void bsdf_set_ior(BsdfParams* b, const __global Material* m, float ior) {
+  b->ior = clamp(ior, 1.0f, 5.0f);
+  float f0 = sqr((b->ior - 1.0f) / (b->ior + 1.0f));
+#ifdef SL_FEATURE_SPECULAR
+  b->spec_f0 = clamp(f0 * f4to3(m->specular), 0.0f, 1.0f);
+#else
+  b->spec_f0 = (float3)(f0);
+#endif
+}
+
 /* BSDF parameters of a material at a uv, and (with anisotropy) the direction of the
  * larger roughness in the tangent frame (tangent, bitangent), rotated as
  * KHR_materials_anisotropy says: alpha along it mix(r^2, 1, strength^2), across r^2. */
@@ -65,17 +78,13 @@ inline BsdfParams material_bsdf(const SceneData* s, const __global Material* m, 
   b.base = clamp(base, 0.0f, 1.0f);
   b.metallic = clamp(metallic, 0.0f, 1.0f);
   b.alpha = sqr(clamp(roughness, 0.0f, 1.0f));
-  b.ior = clamp(m->ior, 1.0f, 5.0f);
   b.transmission = clamp(transmission, 0.0f, 1.0f);
   b.clearcoat = clamp(clearcoat, 0.0f, 1.0f);
   b.cc_alpha = sqr(clamp(cc_roughness, 0.0f, 1.0f));
   b.thin = (m->flags & SL_MAT_THIN_WALLED) != 0;
-  float f0 = sqr((b.ior - 1.0f) / (b.ior + 1.0f));
-  b.spec_f0 = clamp(f0 * f4to3(m->specular), 0.0f, 1.0f);
+  bsdf_set_ior(&b, m, m->ior);
   b.spec_weight = clamp(m->specular.w, 0.0f, 1.0f);
-  /* Without KHR_materials_specular every dielectric has the default specular layer. */
 #ifndef SL_FEATURE_SPECULAR
-  b.spec_f0 = (float3)(f0);
   b.spec_weight = 1.0f;
 #endif
 #ifndef SL_FEATURE_METAL

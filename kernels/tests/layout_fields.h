@@ -15,7 +15,7 @@
   X(Material, sheen) X(Material, anisotropy)                                                   \
   X(Material, metallic) X(Material, roughness) X(Material, ior) X(Material, transmission)      \
   X(Material, clearcoat) X(Material, clearcoat_roughness) X(Material, alpha_cutoff)            \
-  X(Material, flags) X(Material, tex)                                                          \
+  X(Material, flags) X(Material, tex) X(Material, dispersion)                                  \
   X(TextureInfo, offset) X(TextureInfo, width) X(TextureInfo, height) X(TextureInfo, flags)    \
   X(Light, type) X(Light, triangle) X(Light, two_sided) X(Light, pdf_select) X(Light, position) \
   X(Light, direction) X(Light, radiance) X(Light, cos_inner) X(Light, cos_outer) X(Light, area) \

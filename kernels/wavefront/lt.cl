@@ -76,6 +76,9 @@ inline int wf_lt_shade_path(const SceneData* s, __global float4* st, __global fl
   SurfaceHit sh;
   float3 wo, wo_l;
   if (!light_path_arrive(s, &p, &h, &sh, &wo, &wo_l, SL_WF_MIS)) return 0;
+  SampleSource ss;
+  sample_source_init(&ss, seed, as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).w), as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).w));
+  light_path_disperse(s, &ss, &p, &sh);
   const PathSelect all = path_select_all();
   int push = 0;
   ShadowQuery q;
@@ -83,8 +86,6 @@ inline int wf_lt_shade_path(const SceneData* s, __global float4* st, __global fl
     wf_store_shadow(shadows, path, capacity, &q);
     push |= SL_WF_PUSH_SHADOW;
   }
-  SampleSource ss;
-  sample_source_init(&ss, seed, as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).w), as_uint(SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).w));
   if (light_path_scatter(s, &ss, &p, &h, &sh, wo, wo_l, SL_WF_MIS, all)) {
     wf_store_light_path(st, path, capacity, &p); /* leaves the index and sample lanes */
     push |= SL_WF_PUSH_NEXT;

@@ -267,6 +267,7 @@ inline int wf_mmlt_shade_camera_path(const SceneData* s, __global const MmltChai
   if (!is_black(r.direct) || !is_black(r.indirect))
     wf_mmlt_store_result(st, path, capacity, pc.c + (r.direct + r.indirect), pc.pixel);
   if (!scatters) return SL_WF_TO_DONE;
+  camera_path_disperse(s, &ss, &p, &sh);
   ShadowQuery q;
   /* With the chain's strategy the path ends at its next-event estimate (camera_path_scatter
    * stops there): the estimate is the proposal's value, pending the shadow ray. */
@@ -295,6 +296,7 @@ inline int wf_mmlt_shade_light_path(const SceneData* s, __global const MmltChain
   SurfaceHit sh;
   float3 wo, wo_l;
   if (!light_path_arrive(s, &p, &h, &sh, &wo, &wo_l, 1)) return SL_WF_TO_DONE;
+  light_path_disperse(s, &ss, &p, &sh);
   ShadowQuery q;
   /* The connection of the chain's length ends the path (light_path_scatter stops there). */
   if (light_path_connect(s, &p, &sh, wo, wo_l, 1, sel, &q)) {

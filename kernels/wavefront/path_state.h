@@ -159,7 +159,7 @@ inline void wf_load_mis_vertex(__global const float4* st, uint path, uint capaci
 #define SL_WF_CAM_RAY_D SL_WF_RAY_D /* d, w: sample index */
 #define SL_WF_CAM_BETA 2    /* beta, w: eta_scale */
 #define SL_WF_CAM_PREV 3    /* prev_p, w: fwd_w */
-#define SL_WF_CAM_SIGMA 4   /* sigma, w: k | prev_delta << 16 */
+#define SL_WF_CAM_SIGMA 4   /* sigma, w: k | prev_delta << 16 | dispersed << 17 */
 #define SL_WF_CAM_DIRECT 5  /* radiance tagged direct so far */
 #define SL_WF_CAM_INDIRECT 6
 #define SL_WF_CAM_HIT SL_WF_HIT
@@ -171,7 +171,8 @@ inline void wf_store_camera_path(__global float4* st, uint path, uint capacity, 
   SL_WF_CAM(SL_WF_CAM_RAY_D).xyz = p->d;
   SL_WF_CAM(SL_WF_CAM_BETA) = (float4)(p->beta, p->eta_scale);
   SL_WF_CAM(SL_WF_CAM_PREV) = (float4)(p->prev_p, p->fwd_w);
-  SL_WF_CAM(SL_WF_CAM_SIGMA) = (float4)(p->sigma, as_float(p->k | (p->prev_delta ? 1 << 16 : 0)));
+  SL_WF_CAM(SL_WF_CAM_SIGMA) =
+      (float4)(p->sigma, as_float(p->k | (p->prev_delta ? 1 << 16 : 0) | (p->dispersed ? 1 << 17 : 0)));
 #if SL_WF_MIS
   /* At the first vertex prev.bsdf and prev.frame are not set yet (camera_path_start leaves
    * them, as the megakernel does): their bits travel unread until the first scatter. */
@@ -193,6 +194,7 @@ inline void wf_load_camera_path(__global const float4* st, uint path, uint capac
   int kd = as_int(sg.w);
   p->k = kd & 0xffff;
   p->prev_delta = (kd >> 16) & 1;
+  p->dispersed = (kd >> 17) & 1;
 #if SL_WF_MIS
   wf_load_mis_vertex(st, path, capacity, &p->prev.bsdf, &p->prev.frame, &p->prev.wo, &p->prev_ng, &p->cos_prev,
                      &p->dist2, &p->mis_a);
@@ -222,7 +224,7 @@ inline void wf_store_radiance(__global float4* st, uint path, uint capacity, con
  * density; the rest is used up by light_path_connect_emitter in the generate stage). */
 #define SL_WF_LIGHT_RAY_O SL_WF_RAY_O /* o, w: path index (the sample source's "pixel") */
 #define SL_WF_LIGHT_RAY_D SL_WF_RAY_D /* d, w: sample index */
-#define SL_WF_LIGHT_BETA 2       /* beta, w: m */
+#define SL_WF_LIGHT_BETA 2       /* beta, w: m | dispersed << 16 */
 #define SL_WF_LIGHT_THROUGHPUT 3 /* throughput, w (IBPT): r0_over_f0 */
 #define SL_WF_LIGHT_SIGMA 4      /* sigma, w (IBPT): e.index */
 #define SL_WF_LIGHT_PREV 5       /* prev_p, w (IBPT): e.type | y1_delta << 8 | prev_delta << 9 */
@@ -234,7 +236,7 @@ inline void wf_store_radiance(__global float4* st, uint path, uint capacity, con
 inline void wf_store_light_path(__global float4* st, uint path, uint capacity, const LightPath* p) {
   SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).xyz = p->o;
   SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).xyz = p->d;
-  SL_WF_LIGHT(SL_WF_LIGHT_BETA) = (float4)(p->beta, as_float(p->m));
+  SL_WF_LIGHT(SL_WF_LIGHT_BETA) = (float4)(p->beta, as_float(p->m | (p->dispersed ? 1 << 16 : 0)));
 #if SL_WF_MIS
   SL_WF_LIGHT(SL_WF_LIGHT_THROUGHPUT) = (float4)(p->throughput, p->r0_over_f0);
   SL_WF_LIGHT(SL_WF_LIGHT_SIGMA) = (float4)(p->sigma, as_float(p->e.index));
@@ -256,7 +258,8 @@ inline void wf_load_light_path(__global const float4* st, uint path, uint capaci
   p->o = SL_WF_LIGHT(SL_WF_LIGHT_RAY_O).xyz;
   p->d = SL_WF_LIGHT(SL_WF_LIGHT_RAY_D).xyz;
   p->beta = b.xyz;
-  p->m = as_int(b.w);
+  p->m = as_int(b.w) & 0xffff;
+  p->dispersed = (as_int(b.w) >> 16) & 1;
   p->throughput = SL_WF_LIGHT(SL_WF_LIGHT_THROUGHPUT).xyz;
   p->sigma = SL_WF_LIGHT(SL_WF_LIGHT_SIGMA).xyz;
 #if SL_WF_MIS

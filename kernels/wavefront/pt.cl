@@ -82,6 +82,7 @@ inline int wf_pt_shade_path(const SceneData* s, __global float4* st, __global fl
   if (!scatters) return 0;
   SampleSource ss;
   sample_source_init(&ss, seed, (uint)as_int(SL_WF_CAM(SL_WF_CAM_RAY_O).w), as_uint(SL_WF_CAM(SL_WF_CAM_RAY_D).w));
+  camera_path_disperse(s, &ss, &p, &sh);
   int push = 0;
   ShadowQuery q;
   /* An estimate that add_split would drop anyway needs no shadow ray. */

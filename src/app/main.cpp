@@ -393,13 +393,16 @@ int CmdInfo(const std::string& path, const SceneOptions& so) {
               c.forward.y, c.forward.z, c.width, c.height, 2 * std::atan(c.tan_half_y) * 180 / M_PI);
   for (size_t i = 0; i < s.materials.size(); ++i) {
     const Material& m = s.materials[i];
-    char layers[96] = "";
+    char layers[160] = "";
     if (m.anisotropy.x > 0)
       std::snprintf(layers, sizeof layers, " anisotropy %.3g at %.3g deg", m.anisotropy.x,
                     std::atan2(m.anisotropy.z, m.anisotropy.y) * 180 / M_PI);
     if (m.sheen.x > 0 || m.sheen.y > 0 || m.sheen.z > 0)
       std::snprintf(layers + std::strlen(layers), sizeof layers - std::strlen(layers), " sheen (%.3g %.3g %.3g) roughness %.3g",
                     m.sheen.x, m.sheen.y, m.sheen.z, m.sheen.w);
+    if (m.flags & SL_MAT_DISPERSIVE)
+      std::snprintf(layers + std::strlen(layers), sizeof layers - std::strlen(layers),
+                    " dispersion %.3g (Abbe %.3g)", m.dispersion, 20 / m.dispersion);
     std::printf("material %zu: %s base (%.3g %.3g %.3g) metallic %.3g roughness %.3g ior %.3g transmission %.3g%s%s%s\n",
                 i, s.material_names[i].c_str(), m.base_color.x, m.base_color.y, m.base_color.z, m.metallic,
                 m.roughness, m.ior, m.transmission, layers,

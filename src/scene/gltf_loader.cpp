@@ -427,6 +427,7 @@ void Loader::ComputeFeatures() {
     // Textures scale the factors, so a zero factor leaves the lobe off everywhere.
     if (m.anisotropy.x > 0) f |= kFeatureAnisotropy;
     if (m.sheen.x > 0 || m.sheen.y > 0 || m.sheen.z > 0) f |= kFeatureSheen;
+    if (m.flags & SL_MAT_DISPERSIVE) f |= kFeatureDispersion;
     if (m.flags & SL_MAT_ALPHA_MASK) f |= kFeatureAlphaMask;
     if (m.specular.w != 1 || m.specular.x != 1 || m.specular.y != 1 || m.specular.z != 1)
       f |= kFeatureSpecular;

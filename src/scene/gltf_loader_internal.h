@@ -57,7 +57,7 @@ inline const std::set<std::string> kSupportedExtensions = {
     "KHR_materials_emissive_strength", "KHR_materials_ior",      "KHR_materials_transmission",
     "KHR_materials_volume",            "KHR_materials_specular", "KHR_materials_clearcoat",
     "KHR_texture_transform",           "KHR_lights_punctual",    "KHR_materials_anisotropy",
-    "KHR_materials_sheen"};
+    "KHR_materials_sheen",             "KHR_materials_dispersion"};
 inline const std::set<std::string> kMetadataExtensions = {"KHR_xmp", "KHR_xmp_json_ld"};
 
 inline std::string FirstLine(const std::string& s) {
@@ -253,6 +253,7 @@ class Loader {
   size_t nonunit_normals_ = 0;   // finite, nonzero file normals not of unit length
   size_t bad_uvs_ = 0;           // non-finite texture coordinates, set to 0
   int clamped_ = 0;              // out-of-range material values
+  int dispersion_ignored_ = 0;   // KHR_materials_dispersion where nothing can disperse
   int light_clamped_ = 0;        // out-of-range punctual light values
 
   // The node walk (an explicit stack, so a deep chain of nodes cannot overflow the

@@ -288,6 +288,17 @@ void Loader::ConvertMaterial(const tinygltf::Material& src, Material& m, int& cl
   if (thin) m.flags |= SL_MAT_THIN_WALLED;
   if (has_volume && !thin && (m.sigma_a.x > 0 || m.sigma_a.y > 0 || m.sigma_a.z > 0))
     m.flags |= SL_MAT_VOLUME;
+  // The extension disperses light inside a volume (it builds on KHR_materials_volume): a
+  // thin wall, or a material without transmission, keeps one ior for every wavelength.
+  if (const auto* di = FindExt(src.extensions, "KHR_materials_dispersion")) {
+    const float d = Clamp(Number(di, "dispersion", 0), 0, 20, clamped);
+    if (d > 0 && m.transmission > 0 && !thin) {
+      m.dispersion = d;
+      m.flags |= SL_MAT_DISPERSIVE;
+    } else if (d > 0) {
+      ++dispersion_ignored_;
+    }
+  }
 
   const std::string what = "material '" + src.name + "'";
   SetTexRef(ViewOf(pbr.baseColorTexture), SL_TEX_BASE_COLOR, true, m, what);
@@ -319,6 +330,10 @@ void Loader::ConvertMaterials() {
          "[0,1], ior outside [1,5], invalid attenuation or texture transforms)");
   if (blend)
     Warn(std::to_string(blend) + " material(s) use alphaMode BLEND: treated as opaque");
+  if (dispersion_ignored_)
+    Warn(std::to_string(dispersion_ignored_) +
+         " material(s) with KHR_materials_dispersion but no transmission through a volume "
+         "(KHR_materials_volume, thicknessFactor > 0): no dispersion there");
 }
 
 

@@ -30,6 +30,7 @@ const FeatureName kFeatures[] = {
     {kFeatureEnvMap, "environment_map", "-DSL_FEATURE_ENV_MAP"},
     {kFeatureAnisotropy, "anisotropy", "-DSL_FEATURE_ANISOTROPY"},
     {kFeatureSheen, "sheen", "-DSL_FEATURE_SHEEN"},
+    {kFeatureDispersion, "dispersion", "-DSL_FEATURE_DISPERSION"},
 };
 
 constexpr double kPi = 3.14159265358979323846;

@@ -333,10 +333,15 @@ TEST(MethodsAgree, AnisotropyAndSheenInTheCornellBox) {
                64, {Layer::kDirect, Layer::kIndirect, Layer::kAll}, brushed_and_velvet);
 }
 
-// Caustics through rough and smooth glass on a floor.
-TEST(MethodsAgree, GlassTorus) {
-  MethodsAgree(test::SourceDir() + "/scenes/glass-torus/glass-torus.gltf", "glass-torus", 64, 256, 256, 128,
-               {Layer::kDirect});
+// Caustics through smooth glass on a floor, the glass dispersive (KHR_materials_dispersion,
+// Abbe number 6.7): rainbow caustics, whose wavelength the light sub-paths of LT and IBPT
+// carry to the floor and IBPT's camera sub-paths bring back through the glass; each colour's
+// caustic must be where the other methods put it. (The torus without dispersion takes the
+// same steps but the wavelength's; CornellBox-Sphere below has plain glass.)
+TEST(MethodsAgree, DispersiveGlassTorus) {
+  const SceneEdit dispersive = [](Scene& s) { test::MakeGlassDispersive(s, 3.0f); };
+  MethodsAgree(test::SourceDir() + "/scenes/glass-torus/glass-torus.gltf", "glass-torus+dispersion", 64, 256, 256, 128,
+               {Layer::kDirect}, dispersive);
 }
 
 // The caustic under a smooth glass sphere, a mirror sphere: light tracing leaves the

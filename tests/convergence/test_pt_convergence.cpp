@@ -6,9 +6,12 @@
 #include <selmlt/image.h>
 #include <selmlt/render.h>
 
+#include <array>
 #include <cmath>
 #include <string>
+#include <vector>
 
+#include "../../kernels/sampling/spectrum.h"
 #include "scene_builder.h"
 #include "test_support.h"
 
@@ -382,4 +385,209 @@ TEST(Anisotropy, TangentRotationAndHandedness) {
   // down along -Z: the direction (cos 30, 0, -sin 30) of T = +X turned towards B = -Z is
   // the image axis at -30 degrees.
   EXPECT_NEAR(AxisTurn(-30, plus.first), 0, 4);
+}
+
+// ---- KHR_materials_dispersion (kernels/integrators/dispersion.h) ----------------------
+
+namespace {
+
+// Per channel, the mean of the pixels and its standard error from their spread.
+void ChannelMeans(const Image& img, double mean[3], double se[3]) {
+  for (int c = 0; c < 3; ++c) {
+    double s = 0, s2 = 0;
+    for (size_t p = 0; p < img.pixels(); ++p) {
+      const double v = img.data[p * 3 + c];
+      s += v;
+      s2 += v * v;
+    }
+    const double n = double(img.pixels());
+    mean[c] = s / n;
+    se[c] = std::sqrt(std::max(0.0, s2 / n - mean[c] * mean[c]) / n);
+  }
+}
+
+Scene GlassSphereInAWhiteSky(float dispersion) {
+  Scene s = test::MakeEnvironmentSphere(1.0f, 48, 48);
+  Material& m = s.materials[0];
+  m.transmission = 1;
+  m.roughness = 0;
+  m.specular = {1, 1, 1, 1};
+  m.flags = dispersion > 0 ? SL_MAT_DISPERSIVE : 0;  // a volume: not thin-walled
+  m.dispersion = dispersion;
+  s.features |= kFeatureTransmission | (dispersion > 0 ? kFeatureDispersion : 0u);
+  return s;
+}
+
+}  // namespace
+
+// Smooth glass without absorption in a uniform white sky is invisible: every pixel is 1
+// in every channel, dispersion or not, only if the wavelength's colour weight averages to
+// white and a path takes it once (applied at every dispersive vertex, a ray through the
+// sphere would be E[W^2] = 1.3-2.4 per channel). PT (IBPT's light sub-paths cannot
+// connect through smooth glass: its image here is PT's): each channel of the
+// dispersive sphere (Abbe number 6.7, more than any real glass) against the same sphere
+// without dispersion, both near 1 (the faceted sphere keeps 0.3 % of the light past
+// max_depth). MMLT, whose normalisation is the image's luminance, by its channels' ratios,
+// from two seeds (its correlated noise is not the pixels' spread).
+TEST(EnvironmentFurnace, DispersiveGlassSphereStaysWhite) {
+  for (const char* method : {"pt"}) {
+    double mean[2][3], se[2][3];
+    for (int d = 0; d < 2; ++d) {
+      RenderSettings st = Quiet(256);
+      st.method = method;
+      Scene scene = GlassSphereInAWhiteSky(d ? 3.0f : 0.0f);
+      ChannelMeans(Render(scene, st).Combined(), mean[d], se[d]);
+    }
+    for (int c = 0; c < 3; ++c) {
+      // Near 1 first: a weight applied wrongly makes a heavy tail whose spread, the
+      // tolerance below, would hide it.
+      for (int d = 0; d < 2; ++d) EXPECT_NEAR(mean[d][c], 1.0, 0.01) << method << " dispersion " << d << ", channel " << c;
+      EXPECT_NEAR(mean[1][c], mean[0][c], 4.5 * std::hypot(se[0][c], se[1][c]) + 5e-4) << method << " channel " << c;
+    }
+    std::printf("%s: channel means %.4f %.4f %.4f (+- %.4f %.4f %.4f), without dispersion %.4f %.4f %.4f\n", method,
+                mean[1][0], mean[1][1], mean[1][2], se[1][0], se[1][1], se[1][2], mean[0][0], mean[0][1], mean[0][2]);
+  }
+  double ratio[2][2];
+  for (int run = 0; run < 2; ++run) {
+    RenderSettings st = Quiet(0, 64, 5 + 7u * uint32_t(run));
+    st.method = "mmlt";
+    st.mutations_per_pixel = 256;
+    Scene scene = GlassSphereInAWhiteSky(3.0f);
+    double mean[3], se[3];
+    ChannelMeans(Render(scene, st).Combined(), mean, se);
+    ratio[run][0] = mean[0] / mean[1];
+    ratio[run][1] = mean[2] / mean[1];
+  }
+  for (int k = 0; k < 2; ++k) {
+    const double noise = std::fabs(ratio[0][k] - ratio[1][k]) / std::sqrt(2.0);
+    // At most a 10 % cast whatever the chains measure of their noise (a wrong weight makes
+    // it infinite); within it, the two runs' spread.
+    for (int run = 0; run < 2; ++run)
+      EXPECT_NEAR(ratio[run][k], 1.0, std::min(0.1, 4.5 * noise + 0.01))
+          << "mmlt " << (k ? "blue" : "red") << " / green, run " << run;
+  }
+  std::printf("mmlt: red/green %.4f %.4f, blue/green %.4f %.4f\n", ratio[0][0], ratio[1][0], ratio[0][1], ratio[1][1]);
+}
+
+namespace {
+
+struct Vec {
+  double x, y, z;
+};
+Vec operator+(Vec a, Vec b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+Vec operator-(Vec a, Vec b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+Vec operator*(double s, Vec a) { return {s * a.x, s * a.y, s * a.z}; }
+double Dot(Vec a, Vec b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+
+// Snell's law for unit d against a normal n facing it (dot(d, n) < 0), eta = n_from / n_to,
+// and the unpolarised Fresnel transmittance of the interface in *transmit.
+Vec Refract(Vec d, Vec n, double eta, double* transmit) {
+  const double ci = -Dot(d, n), k = 1 - eta * eta * (1 - ci * ci);
+  const double ct = std::sqrt(k);
+  const double rs = (eta * ci - ct) / (eta * ci + ct), rp = (ci - eta * ct) / (ci + eta * ct);
+  *transmit = 1 - 0.5 * (rs * rs + rp * rp);
+  return eta * d + (eta * ci - ct) * n;
+}
+
+// The expected image row of MakeDispersionSlab, column by column: for K film positions
+// across each column and J wavelengths in each bin of sampling/spectrum.h (each channel
+// weighted by the bin's colour, P_b W_b), Snell's law at both faces, the Fresnel
+// transmittance of both, lit where the ray lands on the emitter. Independent of the
+// renderer's ray tracing and sampling; it shares only the index of refraction's formula
+// (checked against the Abbe number in tests/unit/test_dispersion.cpp) and the bins.
+std::vector<std::array<double, 3>> SlabRowByOptics(const test::DispersionSlab& g, float dispersion, int width) {
+  const int K = 32, J = 4;
+  const Vec n{std::sin(g.theta), 0, std::cos(g.theta)};
+  const Vec front{0, 0, g.front_z}, back = front - double(g.thickness) * n;
+  const double bin_nm = (SL_SPECTRUM_MAX_NM - SL_SPECTRUM_MIN_NM) / SL_SPECTRUM_BINS;
+  std::vector<std::array<double, 3>> row(size_t(width), {0, 0, 0});
+  for (int i = 0; i < width; ++i)
+    for (int k = 0; k < K; ++k) {
+      const double sx = (2 * (i + (k + 0.5) / K) / width - 1) * g.tan_half_x;
+      const double len = std::sqrt(1 + sx * sx);
+      const Vec d{sx / len, 0, -1 / len};
+      for (int b = 0; b < SL_SPECTRUM_BINS; ++b)
+        for (int j = 0; j < J; ++j) {
+          const double nm = SL_SPECTRUM_MIN_NM + (b + (j + 0.5) / J) * bin_nm;
+          const double ior = sl_dispersion_ior(g.ior, dispersion, float(nm));
+          double t1, t2;
+          const Vec h1 = (Dot(front, n) / Dot(d, n)) * d;
+          const Vec d1 = Refract(d, n, 1 / ior, &t1);
+          const Vec h2 = h1 + (Dot(back - h1, n) / Dot(d1, n)) * d1;
+          const Vec d2 = Refract(d1, n, ior, &t2);
+          const Vec e = h2 + ((g.emitter_z - h2.z) / d2.z) * d2;
+          if (!(e.x < g.edge_x && e.x > -6)) continue;
+          const double p = sl_spectrum_cdf[b + 1] - sl_spectrum_cdf[b];
+          for (int c = 0; c < 3; ++c) row[size_t(i)][c] += p * sl_spectrum_weight[3 * b + c] * t1 * t2 / (K * J);
+        }
+    }
+  return row;
+}
+
+// Where an image row's edge between light (left) and dark (right) is, in columns from the
+// left: its sum over the columns after the plateau's level (columns [10, 60)) and the dark
+// side's (columns [w - 60, w - 10): the slab's internal reflections, there and everywhere)
+// are taken as 1 and 0.
+double EdgeColumn(const std::vector<std::array<double, 3>>& row, int c) {
+  const int w = int(row.size());
+  double lit = 0, dark = 0;
+  for (int i = 10; i < 60; ++i) lit += row[size_t(i)][c] / 50;
+  for (int i = w - 60; i < w - 10; ++i) dark += row[size_t(i)][c] / 50;
+  double s = 0;
+  for (int i = 0; i < w; ++i) s += (row[size_t(i)][c] - dark) / (lit - dark);
+  return s;
+}
+
+std::vector<std::array<double, 3>> RowMeans(const Image& img) {
+  std::vector<std::array<double, 3>> row(size_t(img.width), {0, 0, 0});
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      for (int c = 0; c < 3; ++c) row[size_t(x)][c] += img.at(x, y, c) / img.height;
+  return row;
+}
+
+}  // namespace
+
+// A ray through a tilted slab comes out parallel, shifted sideways by an amount that grows
+// with the index of refraction: blue more than red. Through a dispersive slab the edge of
+// an emitter is one edge per wavelength, and each channel's edge lies at its colours'
+// weighted shift: PT's image against Snell's law traced here (SlabRowByOptics). Each
+// channel's edge is compared by its distance from the edge without dispersion, rendered
+// and traced alike, which takes out what moves every edge: rays leave a surface
+// ray_epsilon off it along the normal (scene_common.cpp), 0.8 columns here, which the
+// edge without dispersion is allowed beside Snell's. Dispersion 2 puts red and blue 17
+// columns apart. Tolerances: the renders' own noise, from two seeds each, and a tenth of
+// a column for the internal reflections, whose level the dark side measures only where
+// they are uniform.
+TEST(Dispersion, SlabShiftsEachColourAsSnellSays) {
+  constexpr int kW = 200, kH = 8;
+  double measured[2][3], noise[2][3], expected[2][3];
+  for (int d = 0; d < 2; ++d) {
+    const float dispersion = d ? 2.0f : 0.0f;
+    test::DispersionSlab g;
+    Scene scene = test::MakeDispersionSlab(dispersion, kW, kH, &g);
+    const auto optics = SlabRowByOptics(g, dispersion, kW);
+    double edge[2][3];
+    for (int run = 0; run < 2; ++run) {
+      RenderSettings st = Quiet(256, 16, 3 + 11u * uint32_t(run));
+      st.method = "pt";
+      const auto row = RowMeans(Render(scene, st).Combined());
+      for (int c = 0; c < 3; ++c) edge[run][c] = EdgeColumn(row, c);
+    }
+    for (int c = 0; c < 3; ++c) {
+      measured[d][c] = 0.5 * (edge[0][c] + edge[1][c]);
+      noise[d][c] = std::fabs(edge[0][c] - edge[1][c]) / 2;
+      expected[d][c] = EdgeColumn(optics, c);
+      std::printf("dispersion %.1f, channel %d: edge at column %.3f (+- %.3f), Snell's law %.3f\n", dispersion, c,
+                  measured[d][c], noise[d][c], expected[d][c]);
+    }
+  }
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(measured[0][c], expected[0][c], 1.5) << "no dispersion, channel " << c;
+    EXPECT_NEAR(measured[0][c], measured[0][0], 4.5 * (noise[0][c] + noise[0][0]) + 1e-3) << "no dispersion: one edge";
+    EXPECT_NEAR(measured[1][c] - measured[0][c], expected[1][c] - expected[0][c],
+                4.5 * std::hypot(noise[0][c], noise[1][c]) + 0.1)
+        << "dispersion 2, channel " << c << ": the edge's shift from the one without dispersion";
+  }
+  EXPECT_GT(expected[1][2] - expected[1][0], 15.0) << "the slab's geometry no longer separates the colours";
 }

@@ -142,6 +142,63 @@ Scene MakeEnvironmentSphere(float albedo, int width, int height, int rings) {
   return s;
 }
 
+Scene MakeDispersionSlab(float dispersion, int width, int height, DispersionSlab* geometry) {
+  DispersionSlab& g = *geometry;
+  const float st = std::sin(g.theta), ct = std::cos(g.theta);
+  // The lateral shift of a ray along -Z through the slab: t sin(i) (1 - cos(i) / sqrt(n^2 - sin^2(i))).
+  g.edge_x = -g.thickness * st * (1 - ct / std::sqrt(g.ior * g.ior - st * st));
+  Scene s;
+  s.path = "<dispersion slab>";
+  s.materials.push_back(Lambert(0, 1));  // the emitter
+  Material glass = Lambert(1, 0);
+  glass.transmission = 1;
+  glass.roughness = 0;
+  glass.specular = F4(1, 1, 1, 1);
+  glass.ior = g.ior;
+  glass.flags = 0;
+  glass.dispersion = dispersion;
+  if (dispersion > 0) glass.flags |= SL_MAT_DISPERSIVE;
+  s.materials.push_back(glass);
+  // Face axes u (in the XZ plane) and v = +Y, u x v = n; half extents 2 along each.
+  const float n[3] = {st, 0, ct}, u[3] = {ct, 0, -st};
+  for (int face = 0; face < 2; ++face) {
+    float c[3] = {0, 0, g.front_z};
+    if (face == 1)
+      for (int k = 0; k < 3; ++k) c[k] -= g.thickness * n[k];
+    float q[4][3];
+    for (int i = 0; i < 4; ++i) {
+      const float a = (i == 1 || i == 2) ? 2.0f : -2.0f, b = i >= 2 ? 2.0f : -2.0f;
+      for (int k = 0; k < 3; ++k) q[i][k] = c[k] + a * u[k] + (k == 1 ? b : 0.0f);
+    }
+    // Outward: +n for the front face, -n for the back one.
+    if (face == 0) {
+      AddTriangle(s, q[0], q[1], q[2], 1, false);
+      AddTriangle(s, q[0], q[2], q[3], 1, false);
+    } else {
+      AddTriangle(s, q[0], q[2], q[1], 1, false);
+      AddTriangle(s, q[0], q[3], q[2], 1, false);
+    }
+  }
+  const float e[4][3] = {{-6, -3, g.emitter_z}, {g.edge_x, -3, g.emitter_z}, {g.edge_x, 3, g.emitter_z},
+                         {-6, 3, g.emitter_z}};
+  AddTriangle(s, e[0], e[1], e[2], 0, true);
+  AddTriangle(s, e[0], e[2], e[3], 0, true);
+  SetCamera(s, 0, 0, 0, 0, 0, -1, g.tan_half_x * float(height) / float(width), width, height);
+  Finish(s, -8, 2);
+  s.bounds_min[2] = g.emitter_z - 1;
+  s.features |= kFeatureTransmission | (dispersion > 0 ? kFeatureDispersion : 0u);
+  return s;
+}
+
+void MakeGlassDispersive(Scene& s, float dispersion) {
+  for (Material& m : s.materials)
+    if (m.transmission > 0 && !(m.flags & SL_MAT_THIN_WALLED)) {
+      m.dispersion = dispersion;
+      m.flags |= SL_MAT_DISPERSIVE;
+      s.features |= kFeatureDispersion;
+    }
+}
+
 Scene MakeOpenPlane(float albedo, bool facing_x, int width, int height) {
   Scene s;
   s.path = "<open plane>";

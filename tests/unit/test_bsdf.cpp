@@ -140,6 +140,14 @@ Material AnisotropicGlass() {
   m.anisotropy = 0.6;
   return m;
 }
+// KHR_materials_dispersion: glass as a path of 380 nm meets it, through the most dispersive
+// glass the extension's table names (rutile's Abbe number 9.8): the ior 1.5 becomes 1.61
+// (integrators/dispersion.h sets it, and F0 with it, as bsdf_set_ior does here).
+Material DispersedGlass() {
+  Material m = Glass(0.3, false, "DispersedGlass");
+  m.ior = sl_dispersion_ior(1.5f, 2.04f, 380.0f);
+  return m;
+}
 // KHR_materials_sheen: velvet over a diffuse base, a smooth sheen over a dielectric under a
 // clear coat, and a sheen too bright for its albedo (renormalised, sheen.h).
 Material Velvet() {
@@ -340,8 +348,10 @@ int CellOf(V3 w) {
 
 // Integral of bsdf_pdf(wo, .) over each cell (solid angle: sin(theta) dtheta dphi), by the
 // midpoint rule on n x n sub-cells, n doubling (8 ... 256) in the cells where successive
-// estimates still disagree by more than `tolerance(estimate)`.
-std::vector<double> CellIntegrals(const Material& m, V3 wo, double sample_count) {
+// estimates still disagree by more than `tolerance(estimate)`, and in the cells that read 0
+// while samples landed there (`observed`): a lobe's edge (total internal reflection's) may
+// cut a sliver off a cell that the coarse grids miss.
+std::vector<double> CellIntegrals(const Material& m, V3 wo, double sample_count, const std::vector<double>& observed) {
   Probe& probe = Probe::Get();
   const double dt = kPi / kThetaCells, dp = 2 * kPi / kPhiCells;
   auto integrate = [&](const std::vector<int>& cells, int n) {
@@ -385,7 +395,8 @@ std::vector<double> CellIntegrals(const Material& m, V3 wo, double sample_count)
     std::vector<double> next_coarse;
     for (size_t i = 0; i < active.size(); ++i) {
       result[active[i]] = fine[i];
-      if (!converged(coarse[i], fine[i]) && n < 256) {
+      const bool unseen = fine[i] == 0 && observed[size_t(active[i])] > 0;
+      if ((!converged(coarse[i], fine[i]) || unseen) && n < 256) {
         next.push_back(active[i]);
         next_coarse.push_back(fine[i]);
       }
@@ -475,6 +486,7 @@ std::vector<Case> NonDeltaCases() {
           {BrushedMetal(0.0, "BrushedSmoothMetal")},
           {AnisotropicGlass()},
           {AnisotropicGlass(), true},
+          {DispersedGlass(), true},
           {Velvet()},
           {CoatedSheen()},
           {WhiteSmoothSheen()}};
@@ -511,7 +523,7 @@ const Chi2Data& Chi2For(const Case& c, int wo_index, const Material* pdf_materia
       d.observed[CellOf(x.wi)] += 1;
     }
   d.ok_fraction = double(ok) / kChi2Samples;
-  std::vector<double> integrals = CellIntegrals(pdf_material ? *pdf_material : c.m, wo, kChi2Samples);
+  std::vector<double> integrals = CellIntegrals(pdf_material ? *pdf_material : c.m, wo, kChi2Samples, d.observed);
   d.expected.resize(kCells);
   for (int i = 0; i < kCells; ++i) {
     d.expected[i] = integrals[i] * kChi2Samples;

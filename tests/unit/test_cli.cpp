@@ -404,6 +404,41 @@ TEST(Cli, AnisotropyAndSheenFromInfoToImage) {
   }
 }
 
+// KHR_materials_dispersion, end to end: `info` names the feature and the material's
+// dispersion with its Abbe number, and PT renders it to a finite, lit image (the physics:
+// tests/convergence, Dispersion.SlabShiftsEachColourAsSnellSays and the furnace).
+TEST(Cli, DispersionFromInfoToImage) {
+  std::string dir = test::TempDir();
+  test::MiniGltf q = test::Quad();
+  q.material =
+      R"({"name":"flint","extensions":{"KHR_materials_transmission":{"transmissionFactor":1},)"
+      R"("KHR_materials_volume":{"thicknessFactor":0.1},"KHR_materials_dispersion":{"dispersion":0.5}}})";
+  q.top = R"("extensionsUsed":["KHR_materials_transmission","KHR_materials_volume","KHR_materials_dispersion"],)";
+  q.scene_nodes = "[0,1]";
+  q.top += R"("cameras":[{"type":"perspective","perspective":{"yfov":0.8,"znear":0.1}}],)";
+  q.extra_nodes = R"(,{"camera":0,"translation":[0.5,0.5,2]})";
+  const std::string scene = test::Write(dir, "flint.gltf", q.Json());
+  CliRun info = Selmlt("info " + scene + " --env-white");
+  ASSERT_EQ(info.code, 0) << info.err;
+  const size_t features = info.out.find("features:");
+  ASSERT_NE(features, std::string::npos) << info.out;
+  EXPECT_NE(info.out.substr(features, info.out.find('\n', features) - features).find(" dispersion"), std::string::npos)
+      << info.out;
+  EXPECT_NE(info.out.find("dispersion 0.5 (Abbe 40)"), std::string::npos) << info.out;
+  EXPECT_EQ(info.err.find("KHR_materials"), std::string::npos) << "reported unsupported: " << info.err;
+  const std::string f = dir + "/flint.exr";
+  CliRun r = Selmlt("render " + scene + " --env-white --method pt --spp 4 --width 16 --height 16 --no-progress -o " + f);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::vector<float> rgb = ExrChannel(f, "R");
+  ASSERT_EQ(rgb.size(), 256u);
+  double sum = 0;
+  for (float v : rgb) {
+    ASSERT_TRUE(std::isfinite(v));
+    sum += v;
+  }
+  EXPECT_GT(sum, 0.0);
+}
+
 // --camera picks the glTF camera: two cameras 3 and 5 in front of a unit quad, seen in
 // the G-buffer's depth at the middle pixel and a miss (flag 2, object -1) at a corner;
 // a camera the scene lacks is one line, exit 2, nothing written.

@@ -159,6 +159,39 @@ TEST(SceneLoader, AnisotropyAndSheen) {
   EXPECT_EQ(off.features & (kFeatureAnisotropy | kFeatureSheen), 0u);
 }
 
+// KHR_materials_dispersion is read where it can disperse: transmission through a volume
+// (KHR_materials_volume with a thickness). On a thin wall, or without transmission, it is
+// left out with a warning that says why; it is never reported unsupported.
+TEST(SceneLoader, Dispersion) {
+  std::string dir = TempDir();
+  MiniGltf g = Quad();
+  g.top = R"("extensionsUsed":["KHR_materials_transmission","KHR_materials_volume","KHR_materials_dispersion"],)";
+  g.material =
+      R"({"extensions":{"KHR_materials_transmission":{"transmissionFactor":1},)"
+      R"("KHR_materials_volume":{"thicknessFactor":0.5},"KHR_materials_dispersion":{"dispersion":0.36}}})";
+  Scene s = LoadScene(Write(dir, "disp.gltf", g.Json()), LoadOptions{true, 0, 0, 0});
+  EXPECT_FLOAT_EQ(s.materials[0].dispersion, 0.36f);
+  EXPECT_TRUE(s.materials[0].flags & SL_MAT_DISPERSIVE);
+  EXPECT_FALSE(s.materials[0].flags & SL_MAT_THIN_WALLED);
+  EXPECT_TRUE(s.features & kFeatureDispersion);
+  EXPECT_NE(FeatureDefines(s.features).find("-DSL_FEATURE_DISPERSION"), std::string::npos);
+  EXPECT_NE(FeatureNames(s.features).find("dispersion"), std::string::npos);
+  EXPECT_TRUE(s.unsupported_extensions.empty()) << AllWarnings(s);
+  EXPECT_EQ(AllWarnings(s).find("dispersion"), std::string::npos) << AllWarnings(s);
+
+  for (const char* material :
+       {R"({"extensions":{"KHR_materials_transmission":{"transmissionFactor":1},"KHR_materials_dispersion":{"dispersion":1}}})",
+        R"({"extensions":{"KHR_materials_volume":{"thicknessFactor":1},"KHR_materials_dispersion":{"dispersion":1}}})"}) {
+    g.material = material;
+    Scene off = LoadScene(Write(dir, "disp-off.gltf", g.Json()), LoadOptions{true, 0, 0, 0});
+    EXPECT_FALSE(off.materials[0].flags & SL_MAT_DISPERSIVE) << material;
+    EXPECT_EQ(off.materials[0].dispersion, 0.0f) << material;
+    EXPECT_FALSE(off.features & kFeatureDispersion) << material;
+    EXPECT_NE(AllWarnings(off).find("KHR_materials_dispersion but no transmission through a volume"), std::string::npos)
+        << material << ": " << AllWarnings(off);
+  }
+}
+
 TEST(SceneLoader, PunctualLightsAndEnvironment) {
   std::string dir = TempDir();
   MiniGltf g = Quad();

@@ -92,7 +92,7 @@ TEST(Wavefront, ProgramsBuildInEveryVariant) {
       "-DSL_FEATURE_TEXTURES -DSL_FEATURE_NORMAL_MAPS -DSL_FEATURE_TRANSMISSION -DSL_FEATURE_VOLUME "
       "-DSL_FEATURE_CLEARCOAT -DSL_FEATURE_PUNCTUAL_LIGHTS -DSL_FEATURE_ALPHA_MASK -DSL_FEATURE_ENVIRONMENT "
       "-DSL_FEATURE_SPECULAR -DSL_FEATURE_METAL -DSL_FEATURE_THIN_SHADES -DSL_FEATURE_ENV_MAP -DSL_FEATURE_ANISOTROPY "
-      "-DSL_FEATURE_SHEEN";
+      "-DSL_FEATURE_SHEEN -DSL_FEATURE_DISPERSION";
   // The layout is independent of the features: the leanest variant in one, the fullest in
   // the other (the renders below build the scenes' own variants in both).
   // SL_WF_IBPT: the same programs as IBPT's camera and light waves.
@@ -209,6 +209,19 @@ TEST(Wavefront, IbptMatchesTheMegakernelAtOneSeed) {
   }
 }
 
+// KHR_materials_dispersion: the glass torus with a wavelength per sample, which the stages
+// draw again where they need it and whose colour weight a path takes once (the flag its
+// state carries). A stage that lost the flag would weigh a path twice; one that read
+// another dimension, refract at another wavelength.
+TEST(Wavefront, DispersionMatchesTheMegakernelAtOneSeed) {
+  const std::string scene = ScenePath("glass-torus/glass-torus.gltf");
+  const test::SceneEdit dispersive = [](Scene& s) { test::MakeGlassDispersive(s, 3.0f); };
+  // IBPT: its camera wave and light wave are the PT and LT stages, built with the MIS state.
+  RenderResult mega = RenderWith("megakernel", scene, "ibpt", 48, 6, 11, "", dispersive);
+  ExpectSameImage(mega, RenderWith("wavefront-aos", scene, "ibpt", 48, 6, 11, "", dispersive),
+                  "dispersive glass torus ibpt", 1e-4);
+}
+
 // Waves of 1000 paths: many camera and light waves per pass, the last ones partial, the
 // two kinds taking turns in the same buffers.
 TEST(Wavefront, IbptInManyWavesMatchesToo) {
@@ -223,7 +236,7 @@ TEST(Wavefront, IbptInManyWavesMatchesToo) {
 // below one chain make a random number of mutations per launch, so the comparisons need
 // the same launches in both designs.
 RenderResult RenderMmltWith(const std::string& design, const std::string& scene, const std::string& method, int size,
-                            double mpp, uint32_t seed) {
+                            double mpp, uint32_t seed, const test::SceneEdit& edit = nullptr) {
   ScopedEnv kernels("SELMLT_KERNELS", design);
   RenderSettings st;
   st.method = method;
@@ -233,7 +246,7 @@ RenderResult RenderMmltWith(const std::string& design, const std::string& scene,
   st.pass_seconds = 1e4;
   st.max_depth = 6;
   st.mask.rule = MaskRule::kPaper;  // selective: hard pixels on the torus at any seed, so MMLT runs
-  return test::CheckedRender(scene, size, st);
+  return test::CheckedRender(scene, size, st, edit);
 }
 
 // The chains' statistics, which a lost, repeated or reordered mutation would change.
@@ -255,13 +268,16 @@ void ExpectSameChains(const RenderResult& a, const RenderResult& b, const std::s
 // that read a coordinate the megakernel does not (or missed one) would move the chain to
 // other numbers and change the acceptances; a lost or doubled splat, the image. The
 // Cornell box has glossy and diffuse paths; the glass torus delta lobes on both sides
-// (the light strategy's pseudo pdfs) and the light strategy's length-1 paths.
+// (the light strategy's pseudo pdfs) and the light strategy's length-1 paths, and here
+// dispersive glass (the wavelength one more coordinate of the chains, integrators/dispersion.h).
 TEST(Wavefront, MmltRunsTheMegakernelsChainsAtOneSeed) {
+  const test::SceneEdit dispersive = [](Scene& s) { test::MakeGlassDispersive(s, 3.0f); };
   for (const char* scene : {"cornell-box/cornell-box.gltf", "glass-torus/glass-torus.gltf"}) {
-    RenderResult mega = RenderMmltWith("megakernel", ScenePath(scene), "mmlt", 40, 24, 5);
+    const test::SceneEdit edit = std::string(scene).find("torus") != std::string::npos ? dispersive : nullptr;
+    RenderResult mega = RenderMmltWith("megakernel", ScenePath(scene), "mmlt", 40, 24, 5, edit);
     for (const char* design : {"wavefront-aos", "wavefront-soa"}) {
       const std::string what = std::string(scene) + " mmlt " + design;
-      RenderResult wf = RenderMmltWith(design, ScenePath(scene), "mmlt", 40, 24, 5);
+      RenderResult wf = RenderMmltWith(design, ScenePath(scene), "mmlt", 40, 24, 5, edit);
       ExpectSameChains(mega, wf, what);
       ExpectSameImage(mega, wf, what, 1e-4);
     }
