@@ -129,6 +129,13 @@ SL_INLINE int sl_all_delta_lobes(float alpha, float metallic, float transmission
   return !diffuse && !rough_coat;
 }
 
+/* KHR_materials_anisotropy's GGX alpha along the anisotropy direction, mix(r^2, 1,
+ * strength^2) for alpha = r^2 (across it: r^2). The kernels (scene/surface.h), `selmlt
+ * info`'s delta test and the BSDF tests all ask this. */
+SL_INLINE float sl_anisotropic_alpha(float alpha, float strength) {
+  return alpha + (1.0f - alpha) * strength * strength;
+}
+
 typedef struct {
   sl_float4 base_color;     /* rgba factor (linear) */
   sl_float4 emission;       /* rgb = emissiveFactor * emissiveStrength, w unused */

@@ -29,7 +29,7 @@ inline float sheen_log_lambda(float x, float a) {
 }
 
 inline float sheen_lambda(float c, float a) {
-  return c < 0.5f ? exp(sheen_log_lambda(c, a)) : exp(2.0f * sheen_log_lambda(0.5f, a) - sheen_log_lambda(1.0f - c, a));
+  return c < 0.5f ? exp(sheen_log_lambda(c, a)) : exp(2.0f * sheen_log_lambda(0.5f, a) - sheen_log_lambda(fmax(0.0f, 1.0f - c), a));
 }
 
 inline float sheen_v(float co, float ci, float a) {

@@ -109,7 +109,7 @@ inline BsdfParams material_bsdf(const SceneData* s, const __global Material* m, 
 #endif
   strength = clamp(strength, 0.0f, 1.0f);
   *aniso_dir = (float2)(m->anisotropy.y * dir.x - m->anisotropy.z * dir.y, m->anisotropy.z * dir.x + m->anisotropy.y * dir.y);
-  b.alpha = mix(b.alpha_y, 1.0f, strength * strength);
+  b.alpha = sl_anisotropic_alpha(b.alpha_y, strength);
   /* A smooth bitangent under a rough tangent is a ridge, not a delta: keep it finite. */
   b.alpha_y = fmax(b.alpha_y, SL_DELTA_ALPHA);
 #endif

@@ -416,7 +416,7 @@ int CmdInfo(const std::string& path, const SceneOptions& so) {
     // Anisotropy roughens the tangent direction (surface.h's material_bsdf); sheen is never smooth.
     const float a = m.roughness * m.roughness, strength = m.anisotropy.x;
     const bool sheen = m.sheen.x > 0 || m.sheen.y > 0 || m.sheen.z > 0;
-    specular_only += !sheen && sl_all_delta_lobes(a + (1 - a) * strength * strength, m.metallic, m.transmission,
+    specular_only += !sheen && sl_all_delta_lobes(sl_anisotropic_alpha(a, strength), m.metallic, m.transmission,
                                                   m.clearcoat, m.clearcoat_roughness * m.clearcoat_roughness);
   }
   if (specular_only)

@@ -54,7 +54,7 @@ struct Material {
   bool Featured() const { return anisotropy > 0 || sheen[0] > 0 || sheen[1] > 0 || sheen[2] > 0; }
   std::vector<float> Params() const {
     double f0 = std::pow((ior - 1) / (ior + 1), 2);
-    double a = roughness * roughness, a_t = a + (1 - a) * anisotropy * anisotropy;
+    double a = roughness * roughness, a_t = sl_anisotropic_alpha(float(a), float(anisotropy));
     double a_y = Featured() ? std::max(a, 1e-3) : a;
     double sr = std::max(sheen_roughness, 0.07);
     return {float(base[0]), float(base[1]), float(base[2]), float(f0), float(f0), float(f0),

@@ -366,42 +366,60 @@ TEST(Cli, ExrHeaderAndGBufferAsTheCliWritesThem) {
   }
 }
 
+namespace {
+
+// A unit quad of `material` (glTF JSON) seen from a camera 2 in front of it, with uvs:
+// the file written into dir.
+std::string MaterialQuadScene(const std::string& dir, const std::string& name, const std::string& material,
+                              const std::string& extensions_used) {
+  test::MiniGltf q = test::Quad();
+  q.uvs = {0, 0, 1, 0, 1, 1, 0, 1};
+  q.material = material;
+  q.top = R"("extensionsUsed":)" + extensions_used + ",";
+  q.scene_nodes = "[0,1]";
+  q.top += R"("cameras":[{"type":"perspective","perspective":{"yfov":0.8,"znear":0.1}}],)";
+  q.extra_nodes = R"(,{"camera":0,"translation":[0.5,0.5,2]})";
+  return test::Write(dir, name + ".gltf", q.Json());
+}
+
+// `method` renders `scene` under --env-white with `budget` into `exr`: exit 0, a finite
+// image with light in it.
+void ExpectFiniteLitImage(const std::string& scene, const std::string& method, const std::string& budget,
+                          const std::string& exr) {
+  CliRun r = Selmlt("render " + scene + " --env-white --method " + method + " " + budget +
+                    " --width 16 --height 16 --no-progress -o " + exr);
+  ASSERT_EQ(r.code, 0) << method << ": " << r.err;
+  std::vector<float> rgb = ExrChannel(exr, "R");
+  ASSERT_EQ(rgb.size(), 256u) << method;
+  double sum = 0;
+  for (float v : rgb) {
+    ASSERT_TRUE(std::isfinite(v)) << method;
+    sum += v;
+  }
+  EXPECT_GT(sum, 0.0) << method;
+}
+
+}  // namespace
+
 // A material with KHR_materials_anisotropy and KHR_materials_sheen, end to end: `info` names
 // the features and the material's layers, and PT and MMLT render it to a finite, lit image
 // (every program's build with both features: KernelBuild; the methods' agreement on them:
 // MethodsAgree.AnisotropyAndSheenInTheCornellBox).
 TEST(Cli, AnisotropyAndSheenFromInfoToImage) {
   std::string dir = test::TempDir();
-  test::MiniGltf q = test::Quad();
-  q.uvs = {0, 0, 1, 0, 1, 1, 0, 1};
-  q.material =
+  const std::string scene = MaterialQuadScene(
+      dir, "brushed-velvet",
       R"({"name":"brushed-velvet","pbrMetallicRoughness":{"metallicFactor":0.5,"roughnessFactor":0.3},)"
       R"("extensions":{"KHR_materials_anisotropy":{"anisotropyStrength":0.6,"anisotropyRotation":0.5236},)"
-      R"("KHR_materials_sheen":{"sheenColorFactor":[0.8,0.4,0.2],"sheenRoughnessFactor":0.5}}})";
-  q.top = R"("extensionsUsed":["KHR_materials_anisotropy","KHR_materials_sheen"],)";
-  q.scene_nodes = "[0,1]";
-  q.top += R"("cameras":[{"type":"perspective","perspective":{"yfov":0.8,"znear":0.1}}],)";
-  q.extra_nodes = R"(,{"camera":0,"translation":[0.5,0.5,2]})";
-  const std::string scene = test::Write(dir, "brushed-velvet.gltf", q.Json());
+      R"("KHR_materials_sheen":{"sheenColorFactor":[0.8,0.4,0.2],"sheenRoughnessFactor":0.5}}})",
+      R"(["KHR_materials_anisotropy","KHR_materials_sheen"])");
   CliRun info = Selmlt("info " + scene + " --env-white");
   ASSERT_EQ(info.code, 0) << info.err;
   EXPECT_NE(info.out.find("anisotropy sheen"), std::string::npos) << info.out;
   EXPECT_NE(info.out.find("anisotropy 0.6 at 30 deg sheen (0.8 0.4 0.2) roughness 0.5"), std::string::npos) << info.out;
   EXPECT_EQ(info.err.find("KHR_materials"), std::string::npos) << "reported unsupported: " << info.err;
-  for (const char* method : {"pt", "mmlt"}) {
-    const std::string m = method, f = dir + "/" + m + ".exr";
-    const std::string budget = m == "mmlt" ? " --mutations-per-pixel 4" : " --spp 4";
-    CliRun r = Selmlt("render " + scene + " --env-white --method " + m + budget + " --width 16 --height 16 --no-progress -o " + f);
-    ASSERT_EQ(r.code, 0) << m << ": " << r.err;
-    std::vector<float> rgb = ExrChannel(f, "R");
-    ASSERT_EQ(rgb.size(), 256u) << m;
-    double sum = 0;
-    for (float v : rgb) {
-      ASSERT_TRUE(std::isfinite(v)) << m;
-      sum += v;
-    }
-    EXPECT_GT(sum, 0.0) << m;
-  }
+  ExpectFiniteLitImage(scene, "pt", "--spp 4", dir + "/pt.exr");
+  ExpectFiniteLitImage(scene, "mmlt", "--mutations-per-pixel 4", dir + "/mmlt.exr");
 }
 
 // KHR_materials_dispersion, end to end: `info` names the feature and the material's
@@ -409,15 +427,11 @@ TEST(Cli, AnisotropyAndSheenFromInfoToImage) {
 // tests/convergence, Dispersion.SlabShiftsEachColourAsSnellSays and the furnace).
 TEST(Cli, DispersionFromInfoToImage) {
   std::string dir = test::TempDir();
-  test::MiniGltf q = test::Quad();
-  q.material =
+  const std::string scene = MaterialQuadScene(
+      dir, "flint",
       R"({"name":"flint","extensions":{"KHR_materials_transmission":{"transmissionFactor":1},)"
-      R"("KHR_materials_volume":{"thicknessFactor":0.1},"KHR_materials_dispersion":{"dispersion":0.5}}})";
-  q.top = R"("extensionsUsed":["KHR_materials_transmission","KHR_materials_volume","KHR_materials_dispersion"],)";
-  q.scene_nodes = "[0,1]";
-  q.top += R"("cameras":[{"type":"perspective","perspective":{"yfov":0.8,"znear":0.1}}],)";
-  q.extra_nodes = R"(,{"camera":0,"translation":[0.5,0.5,2]})";
-  const std::string scene = test::Write(dir, "flint.gltf", q.Json());
+      R"("KHR_materials_volume":{"thicknessFactor":0.1},"KHR_materials_dispersion":{"dispersion":0.5}}})",
+      R"(["KHR_materials_transmission","KHR_materials_volume","KHR_materials_dispersion"])");
   CliRun info = Selmlt("info " + scene + " --env-white");
   ASSERT_EQ(info.code, 0) << info.err;
   const size_t features = info.out.find("features:");
@@ -426,17 +440,7 @@ TEST(Cli, DispersionFromInfoToImage) {
       << info.out;
   EXPECT_NE(info.out.find("dispersion 0.5 (Abbe 40)"), std::string::npos) << info.out;
   EXPECT_EQ(info.err.find("KHR_materials"), std::string::npos) << "reported unsupported: " << info.err;
-  const std::string f = dir + "/flint.exr";
-  CliRun r = Selmlt("render " + scene + " --env-white --method pt --spp 4 --width 16 --height 16 --no-progress -o " + f);
-  ASSERT_EQ(r.code, 0) << r.err;
-  std::vector<float> rgb = ExrChannel(f, "R");
-  ASSERT_EQ(rgb.size(), 256u);
-  double sum = 0;
-  for (float v : rgb) {
-    ASSERT_TRUE(std::isfinite(v));
-    sum += v;
-  }
-  EXPECT_GT(sum, 0.0);
+  ExpectFiniteLitImage(scene, "pt", "--spp 4", dir + "/flint.exr");
 }
 
 // --camera picks the glTF camera: two cameras 3 and 5 in front of a unit quad, seen in
