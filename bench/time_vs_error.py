@@ -195,6 +195,9 @@ METHOD_VARIANTS = {
     "selective-lt-omcnorm": ("selective", ["--omc", "lt", "--mmlt-normalisation", "omc"]),
     "selective-lt-auto": ("selective", ["--omc", "lt", "--mcmc-share", "auto"]),
     "selective-paper": ("selective", ["--mask", "paper"]),
+    # MMLT wherever the mask says, without the measured trial (--mmlt-gate measured).
+    "selective-ungated": ("selective", ["--mmlt-gate", "mask"]),
+    "selective-omcauto": ("selective", ["--omc", "auto"]),
     "selective-binary-omcnorm": ("selective", ["--composite", "binary", "--mmlt-normalisation", "omc"]),
     "selective-lt-paper": ("selective", ["--omc", "lt", "--mask", "paper"]),
     # The independent hashed numbers the OMC methods used before Sobol became the default.

@@ -71,7 +71,8 @@ struct ImageMetrics {
   double mean_ratio = 0;  // mean luminance T / mean luminance R
 };
 // Both images must have the same size; RGB channels only. Throws ImageError otherwise.
-ImageMetrics CompareImages(const Image& test, const Image& reference);
+// With `select` (one flag per pixel), over the selected pixels only (none: all zero).
+ImageMetrics CompareImages(const Image& test, const Image& reference, const std::vector<char>* select = nullptr);
 
 double MeanLuminance(const Image& image);  // mean of 0.2126 R + 0.7152 G + 0.0722 B
 

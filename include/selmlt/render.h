@@ -79,6 +79,11 @@ struct RenderSettings {
   // Under time_seconds: balance the share by the measured variance of each part (starting
   // from mcmc_share); under sample budgets the two targets decide.
   bool mcmc_share_auto = false;
+  // Under time_seconds, whether MMLT keeps the pixels the mask gave it: kMeasured, only
+  // while it measures better than the OMC method alone there (a trial of the first
+  // MMLT passes; src/render/selective.cpp, Selective::Gate); kMask, always. Under sample
+  // budgets the mask decides (the counts asked for are kept).
+  enum class MmltGate { kMeasured, kMask } mmlt_gate = MmltGate::kMeasured;
   // The scale of MMLT's image: "bootstrap" (MMLT's own b) or "omc" (an experiment: per
   // mask class, from the OMC image's totals there; src/render/selective.cpp,
   // NormaliseByOmc: right means, but unstable where MMLT's class total is small).
@@ -142,6 +147,10 @@ struct RenderStats {
     double mcmc_share = 0;     // MMLT's share of the time at the end (--mcmc-share auto moves it)
     std::string omc;           // the OMC method that rendered (what --omc auto chose)
     std::vector<double> omc_costs;  // --omc auto: relMSE x seconds of pt, ibpt in the trial
+    // --mmlt-gate measured: "kept" or "dropped" ("" when no trial ran), and the predicted
+    // relMSE-weighted error sums at the end of the budget with MMLT and without it.
+    std::string mmlt_trial;
+    double trial_with_mmlt = 0, trial_without_mmlt = 0;
   } selective;
 
   // The job: every device of every process (src/scale/). Counts and rates above are the

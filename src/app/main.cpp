@@ -181,6 +181,7 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
     attrs["selmlt:composite"] = st.composite;
     attrs["selmlt:decision"] = r.stats.selective.decision;
     attrs["selmlt:hard_share"] = std::to_string(r.stats.selective.hard_share);
+    if (!r.stats.selective.mmlt_trial.empty()) attrs["selmlt:mmlt_trial"] = r.stats.selective.mmlt_trial;
   }
   size_t bad = WriteExr(o.exr, layers, attrs);
   if (bad) std::fprintf(stderr, "warning: %zu non-finite values written as 0 in %s\n", bad, o.exr.c_str());
@@ -432,7 +433,7 @@ int CmdInfo(const std::string& path, const SceneOptions& so) {
   return 0;
 }
 
-int CmdCompare(const std::string& a, const std::string& b, int block) {
+int CmdCompare(const std::string& a, const std::string& b, int block, const std::string& mask) {
   Image ta = ReadImage(a), tb = ReadImage(b);
   const auto size = [](const Image& i) { return std::to_string(i.width) + "x" + std::to_string(i.height); };
   if (ta.width != tb.width || ta.height != tb.height)
@@ -445,6 +446,23 @@ int CmdCompare(const std::string& a, const std::string& b, int block) {
   }
   ImageMetrics m = CompareImages(ta, tb);
   std::printf("relMSE %.6g\nMSE %.6g\nLDR_MSE %.6g\nmean_ratio %.6f\n", m.rel_mse, m.mse, m.ldr_mse, m.mean_ratio);
+  if (mask.empty()) return 0;
+  // The selective render's mask: where MMLT rendered (alpha = 1) and where the OMC method did.
+  const Image alpha = ReadImage(mask, "alpha");
+  if (alpha.width != ta.width || alpha.height != ta.height)
+    throw ImageError(mask + " is " + size(alpha) + " but " + a + " is " + size(ta) + ": --mask needs images of one size");
+  std::vector<char> hard(alpha.pixels());
+  for (size_t p = 0; p < hard.size(); ++p) hard[p] = alpha.data[p * 3] >= 1.0f;
+  std::vector<char> easy(hard.size());
+  for (size_t p = 0; p < hard.size(); ++p) easy[p] = !hard[p];
+  for (auto [name, sel] : {std::pair{"hard", &hard}, std::pair{"easy", &easy}}) {
+    const size_t n = size_t(std::count(sel->begin(), sel->end(), char(1)));
+    const ImageMetrics r = CompareImages(ta, tb, sel);
+    // share: the part of the whole image's relMSE these pixels make.
+    std::printf("%s_pixels %zu\n%s_relMSE %.6g\n%s_relMSE_share %.4f\n%s_LDR_MSE %.6g\n%s_mean_ratio %.6f\n", name, n,
+                name, r.rel_mse, name, m.rel_mse > 0 ? r.rel_mse * double(n) / double(hard.size()) / m.rel_mse : 0.0,
+                name, r.ldr_mse, name, r.mean_ratio);
+  }
   return 0;
 }
 
@@ -600,6 +618,14 @@ int RunCommand(int argc, char** argv) {
           })
           ->capture_default_str()
           ->group(group));
+  const std::map<std::string, RenderSettings::MmltGate> gates = {{"measured", RenderSettings::MmltGate::kMeasured},
+                                                                 {"mask", RenderSettings::MmltGate::kMask}};
+  sel(render->add_option("--mmlt-gate", st.mmlt_gate,
+                         "Selective, under --time: measured (MMLT's first passes are a trial; it goes on only if its "
+                         "measured error per second would lower the image's, else the OMC method renders everything) "
+                         "or mask (MMLT renders wherever the mask says)")
+          ->transform(CLI::CheckedTransformer(gates).description(""))->type_name("TEXT:{measured,mask}")
+          ->default_str("measured")->group(group));
   sel(render->add_option("--mmlt-normalisation", st.mmlt_normalisation,
                          "Selective: scale of MMLT's image: bootstrap (MMLT's own b) or omc (experimental: per mask "
                          "class, from the OMC image's totals there; right means, unstable where MMLT's share of a "
@@ -624,6 +650,10 @@ int RunCommand(int argc, char** argv) {
   compare->add_option("test", ca, "Test image")->required();
   compare->add_option("reference", cb, "Reference image")->required();
   compare->add_option("--block", block, "Average both over N x N blocks first")->check(CLI::Range(1, 4096));
+  std::string compare_mask;
+  compare->add_option("--mask", compare_mask,
+                      "A selective render's EXR: the errors also over its hard pixels (alpha = 1) and the rest apart")
+      ->check(CLI::ExistingFile);
 
   try {
     app.parse(argc, argv);
@@ -644,7 +674,7 @@ int RunCommand(int argc, char** argv) {
     }
     if (*devices) return CmdDevices();
     if (*info) return CmdInfo(info_path, info_scene);
-    if (*compare) return CmdCompare(ca, cb, block);
+    if (*compare) return CmdCompare(ca, cb, block, compare_mask);
   } catch (const SceneError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return kExitInput;

@@ -52,7 +52,7 @@ double MeanLuminance(const Image& image) {
   return sum / double(image.pixels());
 }
 
-ImageMetrics CompareImages(const Image& test, const Image& reference) {
+ImageMetrics CompareImages(const Image& test, const Image& reference, const std::vector<char>* select) {
   if (test.width != reference.width || test.height != reference.height)
     throw ImageError("CompareImages: size mismatch, test " + std::to_string(test.width) + "x" +
                      std::to_string(test.height) + ", reference " +
@@ -60,9 +60,13 @@ ImageMetrics CompareImages(const Image& test, const Image& reference) {
   CheckRgb(test, "test");
   CheckRgb(reference, "reference");
   if (test.pixels() == 0) throw ImageError("CompareImages: empty images");
-  double rel = 0, mse = 0, ldr = 0;
+  if (select && select->size() != test.pixels()) throw ImageError("CompareImages: the selection is not one flag per pixel");
+  double rel = 0, mse = 0, ldr = 0, lum_t = 0, lum_r = 0;
+  size_t count = 0;
   for (int y = 0; y < test.height; ++y)
-    for (int x = 0; x < test.width; ++x)
+    for (int x = 0; x < test.width; ++x) {
+      if (select && !(*select)[size_t(y) * size_t(test.width) + size_t(x)]) continue;
+      ++count;
       for (int c = 0; c < 3; ++c) {
         const double t = test.at(x, y, Src(test, c));
         const double r = reference.at(x, y, Src(reference, c));
@@ -71,13 +75,18 @@ ImageMetrics CompareImages(const Image& test, const Image& reference) {
         rel += d * d / (r * r + 0.01);
         const double d8 = double(detail::ToSrgb8(t) - detail::ToSrgb8(r));
         ldr += d8 * d8;
+        const double k = c == 0 ? 0.2126 : c == 1 ? 0.7152 : 0.0722;
+        lum_t += k * t;
+        lum_r += k * r;
       }
-  const double n = double(test.pixels()) * 3.0;
+    }
   ImageMetrics m;
+  if (count == 0) return m;
+  const double n = double(count) * 3.0;
   m.rel_mse = rel / n;
   m.mse = mse / n;
   m.ldr_mse = ldr / n;
-  m.mean_ratio = MeanLuminance(test) / MeanLuminance(reference);
+  m.mean_ratio = lum_t / lum_r;
   return m;
 }
 

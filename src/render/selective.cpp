@@ -12,7 +12,10 @@
 //     (METHOD.md section 7: beyond 30-40 % MMLT on the whole image is better).
 //  3. Loop: OMC passes and MMLT passes (`--mmlt-light indirect`, importance alpha), the
 //     time split by `mcmc_share`, or under `mcmc_share_auto` by the measured variance of
-//     each part (UpdateAutoShare), until the budget is spent.
+//     each part (BestMcmcShare), until the budget is spent. Under a time budget the
+//     first MMLT passes are a trial (Gate): where MMLT's measured error per second would
+//     not lower the image's, it stops, and the OMC method renders everything, its mask
+//     samples included.
 //  4. Composite: direct = D_omc (+ MMLT's direct light where the OMC method cannot make
 //     it), indirect = I_omc (1 - alpha) + I_mmlt (eq. 3), or the binary selection.
 //
@@ -28,6 +31,7 @@
 // that is 1 on those pixels and 0 elsewhere (so the chains of one and two segments go
 // only there).
 #include "render/mmlt_chains.h"
+#include "render/mmlt_trial.h"
 #include "render/omc_choice.h"
 #include "scale/balance.h"
 #include "scale/merge.h"
@@ -38,6 +42,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <stdexcept>
 
 #include <unistd.h>
@@ -52,6 +57,12 @@ namespace {
 constexpr double kBootstrapShare = 0.2;
 // Without a time budget: OMC samples per pixel (mask pass included).
 constexpr long kDefaultSpp = 64;
+// --mmlt-gate measured: the trial ends once MMLT has sampled this share of the budget
+// (after its bootstrap) and the OMC film has two parts to compare; a longer trial measures
+// better and costs more where MMLT is dropped.
+constexpr double kTrialShare = 0.05;
+// relMSE's weight of a pixel, 1 / (L^2 + kRelEpsilon) (src/image/image_ops.cpp).
+constexpr double kRelEpsilon = 0.01;
 
 // "Lambertian" for --lambertian-omc: no metal, no transmission, no clear coat, and a
 // specular lobe so wide (roughness >= 0.9; the project's scenes write 1 for diffuse
@@ -134,6 +145,7 @@ class Selective {
     s_.film->ReadRadiance(&mask_direct, &mask_indirect, double(s_.spp_done));
     gbuffer_ = s_.film->ReadGBuffer();
     MaskSamples samples{mask_indirect, half_indirect, s_.spp_done, local_half_};
+    Image mask_direct_job;  // a job of several: the merged direct image
     if (s_.team.Shared()) {
       // One mask for the whole job: built by the leader from every device's mask samples,
       // then sent to all, so that every device's chains have the same importance. Each
@@ -143,6 +155,7 @@ class Selective {
       Image merged_direct = mask_direct, merged_half_direct = half_direct;
       MergeImages(s_.team, double(s_.spp_done), {&merged_direct, &samples.indirect});
       MergeImages(s_.team, double(local_half_), {&merged_half_direct, &samples.first});
+      mask_direct_job = merged_direct;
       samples.spp = long(counts[0]);
       samples.first_spp = long(counts[1]);
       if (s_.team.Leader()) BuildTheMask(samples);
@@ -151,6 +164,14 @@ class Selective {
       BuildTheMask(samples);
     }
     ss.mask_seconds = Seconds(t_mask);
+    {
+      const Image& d = s_.team.Shared() ? mask_direct_job : mask_direct;
+      rel_weight_.resize(pixels_);
+      for (size_t p = 0; p < pixels_; ++p) {
+        const double l = Lum(d, p) + Lum(samples.indirect, p);
+        rel_weight_[p] = float(1.0 / (l * l + kRelEpsilon));
+      }
+    }
 
     // ---- 2. decide ------------------------------------------------------------------------
     ss.hard_share = mask_.hard_share;
@@ -190,8 +211,6 @@ class Selective {
       }
     }
 
-    if (s_.spp_done > local_half_ && local_half_ > 0)
-      omc_variance_ = OmcVariancePerSample(half_direct, half_indirect, local_half_, mask_direct, mask_indirect);
     if (chains_) {
       // The mask's samples chose alpha, so under the weight (1 - alpha) they would be a
       // biased sample (a region is judged easy when its samples happened to be quiet): the
@@ -199,6 +218,12 @@ class Selective {
       s_.film->Clear();
       sample_base_ = s_.spp_done;
       s_.spp_done = 0;
+      // Kept for a trial that drops MMLT: then alpha weighs nothing, and they count again.
+      if (timed && st_.mmlt_gate == RenderSettings::MmltGate::kMeasured && !s_.team.Shared()) {
+        gate_pending_ = true;
+        mask_direct_ = std::move(mask_direct);
+        mask_indirect_ = std::move(mask_indirect);
+      }
     }
 
     // ---- 3. the loop ----------------------------------------------------------------------
@@ -409,49 +434,101 @@ class Selective {
     return 0.2126 * im.data[p * 3] + 0.7152 * im.data[p * 3 + 1] + 0.0722 * im.data[p * 3 + 2];
   }
 
-  // The OMC part's variance per sample per pixel, summed over the image (luminance of
-  // D + (1 - alpha) I), from two independent means of k1 and n - k1 samples:
-  // E (m1 - m2)^2 = sigma^2 (1/k1 + 1/k2).
-  double OmcVariancePerSample(const Image& d1, const Image& i1, long k1, const Image& d, const Image& i) const {
-    const double n = double(s_.spp_done), a = double(k1), b = n - a;
-    double sum = 0;
+  // What the automatic split and the trial weigh, each a sum over pixels weighted as
+  // relMSE weighs them (rel_weight_): the OMC part's variance x seconds with MMLT
+  // (D + (1 - alpha) I) and without it (D + I), from the film's two independent parts
+  // before and after the snapshot, E (m1 - m2)^2 = sigma^2 (1/k1 + 1/k2); and MMLT's error
+  // now, from its two half-images, each from its own half of the bootstrap and scaled by
+  // it (MmltChains::HalfScale), for which E (e - o)^2 = Var(e + o). Empty until each part
+  // has something to compare.
+  std::optional<TrialMeasurement> Measure() const {
+    if (!chains_ || chains_->MutationsPerChain() == 0 || snap_spp_ <= 0 || s_.spp_done <= snap_spp_) return {};
+    const double t_mcmc = mcmc_seconds_ - s_.stats.mmlt.bootstrap_seconds;
+    if (t_mcmc <= 0 || omc_loop_seconds_ <= 0) return {};
+    Image d, i, ed, ei, od, oi;
+    s_.film->ReadRadiance(&d, &i, double(s_.spp_done));
+    ReadMcmc(&ed, &ei, &od, &oi);
+    const double n = double(s_.spp_done), k1 = double(snap_spp_), k2 = n - k1;
+    const double even = chains_->HalfScale(0), odd = chains_->HalfScale(1);
+    TrialMeasurement m;
+    m.t_mcmc = t_mcmc;
     for (size_t p = 0; p < pixels_; ++p) {
-      const double w = omc_weight_[p];
-      const double m1 = Lum(d1, p) + w * Lum(i1, p);
-      const double m = Lum(d, p) + w * Lum(i, p);
-      const double m2 = (n * m - a * m1) / b;
-      const double v = (m1 - m2) * (m1 - m2) / (1.0 / a + 1.0 / b);
-      if (std::isfinite(v)) sum += v;
+      const double w = rel_weight_[p];
+      double omc[2];
+      for (int with = 0; with < 2; ++with) {
+        const double wi = with ? omc_weight_[p] : 1.0;
+        const double m1 = Lum(snap_direct_, p) + wi * Lum(snap_indirect_, p);
+        const double m2 = (n * (Lum(d, p) + wi * Lum(i, p)) - k1 * m1) / k2;
+        omc[with] = (m1 - m2) * (m1 - m2) / (1.0 / k1 + 1.0 / k2);
+      }
+      const double diff = even * (Lum(ed, p) + Lum(ei, p)) - odd * (Lum(od, p) + Lum(oi, p));
+      if (!std::isfinite(omc[0] + omc[1] + diff)) continue;
+      m.omc_without += w * omc[0];
+      m.omc_with += w * omc[1];
+      m.mcmc += w * diff * diff;
     }
-    return sum;
+    const double seconds_per_sample = omc_loop_seconds_ / n;
+    m.omc_with *= seconds_per_sample;
+    m.omc_without *= seconds_per_sample;
+    return m;
   }
 
-  // --mcmc-share auto: with the OMC part's summed pixel variance A / t_omc and MMLT's
-  // B / t_mcmc (each falling as one over its time), the total is least for
-  // t_mcmc / t = sqrt(B) / (sqrt(A) + sqrt(B)). A from the mask's two halves and the OMC
-  // rate; B from the two MMLT half-images: for independent halves e and o of equal mean,
-  // E (e - o)^2 = Var(e + o), the variance of MMLT's image now, times its time so far.
-  void UpdateAutoShare() {
+  // The OMC film as it is now: the first of the two parts Measure() compares.
+  void Snapshot() {
+    if (s_.spp_done <= 0) return;
+    s_.film->ReadRadiance(&snap_direct_, &snap_indirect_, double(s_.spp_done));
+    snap_spp_ = s_.spp_done;
+  }
+
+  // Every few passes under a time budget: the snapshot, then the split and the trial.
+  void Check(double elapsed) {
+    if (snap_spp_ <= 0) return Snapshot();
+    const std::optional<TrialMeasurement> m = Measure();
+    if (!m) return;
+    measured_.push_back(*m);
+    // The earlier point: the measurement nearest half the time of this one.
+    const TrialMeasurement* early = &measured_.front();
+    for (const TrialMeasurement& x : measured_)
+      if (std::abs(x.t_mcmc - 0.5 * m->t_mcmc) < std::abs(early->t_mcmc - 0.5 * m->t_mcmc)) early = &x;
+    if (early->t_mcmc > 0.75 * m->t_mcmc) return;  // too close to tell B from C
+    // --mcmc-share auto: the split that makes the predicted error least.
+    const McmcError e = FitMcmcError(*early, *m);
+    if (st_.mcmc_share_auto) share_ = BestMcmcShare(m->omc_with, e);
     if (std::getenv("SELMLT_DEBUG_MMLT"))
-      std::fprintf(stderr, "auto split: %ld mutations per chain, OMC variance %.4g, MMLT %.3f s (bootstrap %.3f s)\n",
-                   chains_ ? chains_->MutationsPerChain() : 0L, omc_variance_, mcmc_seconds_,
-                   s_.stats.mmlt.bootstrap_seconds);
-    if (!chains_ || chains_->MutationsPerChain() == 0 || omc_variance_ <= 0) return;
-    const double t_mcmc = mcmc_seconds_ - s_.stats.mmlt.bootstrap_seconds;
-    if (t_mcmc <= 0 || omc_seconds_ <= 0) return;
-    Image ed, ei, od, oi;
-    ReadMcmc(&ed, &ei, &od, &oi);
-    double var = 0;
-    for (size_t p = 0; p < pixels_; ++p) {
-      const double diff = Lum(ed, p) + Lum(ei, p) - Lum(od, p) - Lum(oi, p);
-      if (std::isfinite(diff)) var += diff * diff;
-    }
-    const double spp_per_second = double(s_.spp_done) / omc_seconds_;
-    const double a = omc_variance_ / spp_per_second, b = var * t_mcmc;
-    if (!(a > 0) || !(b >= 0)) return;
-    share_ = std::clamp(std::sqrt(b) / (std::sqrt(a) + std::sqrt(b)), 0.05, 0.95);
-    if (std::getenv("SELMLT_DEBUG_MMLT"))
-      std::fprintf(stderr, "auto split: OMC %.4g (variance x s), MMLT %.4g: share %.3f\n", a, b, share_);
+      std::fprintf(stderr, "split: OMC %.4g with MMLT, %.4g without; MMLT %.4g at %.2f s: B %.4g, C %.4g: share %.3f\n",
+                   m->omc_with, m->omc_without, m->mcmc, m->t_mcmc, e.b, e.c, share_);
+    if (gate_pending_ && m->t_mcmc >= kTrialShare * st_.time_seconds)
+      Gate(*m, e, std::max(0.0, st_.time_seconds - elapsed));
+  }
+
+  // --mmlt-gate measured: MMLT stops unless the error it is predicted to leave at the end
+  // of the budget, `left` seconds from now, is the lower (mmlt_trial.h). Dropped, the OMC
+  // film takes back the mask's samples (no alpha weighs them now), and the time MMLT had
+  // is the only cost.
+  void Gate(const TrialMeasurement& m, const McmcError& e, double left) {
+    gate_pending_ = false;
+    RenderStats::Selective& ss = s_.stats.selective;
+    if (left <= 0) return;
+    const TrialPrediction p =
+        PredictTrial(m, e, omc_loop_seconds_, st_.mcmc_share_auto ? BestMcmcShare(m.omc_with, e) : share_, left);
+    const double with = p.with_mmlt, without = p.without_mmlt;
+    bool keep = p.keep;
+    // For the tests of both ends (the decision itself: tests/unit/test_mmlt_trial.cpp).
+    if (const char* force = std::getenv("SELMLT_DEBUG_TRIAL")) keep = std::string(force) == "keep";
+    ss.trial_with_mmlt = with;
+    ss.trial_without_mmlt = without;
+    ss.mmlt_trial = keep ? "kept" : "dropped";
+    if (Speaks())
+      std::fprintf(stderr, "selective: trial of %.1f s of MMLT: relMSE predicted %.3g with it, %.3g with %s alone: %s\n",
+                   mcmc_seconds_, with / double(pixels_), without / double(pixels_), omc_name_.c_str(),
+                   keep ? "MMLT goes on" : (omc_name_ + " renders the whole image").c_str());
+    if (keep) return;
+    chains_.reset();
+    mcmc_film_.reset();
+    mcmc_film_odd_.reset();
+    ss.decision = "omc";
+    omc_weight_.assign(pixels_, 1.0f);
+    mask_samples_back_ = true;
   }
 
   long SppTarget() const { return st_.spp > 0 ? st_.spp : std::max(kDefaultSpp, st_.mask_spp); }
@@ -480,11 +557,12 @@ class Selective {
       if (omc_done || mcmc_done) {
         run_mcmc = !mcmc_done;
       } else if (timed) {
-        if (st_.mcmc_share_auto && Seconds(last_split) >= std::max(0.5, 0.05 * st_.time_seconds)) {
-          UpdateAutoShare();
+        const double every = std::max(0.5, (gate_pending_ ? kTrialShare / 2 : 0.05) * st_.time_seconds);
+        if ((st_.mcmc_share_auto || gate_pending_) && Seconds(last_split) >= every) {
+          Check(elapsed);
           last_split = std::chrono::steady_clock::now();
         }
-        run_mcmc = mcmc_seconds_ < share_ * (omc_seconds_ + mcmc_seconds_);
+        run_mcmc = chains_ && mcmc_seconds_ < share_ * (omc_seconds_ + mcmc_seconds_);
       } else {
         run_mcmc = double(chains_->MutationsPerChain()) / double(mcmc_target_) < double(s_.spp_done) / double(spp_target);
       }
@@ -507,6 +585,7 @@ class Selective {
         s_.spp_done += count;
         double dt = Seconds(t);
         omc_seconds_ += dt;
+        omc_loop_seconds_ += dt;
         omc_per_spp = dt / double(count);
       }
       s_.stats.render_seconds = elapsed_sampling();
@@ -548,7 +627,7 @@ class Selective {
     for (;;) {
       const double elapsed = elapsed_sampling();
       if (s_.team.Leader() && st_.mcmc_share_auto && timed && Seconds(last_split) >= std::max(0.5, 0.05 * st_.time_seconds)) {
-        UpdateAutoShare();
+        Check(elapsed);
         last_split = std::chrono::steady_clock::now();
       }
       double want_s = st_.pass_seconds;
@@ -633,6 +712,7 @@ class Selective {
         s_.spp_done += count;
         const double dt = Seconds(t);
         omc_seconds_ += dt;
+        omc_loop_seconds_ += dt;
         omc_per_spp = dt / double(count);
       }
     }
@@ -694,6 +774,14 @@ class Selective {
   RenderResult Compose() {
     RenderResult r = s_.Result();  // the OMC film, normalised by its samples per pixel
     r.stats.selective.omc_spp = s_.spp_done;
+    if (mask_samples_back_) {
+      // Two independent means by their counts (the film's indices go on after the mask's).
+      const double n = double(s_.spp_done), k = double(sample_base_);
+      for (auto [im, mask] : {std::pair{&r.direct, &mask_direct_}, std::pair{&r.indirect, &mask_indirect_}})
+        for (size_t i = 0; i < im->data.size(); ++i)
+          im->data[i] = float((n * double(im->data[i]) + k * double(mask->data[i])) / (n + k));
+      r.stats.selective.omc_spp += sample_base_;
+    }
     std::vector<double> meet = {0.0};  // meet first: the merge's time is its own
     s_.team.SumAll(meet);
     const auto t_merge = std::chrono::steady_clock::now();
@@ -791,7 +879,14 @@ class Selective {
   long mcmc_target_ = 0;           // mutations per chain, under sample budgets
   double omc_seconds_ = 0, mcmc_seconds_ = 0;
   double program_seconds_at_start_ = 0;
-  double omc_variance_ = 0;  // OMC part, per sample, summed over pixels (see UpdateAutoShare)
+  double omc_loop_seconds_ = 0;  // the OMC passes of the loop (the film's samples when MMLT runs)
+  std::vector<float> rel_weight_;     // relMSE's weight of each pixel, from the mask's image
+  Image snap_direct_, snap_indirect_;  // the OMC film at the snapshot (Measure)
+  long snap_spp_ = 0;
+  std::vector<TrialMeasurement> measured_;  // every Check's (Measure), for FitMcmcError
+  bool gate_pending_ = false;       // --mmlt-gate measured: the trial has not decided yet
+  Image mask_direct_, mask_indirect_;  // the mask's OMC images, kept for a trial that drops MMLT
+  bool mask_samples_back_ = false;  // it did: they are part of the OMC image again
   double share_ = 0.5;       // MMLT's share of the sampling time now
   long local_half_ = 0;      // this member's samples per pixel after the mask's first half
   long sample_base_ = 0;     // the first OMC sample index of the film (past the mask's when MMLT runs)

@@ -211,6 +211,62 @@ TEST(SelectiveAgrees, LightTracingLeavesDeltaPixelsToMmlt) {
   EXPECT_LT(std::fabs(z), 4.0);
 }
 
+// --mmlt-gate measured under a time budget, both ends (SELMLT_DEBUG_TRIAL forces the
+// decision; the arithmetic that makes it is tests/unit/test_mmlt_trial.cpp): dropped,
+// MMLT leaves nothing in the image, the OMC method renders the blocks' indirect light too
+// (unweighted by alpha) and its image takes back the mask's samples; kept, MMLT renders
+// the blocks. The blocks' indirect mean against IBPT's: the noise of that mean is a few
+// percent at the fewest samples a timed render can have here (the mask's 8), and the
+// fault this catches (the weight 1 - alpha = 0 left on the blocks) is all of it.
+TEST(SelectiveTrial, DroppedOrKeptTheImageIsWhole) {
+  Runs ibpt = RenderIbpt(CornellBox(), 64);
+  Scene scene = LoadScene(CornellBox(), LoadOptions{});
+  const std::vector<float>* alpha = nullptr;
+  auto blocks_indirect = [&](const RenderResult& r) {
+    double sum = 0;
+    long n = 0;
+    for (size_t p = 0; p < alpha->size(); ++p)
+      if ((*alpha)[p] >= 1.0f) {
+        for (int c = 0; c < 3; ++c) sum += r.indirect.data[p * 3 + c];
+        ++n;
+      }
+    return sum / double(std::max(1L, n));
+  };
+  for (const char* force : {"drop", "keep"}) {
+    ::setenv("SELMLT_DEBUG_TRIAL", force, 1);
+    const bool drop = std::string(force) == "drop";
+    Runs runs = RenderRuns(CornellBox(), kSize, "selective", Selective(0, 0, [&](RenderSettings& st) {
+                             BlocksToMcmc("blend")(st);
+                             st.time_seconds = 6;
+                             st.pass_size = 0;
+                           }), drop ? 131 : 137, 1, nullptr, kMaxDepth);
+    ::unsetenv("SELMLT_DEBUG_TRIAL");
+    const RenderResult& r = runs.r[0];
+    alpha = &r.mask.alpha;
+    std::printf("%s: decision %s, trial %s, %ld OMC spp (film %ld), predicted relMSE %.3g with MMLT, %.3g without\n",
+                force, r.stats.selective.decision.c_str(), r.stats.selective.mmlt_trial.c_str(),
+                r.stats.selective.omc_spp, r.stats.spp, r.stats.selective.trial_with_mmlt / double(kSize * kSize),
+                r.stats.selective.trial_without_mmlt / double(kSize * kSize));
+    ASSERT_EQ(r.stats.selective.mmlt_trial, drop ? "dropped" : "kept");
+    EXPECT_GT(r.stats.selective.trial_with_mmlt, 0.0);
+    EXPECT_GT(r.stats.selective.trial_without_mmlt, 0.0);
+    double mcmc = 0;
+    for (float v : r.indirect_mcmc.data) mcmc += v;
+    const double m = blocks_indirect(r), ref = MeanOverRuns(ibpt, blocks_indirect).first;
+    std::printf("%s: blocks' indirect mean %.5f, ibpt %.5f\n", force, m, ref);
+    EXPECT_NEAR(m / ref, 1.0, 0.15) << force;
+    if (drop) {
+      EXPECT_EQ(r.stats.selective.decision, "omc");
+      EXPECT_EQ(mcmc, 0.0);
+      EXPECT_EQ(r.stats.selective.omc_spp, r.stats.spp + 8);  // the mask's 8 are back
+    } else {
+      EXPECT_EQ(r.stats.selective.decision, "selective");
+      EXPECT_GT(mcmc, 0.0);
+      EXPECT_EQ(r.stats.selective.omc_spp, r.stats.spp);
+    }
+  }
+}
+
 // alpha = eps everywhere (every material to OMC): no MMLT is built or run and the image
 // is IBPT's; above the share of hard pixels for MMLT everywhere, alpha = 1 everywhere and
 // the composite is IBPT's direct light plus MMLT's indirect light, which converge too.

@@ -231,7 +231,7 @@ struct Reader {
   }
 };
 
-constexpr const char* kMagic = "selmlt test render 1";
+constexpr const char* kMagic = "selmlt test render 2";
 
 // The same field list both ways: everything a test reads from a RenderResult.
 template <class IO, class R>
@@ -278,7 +278,10 @@ void Fields(IO& io, R& r) {
   io.Pod(m.device_bytes);
   auto& s = st.selective;
   io.Str(s.decision);
-  for (auto* d : {&s.hard_share, &s.mask_seconds, &s.omc_seconds, &s.mcmc_seconds, &s.mcmc_share}) io.Pod(*d);
+  io.Str(s.mmlt_trial);
+  for (auto* d : {&s.hard_share, &s.mask_seconds, &s.omc_seconds, &s.mcmc_seconds, &s.mcmc_share, &s.trial_with_mmlt,
+                  &s.trial_without_mmlt})
+    io.Pod(*d);
   io.Pod(s.omc_spp);
   auto& j = st.job;
   io.Pod(j.members);

@@ -874,9 +874,10 @@ TEST(Cli, SelectiveLambertianRegionsToOmc) {
 }
 
 // --mcmc-share auto under a time budget: every 0.5 s of the loop the split is set to
-// sqrt(B) / (sqrt(A) + sqrt(B)), clamped to [0.05, 0.95], A and B the measured variance x
-// time of the OMC and MMLT parts (selective.cpp UpdateAutoShare, whose SELMLT_DEBUG_MMLT
-// lines give A, B and the share), and the log's final share is the last one set. Checked
+// sqrt(B) / (sqrt(A) + sqrt(B)), clamped to [0.05, 0.95], A the OMC part's measured
+// variance x time and B the part of MMLT's error that time reduces (selective.cpp Check,
+// whose SELMLT_DEBUG_MMLT lines give A, B and the share; mmlt_trial.h), and the log's
+// final share is the last one set. Checked
 // on the decisions made, however many the machine's speed allows: the loop runs for the
 // budget whatever the rate, the bootstrap for a tenth of it (a default-size one past its
 // floor of 256 paths per length: 1,536 for lengths 3-8 at --max-depth 7), and the mask
@@ -901,8 +902,9 @@ TEST(Cli, SelectiveAutomaticTimeSplit) {
     ASSERT_EQ(r.code, 0) << r.err;
     ASSERT_NE(r.err.find("% of pixels are hard"), std::string::npos) << "MMLT must run for a split: " << r.err;
     for (const std::string& l : Lines(r.err)) {
-      double a = 0, b = 0, share = 0;
-      if (std::sscanf(l.c_str(), "auto split: OMC %lf (variance x s), MMLT %lf: share %lf", &a, &b, &share) != 3)
+      double a = 0, without = 0, now = 0, t = 0, b = 0, c = 0, share = 0;
+      if (std::sscanf(l.c_str(), "split: OMC %lf with MMLT, %lf without; MMLT %lf at %lf s: B %lf, C %lf: share %lf", &a,
+                      &without, &now, &t, &b, &c, &share) != 7)
         continue;
       ++updates;
       const double want = std::clamp(std::sqrt(b) / (std::sqrt(a) + std::sqrt(b)), 0.05, 0.95);
@@ -1039,7 +1041,7 @@ TEST(Cli, InfoDescribesTheScene) {
 
 // `compare` of images whose errors are known: test 0.25 (and 0.75) against a reference
 // of 0.5, a checkerboard whose 2x2 blocks average to the reference; refusals: images of
-// different sizes, a missing file, a block larger than the images.
+// different sizes, a missing file, a block larger than the images; --mask's two classes.
 TEST(Cli, CompareReportsTheErrorOfKnownImages) {
   std::string dir = test::TempDir();
   Image ref(4, 4), flat(4, 4), checker(4, 4), small(2, 2);
@@ -1083,6 +1085,38 @@ TEST(Cli, CompareReportsTheErrorOfKnownImages) {
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.err, "error: --block 5 is larger than the images (4x4)\n");
   EXPECT_EQ(r.out, "");
+
+  // --mask: a selective render's alpha layer splits the pixels. The left half hard, where
+  // the test is the reference; the right half easy, where it is 0.25: all the error there.
+  Image alpha(4, 4, 1), half = flat;
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 2; ++x) {
+      alpha.at(x, y, 0) = 1.0f;
+      for (int c = 0; c < 3; ++c) half.at(x, y, c) = 0.5f;
+    }
+  for (int y = 0; y < 4; ++y)
+    for (int x = 2; x < 4; ++x) alpha.at(x, y, 0) = 0.1f;
+  WriteExr(dir + "/half.exr", {{"", half, {}}});
+  WriteExr(dir + "/mask.exr", {{"", ref, {}}, {"alpha", alpha, {}}});
+  r = Selmlt("compare " + dir + "/half.exr " + dir + "/ref.exr --mask " + dir + "/mask.exr");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NEAR(NumberAfter(r.out, "relMSE "), rel / 2, 1e-5 * rel) << r.out;
+  EXPECT_EQ(NumberAfter(r.out, "hard_pixels "), 8.0) << r.out;
+  EXPECT_EQ(NumberAfter(r.out, "hard_relMSE "), 0.0) << r.out;
+  EXPECT_EQ(NumberAfter(r.out, "hard_mean_ratio "), 1.0) << r.out;
+  EXPECT_EQ(NumberAfter(r.out, "easy_pixels "), 8.0) << r.out;
+  EXPECT_NEAR(NumberAfter(r.out, "easy_relMSE "), rel, 1e-5 * rel) << r.out;
+  EXPECT_NEAR(NumberAfter(r.out, "easy_relMSE_share "), 1.0, 1e-4) << r.out;
+  EXPECT_NEAR(NumberAfter(r.out, "easy_LDR_MSE "), ldr, 1e-6 * ldr) << r.out;
+  EXPECT_NEAR(NumberAfter(r.out, "easy_mean_ratio "), 0.5, 1e-6) << r.out;
+  // A file with no alpha layer, or of another size: one line, exit 2.
+  r = Selmlt("compare " + dir + "/half.exr " + dir + "/ref.exr --mask " + dir + "/ref.exr");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "error: " + dir + "/ref.exr: has no layer 'alpha'\n");
+  WriteExr(dir + "/small-mask.exr", {{"", small, {}}, {"alpha", Image(2, 2, 1), {}}});
+  r = Selmlt("compare " + dir + "/half.exr " + dir + "/ref.exr --mask " + dir + "/small-mask.exr");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "error: " + dir + "/small-mask.exr is 2x2 but " + dir + "/half.exr is 4x4: --mask needs images of one size\n");
 }
 
 // Signals (README): Ctrl-C ends the current launch and writes the image so far, exit
