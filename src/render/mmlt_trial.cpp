@@ -19,11 +19,15 @@ double BestMcmcShare(double omc_with, const McmcError& e) {
   return s + o > 0 ? std::clamp(s / (s + o), 0.05, 0.95) : 0.5;
 }
 
+bool ScaleIsOff(const TrialMeasurement& m) {
+  return !(std::fabs(m.scale - 1.0) <= std::max(0.1, 3.0 * m.scale_error));
+}
+
 TrialPrediction PredictTrial(const TrialMeasurement& now, const McmcError& e, double omc_seconds, double share,
                              double left) {
   TrialPrediction p;
   const double t_omc = omc_seconds + (1 - share) * left, t_mcmc = now.t_mcmc + share * left;
-  p.with_mmlt = now.omc_with / t_omc + e.b / t_mcmc + e.c;
+  p.with_mmlt = now.omc_with / t_omc + e.b / t_mcmc + e.c + now.bias;
   p.without_mmlt = now.omc_without / (omc_seconds + left);
   p.keep = p.with_mmlt < p.without_mmlt;
   return p;

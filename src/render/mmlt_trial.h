@@ -13,7 +13,19 @@ struct TrialMeasurement {
   double omc_with = 0, omc_without = 0;
   double mcmc = 0;    // MMLT's error now, from two independent half-images
   double t_mcmc = 0;  // after this many seconds of mutations (the bootstrap not counted)
+  // MMLT's error that both halves share (its image against the OMC method's, less both
+  // variances; >= 0): light the whole bootstrap missed. Counted as not falling with time.
+  double bias = 0;
+  // MMLT's indirect light over the OMC method's (alpha x I), summed over the image, and
+  // the standard error of that ratio from both parts' measured variances.
+  double scale = 1, scale_error = 0;
 };
+
+// Whether MMLT's image holds other light than the OMC method's where it renders: the
+// ratio of their totals off 1 by more than 10 % and three standard errors. Then MMLT's
+// normalisation (the bootstrap) missed light, which no split of the time repairs (the
+// water pool: 1 % of the pool floor's light), and MMLT is not used whatever its noise.
+bool ScaleIsOff(const TrialMeasurement& m);
 
 // MMLT's error as E(t) = b / t + c: b the part more mutations reduce, c the part they do
 // not within a render (the bootstrap's scale and start states, chains that have not yet
@@ -36,7 +48,7 @@ struct TrialPrediction {
 };
 
 // The errors at the end when `left` seconds remain, MMLT's passes taking `share` of them:
-// with MMLT, omc_with / t_omc + b / t_mcmc + c; without, omc_without over all the OMC time
+// with MMLT, omc_with / t_omc + b / t_mcmc + c + bias; without, omc_without over all the OMC time
 // (the passes so far, `omc_seconds`, and all that is left).
 TrialPrediction PredictTrial(const TrialMeasurement& now, const McmcError& e, double omc_seconds, double share,
                              double left);

@@ -439,8 +439,11 @@ class Selective {
   // (D + (1 - alpha) I) and without it (D + I), from the film's two independent parts
   // before and after the snapshot, E (m1 - m2)^2 = sigma^2 (1/k1 + 1/k2); and MMLT's error
   // now, from its two half-images, each from its own half of the bootstrap and scaled by
-  // it (MmltChains::HalfScale), for which E (e - o)^2 = Var(e + o). Empty until each part
-  // has something to compare.
+  // it (MmltChains::HalfScale), for which E (e - o)^2 = Var(e + o). What both halves share
+  // (light the whole bootstrap missed: on the water pool MMLT's pool floor held 1 % of its
+  // light) only the OMC image can show: E (M - alpha O)^2 is MMLT's whole error plus the
+  // OMC mean's variance, and what it holds beyond those and the halves' is MMLT's bias.
+  // Empty until each part has something to compare.
   std::optional<TrialMeasurement> Measure() const {
     if (!chains_ || chains_->MutationsPerChain() == 0 || snap_spp_ <= 0 || s_.spp_done <= snap_spp_) return {};
     const double t_mcmc = mcmc_seconds_ - s_.stats.mmlt.bootstrap_seconds;
@@ -452,6 +455,7 @@ class Selective {
     const double even = chains_->HalfScale(0), odd = chains_->HalfScale(1);
     TrialMeasurement m;
     m.t_mcmc = t_mcmc;
+    double cross = 0, omc_variance_now = 0, total_mcmc = 0, total_omc = 0, variance_omc = 0, halves = 0;
     for (size_t p = 0; p < pixels_; ++p) {
       const double w = rel_weight_[p];
       double omc[2];
@@ -462,10 +466,29 @@ class Selective {
         omc[with] = (m1 - m2) * (m1 - m2) / (1.0 / k1 + 1.0 / k2);
       }
       const double diff = even * (Lum(ed, p) + Lum(ei, p)) - odd * (Lum(od, p) + Lum(oi, p));
-      if (!std::isfinite(omc[0] + omc[1] + diff)) continue;
+      // The indirect light alone: the OMC mean's variance now, and MMLT's image against it.
+      const double a = mask_.alpha[p];
+      const double i1 = Lum(snap_indirect_, p), i2 = (n * Lum(i, p) - k1 * i1) / k2;
+      const double omc_now = a * a * (i1 - i2) * (i1 - i2) / (1.0 / k1 + 1.0 / k2) / n;
+      const double apart = Lum(ei, p) + Lum(oi, p) - a * Lum(i, p);
+      if (!std::isfinite(omc[0] + omc[1] + diff + omc_now + apart)) continue;
       m.omc_without += w * omc[0];
       m.omc_with += w * omc[1];
       m.mcmc += w * diff * diff;
+      cross += w * apart * apart;
+      omc_variance_now += w * omc_now;
+      total_mcmc += Lum(ei, p) + Lum(oi, p);
+      total_omc += a * Lum(i, p);
+      variance_omc += omc_now;
+      halves += even * Lum(ei, p) - odd * Lum(oi, p);
+    }
+    m.bias = std::max(0.0, cross - omc_variance_now - m.mcmc);
+    if (total_mcmc > 0 && total_omc > 0) {
+      m.scale = total_mcmc / total_omc;
+      m.scale_error = std::sqrt(variance_omc / (total_omc * total_omc) + halves * halves / (total_mcmc * total_mcmc));
+    } else {
+      m.scale = 0;
+      m.scale_error = 1;
     }
     const double seconds_per_sample = omc_loop_seconds_ / n;
     m.omc_with *= seconds_per_sample;
@@ -495,8 +518,9 @@ class Selective {
     const McmcError e = FitMcmcError(*early, *m);
     if (st_.mcmc_share_auto) share_ = BestMcmcShare(m->omc_with, e);
     if (std::getenv("SELMLT_DEBUG_MMLT"))
-      std::fprintf(stderr, "split: OMC %.4g with MMLT, %.4g without; MMLT %.4g at %.2f s: B %.4g, C %.4g: share %.3f\n",
-                   m->omc_with, m->omc_without, m->mcmc, m->t_mcmc, e.b, e.c, share_);
+      std::fprintf(stderr,
+                   "split: OMC %.4g with MMLT, %.4g without; MMLT %.4g at %.2f s: B %.4g, C %.4g, bias %.4g: share %.3f\n",
+                   m->omc_with, m->omc_without, m->mcmc, m->t_mcmc, e.b, e.c, m->bias, share_);
     if (gate_pending_ && m->t_mcmc >= kTrialShare * st_.time_seconds)
       Gate(*m, e, std::max(0.0, st_.time_seconds - elapsed));
   }
@@ -509,10 +533,16 @@ class Selective {
     gate_pending_ = false;
     RenderStats::Selective& ss = s_.stats.selective;
     if (left <= 0) return;
+    const bool scale_off = ScaleIsOff(m);
+    if (scale_off && Speaks())
+      std::fprintf(stderr,
+                   "selective: MMLT's indirect light in its pixels is %.3g x %s's there (+- %.2g): its normalisation "
+                   "missed light\n",
+                   m.scale, omc_name_.c_str(), m.scale_error);
     const TrialPrediction p =
         PredictTrial(m, e, omc_loop_seconds_, st_.mcmc_share_auto ? BestMcmcShare(m.omc_with, e) : share_, left);
     const double with = p.with_mmlt, without = p.without_mmlt;
-    bool keep = p.keep;
+    bool keep = p.keep && !scale_off;
     // For the tests of both ends (the decision itself: tests/unit/test_mmlt_trial.cpp).
     if (const char* force = std::getenv("SELMLT_DEBUG_TRIAL")) keep = std::string(force) == "keep";
     ss.trial_with_mmlt = with;

@@ -902,9 +902,9 @@ TEST(Cli, SelectiveAutomaticTimeSplit) {
     ASSERT_EQ(r.code, 0) << r.err;
     ASSERT_NE(r.err.find("% of pixels are hard"), std::string::npos) << "MMLT must run for a split: " << r.err;
     for (const std::string& l : Lines(r.err)) {
-      double a = 0, without = 0, now = 0, t = 0, b = 0, c = 0, share = 0;
-      if (std::sscanf(l.c_str(), "split: OMC %lf with MMLT, %lf without; MMLT %lf at %lf s: B %lf, C %lf: share %lf", &a,
-                      &without, &now, &t, &b, &c, &share) != 7)
+      double a = 0, without = 0, now = 0, t = 0, b = 0, c = 0, bias = 0, share = 0;
+      if (std::sscanf(l.c_str(), "split: OMC %lf with MMLT, %lf without; MMLT %lf at %lf s: B %lf, C %lf, bias %lf: share %lf",
+                      &a, &without, &now, &t, &b, &c, &bias, &share) != 8)
         continue;
       ++updates;
       const double want = std::clamp(std::sqrt(b) / (std::sqrt(a) + std::sqrt(b)), 0.05, 0.95);

@@ -61,9 +61,33 @@ TEST(MmltTrial, KeepsMmltOnlyWhereItLowersThePredictedError) {
   // The same MMLT with an error no time reduces above the OMC method's: dropped.
   p = PredictTrial(m, {4.0, 5.0}, 10.0, 0.5, 10.0);
   EXPECT_FALSE(p.keep);
+  // Or with a bias (light its bootstrap missed) as large: dropped too.
+  m.bias = 5.0;
+  p = PredictTrial(m, {4.0, 0.0}, 10.0, 0.5, 10.0);
+  EXPECT_NEAR(p.with_mmlt, 1.0 / 15.0 + 4.0 / 6.0 + 5.0, 1e-12);
+  EXPECT_FALSE(p.keep);
+  m.bias = 0;
   // An OMC method nearly as good on the hard pixels as elsewhere: MMLT costs its time.
   m.omc_without = 1.2;
   p = PredictTrial(m, {0.1, 0.0}, 10.0, 0.5, 10.0);
   EXPECT_NEAR(p.without_mmlt, 0.06, 1e-12);
   EXPECT_FALSE(p.keep);
+}
+
+// MMLT's light against the OMC method's where it renders: off by more than 10 % and three
+// standard errors means its normalisation missed light (a NaN ratio too).
+TEST(MmltTrial, AScaleOffTheOmcMethodsIsCaught) {
+  TrialMeasurement m;
+  m.scale = 1.05;
+  m.scale_error = 0.01;
+  EXPECT_FALSE(ScaleIsOff(m));
+  m.scale = 0.011;  // the water pool's
+  EXPECT_TRUE(ScaleIsOff(m));
+  m.scale = 1.3;
+  m.scale_error = 0.05;
+  EXPECT_TRUE(ScaleIsOff(m));
+  m.scale_error = 0.2;  // within the noise of both totals
+  EXPECT_FALSE(ScaleIsOff(m));
+  m.scale = std::nan("");
+  EXPECT_TRUE(ScaleIsOff(m));
 }
