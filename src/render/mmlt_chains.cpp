@@ -184,9 +184,6 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
     LengthEstimate& e = est_[min_length + long((base + uint64_t(i)) % uint64_t(num_lengths))];
     double f = boot[i];
     if (!std::isfinite(f) || f < 0) f = boot[i] = 0;  // the kernel never writes these; stay safe
-    const int half = int(e.count & 1);  // paths of one length come in order of i
-    e.half_sum[half] += f;
-    ++e.half_count[half];
     e.sum += f;
     e.sum2 += f * f;
     ++e.count;
@@ -199,13 +196,6 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
     if (est_[n].count > 0) var_b += est_[n].Variance() / double(est_[n].count);
   }
   ms.b = ms.bootstrap_b = b;
-  if (b > 0)
-    for (int half = 0; half < 2; ++half) {
-      double b_half = 0;
-      for (int n = min_length; n <= max_length; ++n)
-        if (est_[n].half_count[half] > 0) b_half += est_[n].half_sum[half] / double(est_[n].half_count[half]);
-      half_scale_[half] = b_half / b;
-    }
   ms.b_stderr = ms.bootstrap_b_stderr = std::sqrt(var_b);
   ms.bootstrap_paths = nboot;
   ms.b_sum_per_length.assign(max_length + 1, 0.0);
@@ -238,40 +228,30 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
       ms.chains_per_length[n] = count;
       duty_[n] = float(std::min(1.0, share / double(count)));
       // Start states with probability proportional to their target: sorted uniforms
-      // against one sweep of the running sum over this length's bootstrap paths. The
-      // chains of even and of odd index draw apart, each from its own half of the paths
-      // (HalfScale), so that the two half-images (MmltConfig::odd_splat_*) are independent:
-      // one draw for all would give neighbouring chains the same start, and their
-      // difference would miss the error it is there to measure (the selective method's
-      // split and trial). A length that only one half found light on is drawn from whole.
-      const size_t c0 = chains_.size();
-      const bool apart = e.half_sum[0] > 0 && e.half_sum[1] > 0;
-      std::vector<long> picks[2];
-      for (int parity = 0; parity < 2; ++parity) {
-        long n_parity = 0;
-        for (long j = 0; j < count; ++j) n_parity += long(((c0 + size_t(j)) & 1) == size_t(parity));
-        std::vector<double> u(static_cast<size_t>(n_parity));
-        for (double& x : u) x = uni(rng) * (apart ? e.half_sum[parity] : e.sum);
-        std::sort(u.begin(), u.end());
-        // Bootstrap path i (this member's numbering) has length min_length + (base + i) mod lengths.
-        long i = long((uint64_t(n - min_length) + uint64_t(num_lengths) - base % uint64_t(num_lengths)) %
-                      uint64_t(num_lengths));
-        long last_nonzero = -1;
-        double run = 0;
-        size_t next = 0;
-        for (long k = 0; i < nboot && next < u.size(); i += num_lengths, ++k) {
-          if (boot[i] <= 0 || (apart && (k & 1) != parity)) continue;
-          run += boot[i];
-          last_nonzero = i;
-          for (; next < u.size() && u[next] < run; ++next) picks[parity].push_back(i);
+      // against one sweep of the running sum over this length's bootstrap paths.
+      std::vector<double> u(count);
+      for (double& x : u) x = uni(rng) * e.sum;
+      std::sort(u.begin(), u.end());
+      // Bootstrap path i (this member's numbering) has length min_length + (base + i) mod lengths.
+      long i = long((uint64_t(n - min_length) + uint64_t(num_lengths) - base % uint64_t(num_lengths)) %
+                    uint64_t(num_lengths));
+      long last_nonzero = -1;
+      double run = 0;
+      size_t next = 0;
+      for (; i < nboot && next < u.size(); i += num_lengths) {
+        if (boot[i] <= 0) continue;
+        run += boot[i];
+        last_nonzero = i;
+        while (next < u.size() && u[next] < run) {
+          MmltChain ch{};
+          ch.bootstrap_index = sl_uint(base + uint64_t(i));
+          chains_.push_back(ch);
+          ++next;
         }
-        for (; next < u.size(); ++next) picks[parity].push_back(last_nonzero);  // rounding at the top end
       }
-      size_t taken[2] = {0, 0};
-      for (long j = 0; j < count; ++j) {
-        const int parity = int((c0 + size_t(j)) & 1);
+      for (; next < u.size(); ++next) {  // rounding at the top end of the sum
         MmltChain ch{};
-        ch.bootstrap_index = sl_uint(base + uint64_t(picks[parity][taken[parity]++]));
+        ch.bootstrap_index = sl_uint(base + uint64_t(last_nonzero));
         chains_.push_back(ch);
       }
       // This length's chains take one block of coordinates, each chain's together or

@@ -32,8 +32,7 @@ struct MmltConfig {
   // direct ones (kernels/integrators/mmlt_path.h, mmlt_target).
   cl::Buffer importance;
   cl::Buffer splat_direct, splat_indirect;  // where the chains splat
-  // Where the chains of odd index splat, if set: two independent half-images (each half's
-  // chains start from its own half of the bootstrap: HalfScale).
+  // Where the chains of odd index splat, if set: two independent half-images.
   cl::Buffer odd_splat_direct, odd_splat_indirect;
   long chains = 0;                          // population wanted; 0 = 1024 per compute unit
   long bootstrap = 0;                       // at least this many paths; 0 = the default size (below)
@@ -84,11 +83,6 @@ class MmltChains {
   // Factors on the direct and indirect splat layers that bring each to the latest b.
   double Gain(int layer) const { return gain_[layer]; }
   double BootstrapSeconds() const { return bootstrap_seconds_; }
-  // The chains of even (parity 0) and odd index start from two disjoint halves of the
-  // bootstrap (every other path of each length): a half-image times HalfScale(parity),
-  // that half's own b over the pooled b, is what an independent MMLT render of half the
-  // size would give, scale and start states included (the selective method's trial).
-  double HalfScale(int parity) const { return half_scale_[parity]; }
   // Acceptance, rejection runs and state checks into session.stats.mmlt.
   void FinishStats();
 
@@ -98,8 +92,6 @@ class MmltChains {
   struct LengthEstimate {
     double sum = 0, sum2 = 0;
     long count = 0;
-    double half_sum[2] = {0, 0};  // over every other path of this length (HalfScale)
-    long half_count[2] = {0, 0};
     double Mean() const { return count ? sum / double(count) : 0.0; }
     double Variance() const;
   };
@@ -116,7 +108,6 @@ class MmltChains {
   double effective_chains_ = 0;
   long mutations_per_chain_ = 0;
   double gain_[2] = {1.0, 1.0};
-  double half_scale_[2] = {1.0, 1.0};
   double bootstrap_seconds_ = 0;
   std::optional<BoundedLaunches> launches_;  // mutation launches over the chains
   // SELMLT_KERNELS=wavefront: the mutations by stage kernels instead (render/mmlt_wavefront.h).

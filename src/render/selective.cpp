@@ -438,11 +438,13 @@ class Selective {
   // relMSE weighs them (rel_weight_): the OMC part's variance x seconds with MMLT
   // (D + (1 - alpha) I) and without it (D + I), from the film's two independent parts
   // before and after the snapshot, E (m1 - m2)^2 = sigma^2 (1/k1 + 1/k2); and MMLT's error
-  // now, from its two half-images, each from its own half of the bootstrap and scaled by
-  // it (MmltChains::HalfScale), for which E (e - o)^2 = Var(e + o). What both halves share
-  // (light the whole bootstrap missed: on the water pool MMLT's pool floor held 1 % of its
-  // light) only the OMC image can show: E (M - alpha O)^2 is MMLT's whole error plus the
-  // OMC mean's variance, and what it holds beyond those and the halves' is MMLT's bias.
+  // now, from its two half-images (chains of even and odd index), for which E (e - o)^2 =
+  // Var(e + o) if they were independent. They are not quite: they share the bootstrap
+  // (its b and the pool their starts are drawn from, neighbouring chains often from one
+  // path). What both share (light the whole bootstrap missed: on the water pool MMLT's
+  // pool floor held 1 % of its light) only the OMC image can show: E (M - alpha O)^2 is
+  // MMLT's whole error plus the OMC mean's variance, and what it holds beyond those and
+  // the halves' is counted as MMLT's bias, an error that time does not reduce.
   // Empty until each part has something to compare.
   std::optional<TrialMeasurement> Measure() const {
     if (!chains_ || chains_->MutationsPerChain() == 0 || snap_spp_ <= 0 || s_.spp_done <= snap_spp_) return {};
@@ -452,7 +454,6 @@ class Selective {
     s_.film->ReadRadiance(&d, &i, double(s_.spp_done));
     ReadMcmc(&ed, &ei, &od, &oi);
     const double n = double(s_.spp_done), k1 = double(snap_spp_), k2 = n - k1;
-    const double even = chains_->HalfScale(0), odd = chains_->HalfScale(1);
     TrialMeasurement m;
     m.t_mcmc = t_mcmc;
     double cross = 0, omc_variance_now = 0, total_mcmc = 0, total_omc = 0, variance_omc = 0, halves = 0;
@@ -465,7 +466,7 @@ class Selective {
         const double m2 = (n * (Lum(d, p) + wi * Lum(i, p)) - k1 * m1) / k2;
         omc[with] = (m1 - m2) * (m1 - m2) / (1.0 / k1 + 1.0 / k2);
       }
-      const double diff = even * (Lum(ed, p) + Lum(ei, p)) - odd * (Lum(od, p) + Lum(oi, p));
+      const double diff = Lum(ed, p) + Lum(ei, p) - Lum(od, p) - Lum(oi, p);
       // The indirect light alone: the OMC mean's variance now, and MMLT's image against it.
       const double a = mask_.alpha[p];
       const double i1 = Lum(snap_indirect_, p), i2 = (n * Lum(i, p) - k1 * i1) / k2;
@@ -480,7 +481,7 @@ class Selective {
       total_mcmc += Lum(ei, p) + Lum(oi, p);
       total_omc += a * Lum(i, p);
       variance_omc += omc_now;
-      halves += even * Lum(ei, p) - odd * Lum(oi, p);
+      halves += Lum(ei, p) - Lum(oi, p);
     }
     m.bias = std::max(0.0, cross - omc_variance_now - m.mcmc);
     if (total_mcmc > 0 && total_omc > 0) {
