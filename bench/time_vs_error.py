@@ -241,7 +241,11 @@ def render(a, scene, out, method, seconds=None, spp=None, width=None, height=Non
         # MMLT has no samples per pixel: its spp column holds mutations per pixel and its
         # paths/s the mutations per second, from its own summary line.
         mm = re.search(r"([0-9.]+) mutations/px, ([0-9.eE+-]+) M mutations/s", run.stderr)
-        if mm:
+        # The selective method's: its OMC method's samples per pixel (MMLT's may be none).
+        ms = re.search(r"render [0-9.]+ s: \w+ (\d+) spp in", run.stderr)
+        if ms:
+            run.spp = int(ms.group(1))
+        elif mm:
             run.spp = float(mm.group(1))
             run.paths_per_s = float(mm.group(2)) * 1e6
         elif m:
