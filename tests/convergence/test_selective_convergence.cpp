@@ -235,11 +235,18 @@ TEST(SelectiveTrial, DroppedOrKeptTheImageIsWhole) {
   for (const char* force : {"drop", "keep"}) {
     ::setenv("SELMLT_DEBUG_TRIAL", force, 1);
     const bool drop = std::string(force) == "drop";
-    Runs runs = RenderRuns(CornellBox(), kSize, "selective", Selective(0, 0, [&](RenderSettings& st) {
-                             BlocksToMcmc("blend")(st);
-                             st.time_seconds = 6;
-                             st.pass_size = 0;
-                           }), drop ? 131 : 137, 1, nullptr, kMaxDepth);
+    // The trial decides about 2 s into the loop here; a first MMLT launch that carries
+    // PoCL's compile of the kernel (2.5 s measured under load, Cli.SelectiveAutomaticTimeSplit)
+    // can push it past the budget: then again with twice the budget, at any rate.
+    Runs runs;
+    for (double budget = 6; budget <= 48; budget *= 2) {
+      runs = RenderRuns(CornellBox(), kSize, "selective", Selective(0, 0, [&](RenderSettings& st) {
+                          BlocksToMcmc("blend")(st);
+                          st.time_seconds = budget;
+                          st.pass_size = 0;
+                        }), drop ? 131 : 137, 1, nullptr, kMaxDepth);
+      if (!runs.r[0].stats.selective.mmlt_trial.empty()) break;
+    }
     ::unsetenv("SELMLT_DEBUG_TRIAL");
     const RenderResult& r = runs.r[0];
     alpha = &r.mask.alpha;
