@@ -74,6 +74,11 @@ struct ImageMetrics {
 // With `select` (one flag per pixel), over the selected pixels only (none: all zero).
 ImageMetrics CompareImages(const Image& test, const Image& reference, const std::vector<char>* select = nullptr);
 
-double MeanLuminance(const Image& image);  // mean of 0.2126 R + 0.7152 G + 0.0722 B
+// Rec. 709 luminance of one linear RGB triple.
+inline double RgbLuminance(const float* rgb) { return 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]; }
+double MeanLuminance(const Image& image);  // mean of RgbLuminance over the pixels
+
+// relMSE's floor: (T - R)^2 / (R^2 + kRelMseEpsilon), so that black pixels stay finite.
+constexpr double kRelMseEpsilon = 0.01;
 
 }  // namespace selmlt

@@ -29,6 +29,11 @@ Image BlockMean(const Image& image, int n) {
 namespace {
 // Channel index of RGB channel c: a one-channel image counts as grey.
 inline int Src(const Image& im, int c) { return im.channels >= 3 ? c : 0; }
+// As MeanLuminance reads a pixel: RGB's luminance, or the one channel.
+double PixelLuminance(const Image& im, int x, int y) {
+  const float* px = &im.data[(size_t(y) * size_t(im.width) + size_t(x)) * size_t(im.channels)];
+  return im.channels >= 3 ? RgbLuminance(px) : double(px[0]);
+}
 
 void CheckRgb(const Image& im, const char* what) {
   if (im.channels != 1 && im.channels < 3)
@@ -45,7 +50,7 @@ double MeanLuminance(const Image& image) {
   for (size_t p = 0; p < image.pixels(); ++p) {
     const float* px = &image.data[p * image.channels];
     if (image.channels >= 3)
-      sum += 0.2126 * px[0] + 0.7152 * px[1] + 0.0722 * px[2];
+      sum += RgbLuminance(px);
     else
       sum += double(px[0]);
   }
@@ -72,13 +77,12 @@ ImageMetrics CompareImages(const Image& test, const Image& reference, const std:
         const double r = reference.at(x, y, Src(reference, c));
         const double d = t - r;
         mse += d * d;
-        rel += d * d / (r * r + 0.01);
+        rel += d * d / (r * r + kRelMseEpsilon);
         const double d8 = double(detail::ToSrgb8(t) - detail::ToSrgb8(r));
         ldr += d8 * d8;
-        const double k = c == 0 ? 0.2126 : c == 1 ? 0.7152 : 0.0722;
-        lum_t += k * t;
-        lum_r += k * r;
       }
+      lum_t += PixelLuminance(test, x, y);
+      lum_r += PixelLuminance(reference, x, y);
     }
   ImageMetrics m;
   if (count == 0) return m;

@@ -30,7 +30,7 @@ Image TrialMean(const std::vector<OmcTrial>& trials) {
 
 namespace {
 
-double Relative(double d2, double m) { return d2 / (m * m + 0.01); }
+double Relative(double d2, double m) { return d2 / (m * m + kRelMseEpsilon); }
 
 // Mean over the image's values of f(i), skipping non-finite terms.
 template <class F>

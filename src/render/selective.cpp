@@ -61,8 +61,6 @@ constexpr long kDefaultSpp = 64;
 // (after its bootstrap) and the OMC film has two parts to compare; a longer trial measures
 // better and costs more where MMLT is dropped.
 constexpr double kTrialShare = 0.05;
-// relMSE's weight of a pixel, 1 / (L^2 + kRelEpsilon) (src/image/image_ops.cpp).
-constexpr double kRelEpsilon = 0.01;
 
 // "Lambertian" for --lambertian-omc: no metal, no transmission, no clear coat, and a
 // specular lobe so wide (roughness >= 0.9; the project's scenes write 1 for diffuse
@@ -169,7 +167,7 @@ class Selective {
       rel_weight_.resize(pixels_);
       for (size_t p = 0; p < pixels_; ++p) {
         const double l = Lum(d, p) + Lum(samples.indirect, p);
-        rel_weight_[p] = float(1.0 / (l * l + kRelEpsilon));
+        rel_weight_[p] = float(1.0 / (l * l + kRelMseEpsilon));  // relMSE's weight
       }
     }
 
@@ -431,7 +429,7 @@ class Selective {
   }
 
   static double Lum(const Image& im, size_t p) {
-    return 0.2126 * im.data[p * 3] + 0.7152 * im.data[p * 3 + 1] + 0.0722 * im.data[p * 3 + 2];
+    return RgbLuminance(&im.data[p * 3]);
   }
 
   // What the automatic split and the trial weigh, each a sum over pixels weighted as
@@ -487,9 +485,8 @@ class Selective {
     if (total_mcmc > 0 && total_omc > 0) {
       m.scale = total_mcmc / total_omc;
       m.scale_error = std::sqrt(variance_omc / (total_omc * total_omc) + halves * halves / (total_mcmc * total_mcmc));
-    } else {
-      m.scale = 0;
-      m.scale_error = 1;
+    } else {  // no light on one side: nothing to compare, and nothing MMLT adds (ScaleIsOff)
+      m.scale = std::nan("");
     }
     const double seconds_per_sample = omc_loop_seconds_ / n;
     m.omc_with *= seconds_per_sample;

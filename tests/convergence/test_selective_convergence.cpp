@@ -259,6 +259,8 @@ TEST(SelectiveTrial, DroppedOrKeptTheImageIsWhole) {
     EXPECT_GT(r.stats.selective.trial_without_mmlt, 0.0);
     double mcmc = 0;
     for (float v : r.indirect_mcmc.data) mcmc += v;
+    for (const Image* im : {&r.direct, &r.indirect, &r.indirect_omc, &r.indirect_mcmc})
+      for (float v : im->data) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f) << force << ": " << v;
     const double m = blocks_indirect(r), ref = MeanOverRuns(ibpt, blocks_indirect).first;
     std::printf("%s: blocks' indirect mean %.5f, ibpt %.5f\n", force, m, ref);
     EXPECT_NEAR(m / ref, 1.0, 0.15) << force;
