@@ -131,8 +131,10 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
   layers.push_back({"indirect", r.indirect, {}});
   const bool mask = !r.mask.alpha.empty();
   if (st.method == "selective") {
-    layers.push_back({"indirect_omc", r.indirect_omc, {}});
-    layers.push_back({"indirect_mcmc", r.indirect_mcmc, {}});
+    // A checkpoint of the mask's passes holds the OMC film alone: all its indirect light.
+    const bool parts = !r.indirect_omc.data.empty();
+    layers.push_back({"indirect_omc", parts ? r.indirect_omc : r.indirect, {}});
+    layers.push_back({"indirect_mcmc", parts ? r.indirect_mcmc : Image(w, h, 3), {}});
   }
   if (mask) {
     layers.push_back({"noise", PlaneImage(r.mask.noise, w, h), {"Y"}});
@@ -267,6 +269,18 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
     throw std::invalid_argument("--spp does not apply to --method " + st.method + ": use --mutations-per-pixel or --time");
   if (st.method != "selective" && !selective_only.empty())
     throw std::invalid_argument(selective_only.front() + " applies to --method selective only");
+  // The default method under a sample budget below the mask's default: the mask takes
+  // them all, or with one sample per pixel (the variance mask needs two halves) the OMC
+  // method renders the image alone. A --mask-spp the user gave is checked as given.
+  const bool mask_spp_given =
+      std::find(selective_only.begin(), selective_only.end(), "--mask-spp") != selective_only.end();
+  if (st.method == "selective" && st.time_seconds <= 0 && st.spp > 0 && st.spp < st.mask_spp && !mask_spp_given) {
+    if (st.spp >= 2 || st.mask.rule != MaskRule::kVariance) {
+      st.mask_spp = st.spp;
+    } else {
+      st.method = st.omc == "auto" ? "ibpt" : st.omc;
+    }
+  }
   for (const std::string& o : overrides) st.overrides.push_back(ParseOverride(o));
   const std::string& png = out.png;
   const std::string& mask_png = out.mask_png;
@@ -301,19 +315,20 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
     std::fprintf(stderr, "render %.2f s, %.2f mutations/px, %.3f M mutations/s%s\n", r.stats.render_seconds,
                  r.stats.mmlt.mutations_per_pixel, r.stats.mmlt.mutations_per_second / 1e6,
                  r.stats.interrupted ? " (interrupted)" : "");
-  else if (st.method == "selective")
-    std::fprintf(stderr,
-                 "render %.2f s: %s %ld spp in %.2f s, mmlt %.2f mutations/px in %.2f s (%.3f M mutations/s; share "
-                 "%.2f%s); mask %.3f s on the host%s\n",
-                 r.stats.render_seconds, r.stats.selective.omc.c_str(), r.stats.selective.omc_spp, r.stats.selective.omc_seconds,
-                 r.stats.mmlt.mutations_per_pixel, r.stats.selective.mcmc_seconds,
-                 r.stats.mmlt.mutations_per_second / 1e6, r.stats.selective.mcmc_share,
-                 st.mcmc_share_auto ? " auto" : "",
-                 r.stats.selective.mask_seconds,
-                 r.stats.interrupted ? " (interrupted)" : "");
-  else
+  else if (st.method == "selective") {
+    // MMLT's figures only where it ran (a trial that dropped it counts: its time was spent).
+    char mmlt[160] = "";
+    if (r.stats.selective.mcmc_seconds > 0)
+      std::snprintf(mmlt, sizeof mmlt, ", mmlt %.2f mutations/px in %.2f s (%.3f M mutations/s; share %.2f%s)",
+                    r.stats.mmlt.mutations_per_pixel, r.stats.selective.mcmc_seconds,
+                    r.stats.mmlt.mutations_per_second / 1e6, r.stats.selective.mcmc_share, st.mcmc_share_auto ? " auto" : "");
+    std::fprintf(stderr, "render %.2f s: %s %ld spp in %.2f s%s; mask %.3f s on the host%s\n", r.stats.render_seconds,
+                 r.stats.selective.omc.c_str(), r.stats.selective.omc_spp, r.stats.selective.omc_seconds, mmlt,
+                 r.stats.selective.mask_seconds, r.stats.interrupted ? " (interrupted)" : "");
+  } else {
     std::fprintf(stderr, "render %.2f s, %ld spp, %.3f M paths/s%s\n", r.stats.render_seconds, r.stats.spp,
                  r.stats.paths_per_second / 1e6, r.stats.interrupted ? " (interrupted)" : "");
+  }
   if (r.stats.job.members > 1) {
     std::string shares;
     for (double w : r.stats.job.work_shares) shares += (shares.empty() ? "" : " ") + std::to_string(int(std::lround(100 * w))) + "%";
@@ -479,6 +494,7 @@ int RunCommand(int argc, char** argv) {
   OutputOptions out;
   SceneOptions so;
   RenderSettings st;
+  st.method = "selective";  // the product default (README, "Methods"); RenderSettings' own is pt
   double checkpoint = 0;
   render->add_option("scene", scene_path, "Scene file (.gltf or .glb)")->required();
   render->add_option("-o,--output", out.exr,
@@ -496,7 +512,8 @@ int RunCommand(int argc, char** argv) {
       ->capture_default_str();
   auto* spp_opt = render->add_option("--spp", st.spp,
                                      "Samples per pixel (default 16 unless --time is given; selective: OMC samples "
-                                     "of the image, default 64, after the mask's when MMLT runs)")
+                                     "of the image, after the mask's when MMLT runs; the mask takes at most these, "
+                                     "and with 1 the OMC method renders alone)")
                       ->check(CLI::PositiveNumber);
   render->add_option("--time", st.time_seconds, "Time budget in seconds for sampling")
       ->check(CLI::PositiveNumber)
@@ -621,9 +638,9 @@ int RunCommand(int argc, char** argv) {
   const std::map<std::string, RenderSettings::MmltGate> gates = {{"measured", RenderSettings::MmltGate::kMeasured},
                                                                  {"mask", RenderSettings::MmltGate::kMask}};
   sel(render->add_option("--mmlt-gate", st.mmlt_gate,
-                         "Selective, under --time: measured (MMLT's first passes are a trial; it goes on only if its "
-                         "measured error per second would lower the image's, else the OMC method renders everything) "
-                         "or mask (MMLT renders wherever the mask says)")
+                         "Selective: measured (MMLT's first passes are a trial; it goes on only if its measured error "
+                         "per second, or under --spp per unit of work, would lower the image's, else the OMC method "
+                         "renders everything) or mask (MMLT renders wherever the mask says)")
           ->transform(CLI::CheckedTransformer(gates).description(""))->type_name("TEXT:{measured,mask}")
           ->default_str("measured")->group(group));
   sel(render->add_option("--mmlt-normalisation", st.mmlt_normalisation,

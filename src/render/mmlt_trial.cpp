@@ -5,6 +5,14 @@
 
 namespace selmlt {
 
+const double kMutationCost = 0.6;
+
+double OmcSampleCost(const std::string& omc) {
+  if (omc == "pt") return 0.35;
+  if (omc == "lt") return 0.4;
+  return 1.0;
+}
+
 McmcError FitMcmcError(const TrialMeasurement& early, const TrialMeasurement& late) {
   const double dx = 1.0 / early.t_mcmc - 1.0 / late.t_mcmc;
   const double b = dx > 0 ? (early.mcmc - late.mcmc) / dx : 0.0;

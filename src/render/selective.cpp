@@ -42,6 +42,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 
@@ -55,8 +56,9 @@ namespace {
 // mmlt's 5 %: here b stays the bootstrap's (MmltConfig::refine_b), and its error scales
 // the hard pixels' image (on the water pool, 260,000 paths gave b to 40 %).
 constexpr double kBootstrapShare = 0.2;
-// Without a time budget: OMC samples per pixel (mask pass included).
-constexpr long kDefaultSpp = 64;
+// Without a time budget: OMC samples per pixel, as the other methods (the mask's are the
+// image's first when MMLT does not run).
+constexpr long kDefaultSpp = 16;
 // --mmlt-gate measured: the trial ends once MMLT has sampled this share of the budget
 // (after its bootstrap) and the OMC film has two parts to compare; a longer trial measures
 // better and costs more where MMLT is dropped.
@@ -217,7 +219,7 @@ class Selective {
       sample_base_ = s_.spp_done;
       s_.spp_done = 0;
       // Kept for a trial that drops MMLT: then alpha weighs nothing, and they count again.
-      if (timed && st_.mmlt_gate == RenderSettings::MmltGate::kMeasured && !s_.team.Shared()) {
+      if (st_.mmlt_gate == RenderSettings::MmltGate::kMeasured && !s_.team.Shared()) {
         gate_pending_ = true;
         mask_direct_ = std::move(mask_direct);
         mask_indirect_ = std::move(mask_indirect);
@@ -446,8 +448,8 @@ class Selective {
   // Empty until each part has something to compare.
   std::optional<TrialMeasurement> Measure() const {
     if (!chains_ || chains_->MutationsPerChain() == 0 || snap_spp_ <= 0 || s_.spp_done <= snap_spp_) return {};
-    const double t_mcmc = mcmc_seconds_ - s_.stats.mmlt.bootstrap_seconds;
-    if (t_mcmc <= 0 || omc_loop_seconds_ <= 0) return {};
+    const double t_mcmc = McmcClock(), t_omc = OmcClock();
+    if (t_mcmc <= 0 || t_omc <= 0) return {};
     Image d, i, ed, ei, od, oi;
     s_.film->ReadRadiance(&d, &i, double(s_.spp_done));
     ReadMcmc(&ed, &ei, &od, &oi);
@@ -488,10 +490,30 @@ class Selective {
     } else {  // no light on one side: nothing to compare, and nothing MMLT adds (ScaleIsOff)
       m.scale = std::nan("");
     }
-    const double seconds_per_sample = omc_loop_seconds_ / n;
-    m.omc_with *= seconds_per_sample;
-    m.omc_without *= seconds_per_sample;
+    const double clock_per_sample = t_omc / n;
+    m.omc_with *= clock_per_sample;
+    m.omc_without *= clock_per_sample;
     return m;
+  }
+
+  // The trial's clocks: under --time the seconds each part has sampled (MMLT's bootstrap
+  // not counted); under sample budgets their work in the units of mmlt_trial.h's costs,
+  // so that a seed's decision is the same in every run, on every machine.
+  bool Timed() const { return st_.time_seconds > 0; }
+  double McmcClock() const {
+    return Timed() ? mcmc_seconds_ - s_.stats.mmlt.bootstrap_seconds : MutationsPerPixel() * kMutationCost;
+  }
+  double OmcClock() const { return Timed() ? omc_loop_seconds_ : double(s_.spp_done) * OmcSampleCost(omc_name_); }
+  // Under sample budgets: the work of the whole loop, and what is left of it.
+  double WorkBudget() const {
+    return double(spp_target_) * OmcSampleCost(omc_name_) + McmcTargetPerPixel() * kMutationCost;
+  }
+  double McmcTargetPerPixel() const {
+    return chains_ ? double(mcmc_target_) * chains_->EffectiveChains() / double(pixels_) : 0.0;
+  }
+  double WorkLeft() const {
+    return std::max(0.0, double(spp_target_ - s_.spp_done)) * OmcSampleCost(omc_name_) +
+           std::max(0.0, McmcTargetPerPixel() - MutationsPerPixel()) * kMutationCost;
   }
 
   // The OMC film as it is now: the first of the two parts Measure() compares.
@@ -501,8 +523,9 @@ class Selective {
     snap_spp_ = s_.spp_done;
   }
 
-  // Every few passes under a time budget: the snapshot, then the split and the trial.
-  void Check(double elapsed) {
+  // Every few passes: the snapshot, then the split and the trial. `budget` is the whole
+  // loop's clock (seconds, or work under sample budgets), `left` what remains of it.
+  void Check(double budget, double left) {
     if (snap_spp_ <= 0) return Snapshot();
     const std::optional<TrialMeasurement> m = Measure();
     if (!m) return;
@@ -517,10 +540,9 @@ class Selective {
     if (st_.mcmc_share_auto) share_ = BestMcmcShare(m->omc_with, e);
     if (std::getenv("SELMLT_DEBUG_MMLT"))
       std::fprintf(stderr,
-                   "split: OMC %.4g with MMLT, %.4g without; MMLT %.4g at %.2f s: B %.4g, C %.4g, bias %.4g: share %.3f\n",
-                   m->omc_with, m->omc_without, m->mcmc, m->t_mcmc, e.b, e.c, m->bias, share_);
-    if (gate_pending_ && m->t_mcmc >= kTrialShare * st_.time_seconds)
-      Gate(*m, e, std::max(0.0, st_.time_seconds - elapsed));
+                   "split: OMC %.4g with MMLT, %.4g without; MMLT %.4g at %.3g %s: B %.4g, C %.4g, bias %.4g: share %.3f\n",
+                   m->omc_with, m->omc_without, m->mcmc, m->t_mcmc, Timed() ? "s" : "work", e.b, e.c, m->bias, share_);
+    if (gate_pending_ && m->t_mcmc >= kTrialShare * budget) Gate(*m, e, left);
   }
 
   // --mmlt-gate measured: MMLT stops unless the error it is predicted to leave at the end
@@ -537,8 +559,11 @@ class Selective {
                    "selective: MMLT's indirect light in its pixels is %.3g x %s's there (+- %.2g): its normalisation "
                    "missed light\n",
                    m.scale, omc_name_.c_str(), m.scale_error);
-    const TrialPrediction p =
-        PredictTrial(m, e, omc_loop_seconds_, st_.mcmc_share_auto ? BestMcmcShare(m.omc_with, e) : share_, left);
+    // Under sample budgets MMLT's share of what is left is its remaining mutations' work.
+    const double share = !Timed()               ? std::max(0.0, McmcTargetPerPixel() - MutationsPerPixel()) * kMutationCost / left
+                         : st_.mcmc_share_auto ? BestMcmcShare(m.omc_with, e)
+                                               : share_;
+    const TrialPrediction p = PredictTrial(m, e, OmcClock(), share, left);
     const double with = p.with_mmlt, without = p.without_mmlt;
     bool keep = p.keep && !scale_off;
     // For the tests of both ends (the decision itself: tests/unit/test_mmlt_trial.cpp).
@@ -546,11 +571,21 @@ class Selective {
     ss.trial_with_mmlt = with;
     ss.trial_without_mmlt = without;
     ss.mmlt_trial = keep ? "kept" : "dropped";
-    if (Speaks())
-      std::fprintf(stderr, "selective: trial of %.1f s of MMLT: relMSE predicted %.3g with it, %.3g with %s alone: %s\n",
-                   mcmc_seconds_, with / double(pixels_), without / double(pixels_), omc_name_.c_str(),
+    if (Speaks()) {
+      char what[64];
+      if (Timed())
+        std::snprintf(what, sizeof what, "%.1f s", mcmc_seconds_);
+      else
+        std::snprintf(what, sizeof what, "%.3g mutations/px", MutationsPerPixel());
+      std::fprintf(stderr, "selective: trial of %s of MMLT: relMSE predicted %.3g with it, %.3g with %s alone: %s\n", what,
+                   with / double(pixels_), without / double(pixels_), omc_name_.c_str(),
                    keep ? "MMLT goes on" : (omc_name_ + " renders the whole image").c_str());
+    }
     if (keep) return;
+    // Under sample budgets the OMC method gets the work MMLT would have done.
+    if (!Timed())
+      spp_target_ += std::lround(std::ceil(std::max(0.0, McmcTargetPerPixel() - MutationsPerPixel()) * kMutationCost /
+                                           OmcSampleCost(omc_name_)));
     chains_.reset();
     mcmc_film_.reset();
     mcmc_film_odd_.reset();
@@ -567,32 +602,48 @@ class Selective {
     const bool timed = st_.time_seconds > 0;
     // The budget is sampling time: program builds (reported apart) do not count.
     auto elapsed_sampling = [&] { return Seconds(t0) - (s_.stats.program_seconds - program_seconds_at_start_); };
-    const long spp_target = timed ? 0 : SppTarget();
+    spp_target_ = timed ? 0 : SppTarget();
     double omc_per_spp = omc_seconds_ / double(std::max<long>(1, sample_base_ + s_.spp_done));
     double mcmc_per_mutation = 0;  // per mutation per chain, measured by the first pass
+    long next_check = 1;           // sample budgets: the trial's next check (below)
     const bool tty = ::isatty(2);
     auto last_print = std::chrono::steady_clock::now(), last_checkpoint = last_print, last_split = last_print;
     share_ = st_.mcmc_share;
     for (;;) {
       const double elapsed = elapsed_sampling();
       // Under a time budget each runs at least once.
-      const bool omc_done = timed ? elapsed >= st_.time_seconds : s_.spp_done >= spp_target;
+      const bool omc_done = timed ? elapsed >= st_.time_seconds : s_.spp_done >= spp_target_;
       const bool mcmc_done =
           !chains_ || (timed ? elapsed >= st_.time_seconds && chains_->MutationsPerChain() > 0
                              : chains_->MutationsPerChain() >= mcmc_target_);
       if (omc_done && mcmc_done) break;
       bool run_mcmc;
-      if (omc_done || mcmc_done) {
+      long cap = std::numeric_limits<long>::max();  // samples or mutations per chain this pass may take
+      if (!timed && gate_pending_ && chains_) {
+        // Under sample budgets the trial's checks fall at fixed shares of each part's
+        // target, kTrialShare / 2 apart, each part's passes ending exactly there: the same
+        // state, so the same decision, in every run of a seed.
+        const double f = 0.5 * kTrialShare * double(next_check);
+        const long omc_stop = std::min(spp_target_, long(std::ceil(f * double(spp_target_))));
+        const long mcmc_stop = std::min(mcmc_target_, long(std::ceil(f * double(mcmc_target_))));
+        if (s_.spp_done >= omc_stop && chains_->MutationsPerChain() >= mcmc_stop) {
+          Check(WorkBudget(), WorkLeft());
+          ++next_check;
+          continue;
+        }
+        run_mcmc = chains_->MutationsPerChain() < mcmc_stop;
+        cap = run_mcmc ? mcmc_stop - chains_->MutationsPerChain() : omc_stop - s_.spp_done;
+      } else if (omc_done || mcmc_done) {
         run_mcmc = !mcmc_done;
       } else if (timed) {
         const double every = std::max(0.5, (gate_pending_ ? kTrialShare / 2 : 0.05) * st_.time_seconds);
         if ((st_.mcmc_share_auto || gate_pending_) && Seconds(last_split) >= every) {
-          Check(elapsed);
+          Check(st_.time_seconds, std::max(0.0, st_.time_seconds - elapsed));
           last_split = std::chrono::steady_clock::now();
         }
         run_mcmc = chains_ && mcmc_seconds_ < share_ * (omc_seconds_ + mcmc_seconds_);
       } else {
-        run_mcmc = double(chains_->MutationsPerChain()) / double(mcmc_target_) < double(s_.spp_done) / double(spp_target);
+        run_mcmc = double(chains_->MutationsPerChain()) / double(mcmc_target_) < double(s_.spp_done) / double(spp_target_);
       }
       double want = st_.pass_seconds;
       if (timed) want = std::min(want, std::max(1e-3, st_.time_seconds - elapsed));
@@ -602,13 +653,16 @@ class Selective {
                      : mcmc_per_mutation > 0 ? std::clamp<long>(long(want / mcmc_per_mutation), 1, 1 << 16)
                                              : 1;
         if (!timed) count = std::min(count, mcmc_target_ - chains_->MutationsPerChain());
+        // In the trial, one launch to the check: a chain of a length below full duty rounds
+        // its mutations per launch (mmlt_chain_mutations), so the split must not vary.
+        if (cap < std::numeric_limits<long>::max()) count = cap;
         chains_->Mutate(count);
         double dt = Seconds(t);
         mcmc_seconds_ += dt;
         mcmc_per_mutation = dt / double(count);
       } else {
         long count = st_.pass_size > 0 ? st_.pass_size : std::clamp<long>(long(want / std::max(omc_per_spp, 1e-9)), 1, 256);
-        if (!timed) count = std::min(count, spp_target - s_.spp_done);
+        if (!timed) count = std::min({count, spp_target_ - s_.spp_done, cap});
         omc_->Run(sample_base_ + s_.spp_done, count);
         s_.spp_done += count;
         double dt = Seconds(t);
@@ -618,7 +672,7 @@ class Selective {
       }
       s_.stats.render_seconds = elapsed_sampling();
       if (st_.progress && Seconds(last_print) > (tty ? 0.5 : 5.0)) {
-        Progress(tty, false, spp_target);
+        Progress(tty, false, spp_target_);
         last_print = std::chrono::steady_clock::now();
       }
       if (st_.checkpoint && st_.checkpoint_seconds > 0 && Seconds(last_checkpoint) >= st_.checkpoint_seconds) {
@@ -630,7 +684,7 @@ class Selective {
         break;
       }
     }
-    if (st_.progress) Progress(tty, true, spp_target);
+    if (st_.progress) Progress(tty, true, spp_target_);
   }
 
   // Loop() for a job of several devices, in step (scale/balance.h): before every pass the
@@ -655,7 +709,7 @@ class Selective {
     for (;;) {
       const double elapsed = elapsed_sampling();
       if (s_.team.Leader() && st_.mcmc_share_auto && timed && Seconds(last_split) >= std::max(0.5, 0.05 * st_.time_seconds)) {
-        Check(elapsed);
+        Check(st_.time_seconds, std::max(0.0, st_.time_seconds - elapsed));
         last_split = std::chrono::steady_clock::now();
       }
       double want_s = st_.pass_seconds;
@@ -905,6 +959,7 @@ class Selective {
   Mask mask_;
   std::vector<float> omc_weight_;  // 1 - alpha (1 where MMLT does not run)
   long mcmc_target_ = 0;           // mutations per chain, under sample budgets
+  long spp_target_ = 0;            // OMC samples per pixel of the loop, under sample budgets
   double omc_seconds_ = 0, mcmc_seconds_ = 0;
   double program_seconds_at_start_ = 0;
   double omc_loop_seconds_ = 0;  // the OMC passes of the loop (the film's samples when MMLT runs)

@@ -39,6 +39,9 @@ SettingsEdit Selective(long spp, double mpp, const SettingsEdit& more = nullptr)
     st.mask_spp = 8;
     st.mutations_per_pixel = mpp;
     st.chains = 4096;
+    // MMLT's part of the composite is what these tests check: it runs wherever the mask
+    // says (the trial, which may drop it, has a test of its own below).
+    st.mmlt_gate = RenderSettings::MmltGate::kMask;
     if (more) more(st);
   };
 }
@@ -216,8 +219,9 @@ TEST(SelectiveAgrees, LightTracingLeavesDeltaPixelsToMmlt) {
 // MMLT leaves nothing in the image, the OMC method renders the blocks' indirect light too
 // (unweighted by alpha) and its image takes back the mask's samples; kept, MMLT renders
 // the blocks. The blocks' indirect mean against IBPT's: the noise of that mean is a few
-// percent at the fewest samples a timed render can have here (the mask's 8), and the
-// fault this catches (the weight 1 - alpha = 0 left on the blocks) is all of it.
+// percent at the mask's 8 samples, and the fault this catches (the weight 1 - alpha = 0
+// left on the blocks) is all of it. Under sample budgets the trial decides at fixed shares
+// of the work, so every run has decided by the end.
 TEST(SelectiveTrial, DroppedOrKeptTheImageIsWhole) {
   Runs ibpt = RenderIbpt(CornellBox(), 64);
   Scene scene = LoadScene(CornellBox(), LoadOptions{});
@@ -235,18 +239,10 @@ TEST(SelectiveTrial, DroppedOrKeptTheImageIsWhole) {
   for (const char* force : {"drop", "keep"}) {
     ::setenv("SELMLT_DEBUG_TRIAL", force, 1);
     const bool drop = std::string(force) == "drop";
-    // The trial decides about 2 s into the loop here; a first MMLT launch that carries
-    // PoCL's compile of the kernel (2.5 s measured under load, Cli.SelectiveAutomaticTimeSplit)
-    // can push it past the budget: then again with twice the budget, at any rate.
-    Runs runs;
-    for (double budget = 6; budget <= 48; budget *= 2) {
-      runs = RenderRuns(CornellBox(), kSize, "selective", Selective(0, 0, [&](RenderSettings& st) {
-                          BlocksToMcmc("blend")(st);
-                          st.time_seconds = budget;
-                          st.pass_size = 0;
-                        }), drop ? 131 : 137, 1, nullptr, kMaxDepth);
-      if (!runs.r[0].stats.selective.mmlt_trial.empty()) break;
-    }
+    Runs runs = RenderRuns(CornellBox(), kSize, "selective", Selective(32, 32, [&](RenderSettings& st) {
+                             BlocksToMcmc("blend")(st);
+                             st.mmlt_gate = RenderSettings::MmltGate::kMeasured;
+                           }), drop ? 131 : 137, 1, nullptr, kMaxDepth);
     ::unsetenv("SELMLT_DEBUG_TRIAL");
     const RenderResult& r = runs.r[0];
     alpha = &r.mask.alpha;

@@ -84,6 +84,7 @@ RenderSettings Settings(const std::string& method, uint32_t seed) {
   } else if (method == "selective") {
     st.spp = 8;
     st.mask_spp = 4;
+    st.mmlt_gate = RenderSettings::MmltGate::kMask;  // MMLT's part under stress too (the trial may drop it)
     st.mutations_per_pixel = 8;
     st.chains = 1024;
     st.bootstrap = 20000;

@@ -140,7 +140,8 @@ std::string RenderKey(const std::string& path, int size, const RenderSettings& s
     << Num(s.mask.eps) << " " << Num(s.mask.threshold) << " " << Num(s.mask.tau) << " " << s.mask.connectivity
     << " lambertian " << s.lambertian_omc << " composite " << s.composite << " share " << Num(s.mcmc_share) << " "
     << s.mcmc_share_auto << " normalisation " << s.mmlt_normalisation << " everywhere "
-    << Num(s.mmlt_everywhere_share) << "\noverrides";
+    << Num(s.mmlt_everywhere_share) << " gate " << int(s.mmlt_gate) << " forced "
+    << (std::getenv("SELMLT_DEBUG_TRIAL") ? std::getenv("SELMLT_DEBUG_TRIAL") : "") << "\noverrides";
   for (const MaskOverride& o : s.overrides) k << " [" << o.name << "]=" << o.mcmc;
   k << "\n";
   return k.str();

@@ -266,6 +266,15 @@ TEST(Cli, RendersTheDefaultSceneToExrLayersAndPng) {
   }
   EXPECT_GT(sum, 0);
   EXPECT_NE(r.err.find("M paths/s"), std::string::npos) << r.err;
+  // The default method is the selective one; under --spp 2 its mask takes both samples
+  // (the box has no hard pixel: they are the image), and under --spp 1, which leaves the
+  // variance mask no two halves, its OMC method renders alone.
+  EXPECT_EQ(test::HeaderAttribute(dir + "/a.exr", "selmlt:method"), "selective");
+  EXPECT_EQ(test::HeaderAttribute(dir + "/a.exr", "selmlt:omc_spp"), "2");
+  CliRun one = Selmlt("render " + CornellBox() + " -o " + dir + "/one.exr --spp 1 --width 8 --height 8 --no-progress");
+  ASSERT_EQ(one.code, 0) << one.err;
+  EXPECT_EQ(test::HeaderAttribute(dir + "/one.exr", "selmlt:method"), "ibpt");
+  EXPECT_EQ(test::HeaderAttribute(dir + "/one.exr", "selmlt:spp"), "1");
   // The PNG is the image under the README's tone map, byte for byte (planted: a gamma of
   // 2.2 instead of the sRGB curve moved 1,341 of 2,304 bytes); the box lights most pixels.
   Bytes8 png = ReadBytes8(dir + "/a.png");
@@ -283,7 +292,7 @@ TEST(Cli, RendersTheDefaultSceneToExrLayersAndPng) {
 TEST(Cli, ExposureScalesThePngByTwoToTheEv) {
   std::string dir = test::TempDir();
   // A fixed pass size: the same EXR on both runs, bit for bit.
-  const std::string base = "render " + CornellBox() + " --spp 2 --pass-size 1 --width 24 --height 24 --no-progress";
+  const std::string base = "render " + CornellBox() + " --method pt --spp 2 --pass-size 1 --width 24 --height 24 --no-progress";
   ASSERT_EQ(Selmlt(base + " -o " + dir + "/a.exr --png " + dir + "/a.png").code, 0);
   {
     const double ev = 1.0;
@@ -312,7 +321,7 @@ TEST(Cli, ExrHeaderAndGBufferAsTheCliWritesThem) {
   std::string dir = test::TempDir();
   const int n = 33;  // odd: the middle column's rays lie in the plane x = 0
   const std::string f = dir + "/g.exr";
-  CliRun r = Selmlt("render " + CornellBox() + " -o " + f + " --spp 3 --seed 7 --max-depth 5 --no-progress --width " +
+  CliRun r = Selmlt("render " + CornellBox() + " -o " + f + " --method pt --spp 3 --seed 7 --max-depth 5 --no-progress --width " +
                     std::to_string(n) + " --height " + std::to_string(n));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(test::HeaderAttribute(f, "selmlt:scene"), CornellBox());
@@ -652,7 +661,7 @@ TEST(Cli, SelectiveMmltNormalisationOmc) {
   std::string dir = test::TempDir();
   const double eps = 0.25;
   const std::string base = "render " + Spheres() + " --width 32 --height 32 --method selective --spp 8 --mask-spp 4 "
-                           "--mutations-per-pixel 8 --pass-size 2 --no-progress --eps 0.25 --mask paper -o " + dir + "/";
+                           "--mutations-per-pixel 8 --pass-size 2 --no-progress --eps 0.25 --mask paper --mmlt-gate mask -o " + dir + "/";
   auto lum = [](const Image& im, size_t p) {
     return 0.2126 * im.data[p * 3] + 0.7152 * im.data[p * 3 + 1] + 0.0722 * im.data[p * 3 + 2];
   };
@@ -685,7 +694,7 @@ TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
   std::string dir = test::TempDir();
   const std::string spheres = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
   const std::string base = "render " + spheres + " --width 32 --height 32 --method selective --spp 8 --mask-spp 4 "
-                           "--mutations-per-pixel 8 ";
+                           "--mutations-per-pixel 8 --mmlt-gate mask ";
   CliRun r = Selmlt(base + "-o " + dir + "/s.exr --png " + dir + "/s.png --mask-png " + dir + "/m.png --median 5 "
                     "--eps 0.2 --threshold 0.4 --tau 0.01 --connectivity 8 --composite binary --mcmc-share 0.3 "
                     "--override rightSphere=mcmc --override leftWall=omc");
@@ -919,6 +928,31 @@ TEST(Cli, SelectiveAutomaticTimeSplit) {
   EXPECT_NEAR(NumberAfter(r.err, "; share "), last, 0.0051) << r.err;  // the final line's %.2f
   EXPECT_NEAR(std::atof(test::HeaderAttribute(dir + "/a.exr", "selmlt:hard_share").c_str()),
               NumberAfter(r.err, "selective: ") / 100, 1e-3);
+}
+
+// Under a sample budget the trial's clock is work (mmlt_trial.h's costs) and its checks
+// fall at fixed shares of each part's target: two runs of a seed decide the same, with the
+// same predicted errors, and a dropped MMLT's remaining work goes to the OMC method.
+TEST(Cli, SelectiveTrialUnderSamplesDecidesTheSameEveryRun) {
+  const std::string dir = test::TempDir();
+  const std::string args = " --width 32 --height 32 --method selective --spp 16 --mask-spp 4 --mutations-per-pixel 16 "
+                           "--max-depth 7 --mask paper --seed 3 --no-progress";
+  std::string trial_line[2];
+  for (int k = 0; k < 2; ++k) {
+    const std::string f = dir + "/" + std::to_string(k) + ".exr";
+    CliRun r = Selmlt("render " + Spheres() + " -o " + f + args);
+    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_NE(r.err.find("% of pixels are hard"), std::string::npos) << "MMLT must start for a trial: " << r.err;
+    for (const std::string& l : Lines(r.err))
+      if (l.rfind("selective: trial of ", 0) == 0) trial_line[k] = l;
+    ASSERT_FALSE(trial_line[k].empty()) << "the trial did not decide: " << r.err;
+    EXPECT_NE(trial_line[k].find(" mutations/px of MMLT"), std::string::npos) << trial_line[k];
+    const bool kept = trial_line[k].find("MMLT goes on") != std::string::npos;
+    EXPECT_EQ(test::HeaderAttribute(f, "selmlt:mmlt_trial"), kept ? "kept" : "dropped");
+    // Dropped: the mask's 4 samples, the loop's 16 and more for MMLT's work.
+    if (!kept) EXPECT_GT(std::atol(test::HeaderAttribute(f, "selmlt:omc_spp").c_str()), 20) << r.err;
+  }
+  EXPECT_EQ(trial_line[0], trial_line[1]);
 }
 
 // An output that cannot be written is one line naming it and why, exit 2, before any
