@@ -25,9 +25,9 @@ out=$(mktemp -d)
 echo "scene,width,height,max_depth,spp,rep,render_s,M_paths_per_s" > "$csv"
 for s in "${scenes[@]}"; do
   name=$(basename "$s" | sed 's/\.[^.]*$//')
-  "$bin" render "$s" -o "$out/warm.exr" --spp 1 --width 64 --height 64 --no-progress >/dev/null 2>&1
+  "$bin" render "$s" -o "$out/warm.exr" --method pt --spp 1 --width 64 --height 64 --no-progress >/dev/null 2>&1
   for r in $(seq "$reps"); do
-    line=$("$bin" render "$s" -o "$out/$name.exr" --spp "$spp" --width 512 --height 512 --max-depth 64 \
+    line=$("$bin" render "$s" -o "$out/$name.exr" --method pt --spp "$spp" --width 512 --height 512 --max-depth 64 \
              --no-progress 2>&1 | grep 'M paths/s')
     secs=$(echo "$line" | sed -E 's/.*render ([0-9.]+) s.*/\1/')
     rate=$(echo "$line" | sed -E 's/.* ([0-9.]+) M paths\/s.*/\1/')

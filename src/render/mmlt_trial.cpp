@@ -5,11 +5,11 @@
 
 namespace selmlt {
 
-const double kMutationCost = 0.6;
+const double kMutationCost = 0.7;
 
 double OmcSampleCost(const std::string& omc) {
   if (omc == "pt") return 0.35;
-  if (omc == "lt") return 0.4;
+  if (omc == "lt") return 0.45;
   return 1.0;
 }
 

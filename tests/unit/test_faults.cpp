@@ -96,7 +96,7 @@ TEST(Faults, KernelThatFailsToBuildNamesTheFileAndWritesNothing) {
   }
   fs::create_directory(dir + "/out");
   std::string env = "SELMLT_KERNEL_DIR=" + dir + "/src/kernels SELMLT_CACHE_DIR=" + dir + "/cache";
-  test::CliRun r = test::RunSelmlt("render " + CornellBox() + " -o " + dir + "/out/a.exr --spp 1 --width 16 --height 16", env);
+  test::CliRun r = test::RunSelmlt("render " + CornellBox() + " -o " + dir + "/out/a.exr --method pt --spp 1 --width 16 --height 16", env);
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_EQ(ErrorLines(r.err), 1) << r.err;
   EXPECT_NE(r.err.find("pt.cl"), std::string::npos) << r.err;

@@ -313,9 +313,9 @@ TEST(ScaleOut, TheSecondDeviceRendersNewSamples) {
   // others: were its streams the same, 32 spp on two devices would be 16 spp on one.
   // Fixed passes: the devices do 16 each, so device 0's are the 16-spp image's.
   const std::string dir = test::TempDir();
-  Rendered d = RenderWith(dir, "d", "--spp 32 --pass-size 8 --no-progress --devices all", kTwoDevices);
-  Rendered half = RenderWith(dir, "half", "--spp 16 --pass-size 8 --no-progress", kTwoDevices);
-  Rendered full = RenderWith(dir, "full", "--spp 32 --pass-size 8 --no-progress", kTwoDevices);
+  Rendered d = RenderWith(dir, "d", "--method pt --spp 32 --pass-size 8 --no-progress --devices all", kTwoDevices);
+  Rendered half = RenderWith(dir, "half", "--method pt --spp 16 --pass-size 8 --no-progress", kTwoDevices);
+  Rendered full = RenderWith(dir, "full", "--method pt --spp 32 --pass-size 8 --no-progress", kTwoDevices);
   ASSERT_EQ(d.run.code, 0) << d.run.err;
   ASSERT_EQ(half.run.code, 0) << half.run.err;
   ASSERT_EQ(full.run.code, 0) << full.run.err;
@@ -397,7 +397,7 @@ TEST(ScaleOut, DevicesOfTwoKindsShareAJob) {
   // PoCL's "basic" device (one thread) and "pthread" (one per core): each takes part, the
   // shares cover the job and the sample count is the one asked for, whatever their rates.
   const std::string dir = test::TempDir();
-  Rendered d = RenderWith(dir, "d", "--spp 32 --no-progress --devices all", "POCL_DEVICES='basic pthread'");
+  Rendered d = RenderWith(dir, "d", "--method pt --spp 32 --no-progress --devices all", "POCL_DEVICES='basic pthread'");
   ASSERT_EQ(d.run.code, 0) << d.run.err;
   EXPECT_EQ(test::HeaderAttribute(d.exr, "selmlt:devices"), "2") << d.run.err;
   std::istringstream shares(test::HeaderAttribute(d.exr, "selmlt:work_shares"));
@@ -412,7 +412,7 @@ TEST(ScaleOut, DevicesOfTwoKindsShareAJob) {
 TEST(ScaleOut, CheckpointsAndInterruptionsAreTheJobs) {
   const std::string dir = test::TempDir();
   // A time budget ends the job: both devices' samples, written once.
-  Rendered t = RenderWith(dir, "t", "--time 0.5 --no-progress --devices all", kTwoDevices);
+  Rendered t = RenderWith(dir, "t", "--method pt --time 0.5 --no-progress --devices all", kTwoDevices);
   ASSERT_EQ(t.run.code, 0) << t.run.err;
   EXPECT_EQ(test::HeaderAttribute(t.exr, "selmlt:devices"), "2");
   EXPECT_GT(std::atol(test::HeaderAttribute(t.exr, "selmlt:spp").c_str()), 0);
@@ -473,7 +473,7 @@ TEST(ScaleOut, ADeviceWhoseBootstrapFoundNoLightTakesPartWithNoWork) {
 
 TEST(ScaleOut, TheProgressLineCountsTheWholeJob) {
   const std::string dir = test::TempDir();
-  Rendered d = RenderWith(dir, "d", "--spp 24 --devices all", kTwoDevices);
+  Rendered d = RenderWith(dir, "d", "--method pt --spp 24 --devices all", kTwoDevices);
   ASSERT_EQ(d.run.code, 0) << d.run.err;
   EXPECT_NE(d.run.err.find("pt [2 devices]  24/24 spp"), std::string::npos) << d.run.err;
 }
@@ -481,7 +481,7 @@ TEST(ScaleOut, TheProgressLineCountsTheWholeJob) {
 TEST(ScaleOut, AFailedDeviceIsNamedAndTheOthersFinishTheJob) {
   const std::string dir = test::TempDir();
   // The 6th launch of the process fails: one device's, after both have started.
-  Rendered d = RenderWith(dir, "d", "--spp 32 --no-progress --devices all", std::string(kTwoDevices) +
+  Rendered d = RenderWith(dir, "d", "--method pt --spp 32 --no-progress --devices all", std::string(kTwoDevices) +
                         " SELMLT_FAULT=launch:6");
   ASSERT_EQ(d.run.code, 0) << d.run.err;
   EXPECT_NE(d.run.err.find("warning: device "), std::string::npos) << d.run.err;
@@ -506,7 +506,7 @@ TEST(ScaleOut, DeviceListsAreChecked) {
                         Case{"e", "--devices 0,", 2, "error: --devices 0,: an empty device in the list"},
                         Case{"n", "--devices 0,7", 1, "error: no OpenCL device with index 7 (there are 2"},
                         Case{"b", "--devices all --device 0", 2, "error: --device and --devices cannot both be given"}}) {
-    Rendered r = RenderWith(dir, c.name, std::string("--spp 1 ") + c.devices, kTwoDevices);
+    Rendered r = RenderWith(dir, c.name, std::string("--method pt --spp 1 ") + c.devices, kTwoDevices);
     EXPECT_EQ(r.run.code, c.code) << c.devices << "\n" << r.run.err;
     EXPECT_NE(r.run.err.find(c.message), std::string::npos) << c.devices << "\n" << r.run.err;
     EXPECT_FALSE(std::filesystem::exists(r.exr)) << c.devices;
