@@ -15,7 +15,7 @@ ref_of() {
   case "$1" in
     CornellBox-Sphere) echo ../shared/refs/CornellBox-Sphere-tungsten-128.exr ;;
     cornell-box-measured) echo ../shared/refs/cornell-box-tungsten-128.exr ;;
-    *) [ -f "$REFS/$1-128x128.exr" ] && echo "$REFS/$1-128x128.exr" ;;
+    *) if [ -f "$REFS/$1-128x128.exr" ]; then echo "$REFS/$1-128x128.exr"; fi ;;
   esac
 }
 field() { grep "^$1 " "$2" | awk '{print $2}'; }

@@ -506,8 +506,8 @@ int RunCommand(int argc, char** argv) {
                      "Rendering method: pt (path tracing), lt (light tracing; pixels that see a mirror, smooth glass "
                      "or the environment first stay black), ibpt (instant bidirectional path tracing), mmlt "
                      "(multiplexed Metropolis light transport), mis (MMLT's chains combined with their large steps "
-                     "by MIS, Kelemen et al. 2002), selective (OMC where it is good, MMLT where its noise mask says "
-                     "it is not)")
+                     "by MIS, Kelemen et al. 2002), selective (an OMC method, ibpt unless --omc, and MMLT where its "
+                     "noise mask flags hard light and a trial measures that MMLT lowers the error)")
       ->check(CLI::IsMember(MethodNames()))
       ->capture_default_str();
   auto* spp_opt = render->add_option("--spp", st.spp,

@@ -122,7 +122,9 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   const auto whole_lengths = [&](long n) { return (std::max<long>(n, num_lengths) + num_lengths - 1) / num_lengths * num_lengths; };
   const bool default_size = cfg_.bootstrap <= 0;
   const long floor_boot = whole_lengths(kMinBootstrapPerLength * num_lengths);
-  long want_boot = default_size ? std::max<long>(kDefaultBootstrap, 100L * num_chains_wanted) : cfg_.bootstrap;
+  long want_boot = default_size ? long(double(std::max<long>(kDefaultBootstrap, 100L * num_chains_wanted)) *
+                                       std::clamp(cfg_.bootstrap_fraction, 0.0, 1.0))
+                                : cfg_.bootstrap;
   if (default_size && cfg_.expected_mutations > 0) want_boot = std::min(want_boot, cfg_.expected_mutations);
   want_boot = whole_lengths(default_size ? std::max(want_boot, floor_boot) : want_boot);
   // Paths always run; a default-size bootstrap under a time budget needs only the floor

@@ -43,6 +43,9 @@ struct MmltConfig {
   // larger than the render); under a time budget, rounds stop once bootstrap_max_seconds
   // have passed. Neither goes below 256 paths per length.
   long expected_mutations = 0;              // the render's mutations, when known (0: unknown)
+  // A default-size bootstrap's share of that size (the selective method's trial: a
+  // quarter, then the whole one if MMLT is kept), before the bounds above.
+  double bootstrap_fraction = 1;
   double bootstrap_max_seconds = 0;         // 0: no time bound
   bool kelemen_mis = false;                 // Kelemen et al.'s combination with the large steps
   // Refine b_n by the chains' large steps (else the bootstrap's b_n stays). The chains

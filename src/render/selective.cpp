@@ -63,6 +63,10 @@ constexpr long kDefaultSpp = 16;
 // (after its bootstrap) and the OMC film has two parts to compare; a longer trial measures
 // better and costs more where MMLT is dropped.
 constexpr double kTrialShare = 0.05;
+// The trial's chains start from this share of the bootstrap (of its default size and
+// time): where MMLT is dropped the bootstrap was most of the trial's cost (bathroom, 2.5 s
+// of 3.2); where it is kept, MMLT starts again from a whole one.
+constexpr double kTrialBootstrap = 0.25;
 
 // "Lambertian" for --lambertian-omc: no metal, no transmission, no clear coat, and a
 // specular lobe so wide (roughness >= 0.9; the project's scenes write 1 for diffuse
@@ -201,7 +205,7 @@ class Selective {
       omc_weight_.resize(pixels_);
       for (size_t p = 0; p < pixels_; ++p) omc_weight_[p] = 1.0f - mask_.alpha[p];
       const double sampled = Seconds(t0) - (s_.stats.program_seconds - program_seconds_at_start_);
-      StartMmlt(timed ? std::max(0.0, st_.time_seconds - sampled) : 0);
+      StartMmlt(timed ? std::max(0.0, st_.time_seconds - sampled) : 0, TrialRuns() ? kTrialBootstrap : 1.0);
       mcmc_seconds_ -= s_.stats.program_seconds - program_before_mmlt;
       if (!chains_) {
         // MMLT could not start (StartMmlt said why): the OMC method keeps all the indirect
@@ -219,7 +223,7 @@ class Selective {
       sample_base_ = s_.spp_done;
       s_.spp_done = 0;
       // Kept for a trial that drops MMLT: then alpha weighs nothing, and they count again.
-      if (st_.mmlt_gate == RenderSettings::MmltGate::kMeasured && !s_.team.Shared()) {
+      if (TrialRuns()) {
         gate_pending_ = true;
         mask_direct_ = std::move(mask_direct);
         mask_indirect_ = std::move(mask_indirect);
@@ -360,7 +364,12 @@ class Selective {
     return SL_GB_DELTA_CAMERA_VERTEX | (s_.scene.globals.env_light >= 0 ? SL_GB_MISS : 0);
   }
 
-  void StartMmlt(double time_left) {
+  // --mmlt-gate measured: MMLT's first passes are a trial (a job of several devices
+  // has none: its members' films would have to be merged for every measurement).
+  bool TrialRuns() const { return st_.mmlt_gate == RenderSettings::MmltGate::kMeasured && !s_.team.Shared(); }
+
+  // `bootstrap_fraction` of a default-size bootstrap (MmltConfig), of its time under --time.
+  void StartMmlt(double time_left, double bootstrap_fraction) {
     std::vector<float> direct(pixels_, 0.0f);
     bool any_direct = false;
     if (const int flags = UnreachableFlags())
@@ -387,8 +396,10 @@ class Selective {
     cfg.odd_splat_indirect = mcmc_film_odd_->splat_indirect;
     cfg.chains = st_.chains;
     cfg.bootstrap = st_.bootstrap;
-    cfg.bootstrap_seconds = time_left > 0 ? kBootstrapShare * st_.mcmc_share * time_left : 0;
+    cfg.bootstrap_seconds = time_left > 0 ? kBootstrapShare * st_.mcmc_share * time_left * bootstrap_fraction : 0;
     cfg.bootstrap_max_seconds = cfg.bootstrap_seconds;
+    cfg.bootstrap_fraction = bootstrap_fraction;
+    small_bootstrap_ = bootstrap_fraction < 1 && st_.bootstrap <= 0;
     if (st_.time_seconds <= 0)
       cfg.expected_mutations = long(std::min(1e15, (st_.mutations_per_pixel > 0 ? st_.mutations_per_pixel
                                                                                  : double(SppTarget())) * double(pixels_)));
@@ -501,7 +512,7 @@ class Selective {
   // so that a seed's decision is the same in every run, on every machine.
   bool Timed() const { return st_.time_seconds > 0; }
   double McmcClock() const {
-    return Timed() ? mcmc_seconds_ - s_.stats.mmlt.bootstrap_seconds : MutationsPerPixel() * kMutationCost;
+    return Timed() ? mcmc_seconds_ - mcmc_clock_base_ - s_.stats.mmlt.bootstrap_seconds : MutationsPerPixel() * kMutationCost;
   }
   double OmcClock() const { return Timed() ? omc_loop_seconds_ : double(s_.spp_done) * OmcSampleCost(omc_name_); }
   // Under sample budgets: the work of the whole loop, and what is left of it.
@@ -581,7 +592,10 @@ class Selective {
                    with / double(pixels_), without / double(pixels_), omc_name_.c_str(),
                    keep ? "MMLT goes on" : (omc_name_ + " renders the whole image").c_str());
     }
-    if (keep) return;
+    if (keep) {
+      if (small_bootstrap_) RestartMmlt(left);
+      return;
+    }
     // Under sample budgets the OMC method gets the work MMLT would have done.
     if (!Timed())
       spp_target_ += std::lround(std::ceil(std::max(0.0, McmcTargetPerPixel() - MutationsPerPixel()) * kMutationCost /
@@ -592,6 +606,25 @@ class Selective {
     ss.decision = "omc";
     omc_weight_.assign(pixels_, 1.0f);
     mask_samples_back_ = true;
+  }
+
+  // A kept trial's MMLT again from a whole bootstrap: b and the chains' start states come
+  // from it together (the film of a length is b_n x the chains' occupancy, unbiased only
+  // when both are the same bootstrap's), so the trial's chains and splats are let go.
+  void RestartMmlt(double left) {
+    chains_.reset();
+    mcmc_film_.reset();
+    mcmc_film_odd_.reset();
+    measured_.clear();
+    mcmc_clock_base_ = mcmc_seconds_;
+    const double program_before = s_.stats.program_seconds;
+    StartMmlt(Timed() ? left : 0, 1.0);
+    mcmc_seconds_ -= s_.stats.program_seconds - program_before;
+    if (!chains_) {  // no light this time (StartMmlt said so): as if dropped
+      s_.stats.selective.decision = "omc";
+      omc_weight_.assign(pixels_, 1.0f);
+      mask_samples_back_ = true;
+    }
   }
 
   long SppTarget() const { return st_.spp > 0 ? st_.spp : std::max(kDefaultSpp, st_.mask_spp); }
@@ -963,6 +996,8 @@ class Selective {
   double omc_seconds_ = 0, mcmc_seconds_ = 0;
   double program_seconds_at_start_ = 0;
   double omc_loop_seconds_ = 0;  // the OMC passes of the loop (the film's samples when MMLT runs)
+  double mcmc_clock_base_ = 0;   // MMLT's seconds before its chains of now (a kept trial's)
+  bool small_bootstrap_ = false;  // the chains of now start from a trial's share of the bootstrap
   std::vector<float> rel_weight_;     // relMSE's weight of each pixel, from the mask's image
   Image snap_direct_, snap_indirect_;  // the OMC film at the snapshot (Measure)
   long snap_spp_ = 0;
