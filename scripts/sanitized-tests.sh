@@ -32,7 +32,12 @@ LEFT_OUT="test_bsdf;test_layout;test_mis;test_mmlt_chains;test_omc_choice;test_s
 cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Debug -DSELMLT_SANITIZE=ON -DSELMLT_BUILD_BENCH=OFF -DSELMLT_FUZZ=OFF \
   "-DSELMLT_UNIT_TESTS_LEFT_OUT=$LEFT_OUT" >/dev/null
 cmake --build "$BUILD" -j2 --target unit_tests
-export ASAN_OPTIONS="exitcode=86:detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1"
+# intercept_tls_get_addr=0: with it on, LeakSanitizer's own tracer crashed at exit in a third
+# of the runs of Faults.KernelThatFailsToBuild... ("Tracer caught signal 11 ... LeakSanitizer
+# has encountered a fatal error", exit 86: a known runtime bug with dynamic TLS, which
+# PoCL's LLVM uses, google/sanitizers#1267); off, 8 of 8 passed. Off, dynamic TLS blocks
+# are no roots of the leak scan: that could report a false leak, never hide one.
+export ASAN_OPTIONS="exitcode=86:detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1:intercept_tls_get_addr=0"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:exitcode=86"
 ctest --test-dir "$BUILD" -L unit -j2 --output-on-failure --no-tests=error \
   -R '^(SceneLoader|LoaderGeometry|Cli|Issue6/BadSceneCli|BadSceneCli|Faults|BoundedLaunches|Image|Mask|KernelBuildCache|TraversalEdgeCases\.SingleLeafAndRandomSoup|ScaleStreams|ScaleBalance|ScaleTeam|ScaleOut\.|Wavefront\.MisAndSelective)' \

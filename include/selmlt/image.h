@@ -75,7 +75,8 @@ struct ImageMetrics {
 ImageMetrics CompareImages(const Image& test, const Image& reference, const std::vector<char>* select = nullptr);
 
 // Rec. 709 luminance of one linear RGB triple.
-inline double RgbLuminance(const float* rgb) { return 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]; }
+inline double RgbLuminance(double r, double g, double b) { return 0.2126 * r + 0.7152 * g + 0.0722 * b; }
+inline double RgbLuminance(const float* rgb) { return RgbLuminance(rgb[0], rgb[1], rgb[2]); }
 double MeanLuminance(const Image& image);  // mean of RgbLuminance over the pixels
 
 // relMSE's floor: (T - R)^2 / (R^2 + kRelMseEpsilon), so that black pixels stay finite.

@@ -24,7 +24,7 @@ namespace {
 double Luminance(const Image& im, size_t p) {
   const float* v = im.data.data() + p * size_t(im.channels);
   if (im.channels == 1) return v[0];
-  return 0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2];
+  return RgbLuminance(v);
 }
 
 }  // namespace

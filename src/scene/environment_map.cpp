@@ -1,5 +1,6 @@
 // Environment maps (--env): the tables with which the kernels sample a map (their layout
 // and density: kernels/lights/environment.h). Reading one: src/image/environment_image.cpp.
+#include <selmlt/image.h>
 #include <selmlt/scene.h>
 
 #include <cmath>
@@ -8,8 +9,6 @@ namespace selmlt {
 
 namespace {
 constexpr double kPi = 3.14159265358979323846;
-
-double Luminance(const float* rgb) { return 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]; }
 
 // Appends the normalised running sums of w (w.size() + 1 values, 0 first, 1 last); a
 // row of zeros gets a uniform cdf (it is never drawn: its row weight is 0).
@@ -50,7 +49,7 @@ void AddEnvironmentMap(Scene& scene, const EnvImage& image, float strength, floa
     const double s = std::sin(kPi * (y + 0.5) / H);
     for (int x = 0; x < W; ++x) {
       const float* t = &m[(size_t(y) * W + x) * 3];
-      col_w[size_t(y)][size_t(x)] = Luminance(t) * s;
+      col_w[size_t(y)][size_t(x)] = RgbLuminance(t) * s;
       row_w[size_t(y)] += col_w[size_t(y)][size_t(x)];
       for (int c = 0; c < 3; ++c) mean[c] += t[c] * s;
     }

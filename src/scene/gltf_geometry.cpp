@@ -405,7 +405,7 @@ void Loader::BuildTriangles() {
     if (!(area > min_area) || !std::isfinite(float(area))) {
       ++degenerate;
       const sl_float4& e = scene_.materials[size_t(r.material)].emission;
-      if (Luminance(e.x, e.y, e.z) > 0) ++degenerate_emitters;
+      if (RgbLuminance(e.x, e.y, e.z) > 0) ++degenerate_emitters;
       continue;
     }
     grow(lo, hi, v0), grow(lo, hi, v1), grow(lo, hi, v2);

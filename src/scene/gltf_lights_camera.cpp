@@ -12,7 +12,7 @@ void Loader::BuildLights() {
   for (size_t t = 0; t < scene_.triangles.size(); ++t) {
     TriangleInfo& info = scene_.triangle_info[t];
     const Material& m = scene_.materials[size_t(info.material)];
-    double lum = Luminance(m.emission.x, m.emission.y, m.emission.z);
+    double lum = RgbLuminance(m.emission.x, m.emission.y, m.emission.z);
     if (!(lum > 0)) continue;
     double scale = 1;
     if (m.tex[SL_TEX_EMISSIVE].texture >= 0) {
@@ -74,7 +74,7 @@ void Loader::BuildLights() {
     if ((l.type != SL_LIGHT_POINT) && Length(d) == 0)
       Fail("light " + std::to_string(li) + " on node " + std::to_string(inst.node) +
            " has no direction (singular transform)");
-    if (Luminance(l.radiance.x, l.radiance.y, l.radiance.z) <= 0) continue;
+    if (RgbLuminance(l.radiance.x, l.radiance.y, l.radiance.z) <= 0) continue;
     scene_.lights.push_back(l);
   }
   if (light_clamped_)

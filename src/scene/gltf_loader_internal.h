@@ -5,6 +5,7 @@
 // they share.
 #pragma once
 
+#include <selmlt/image.h>
 #include <selmlt/scene.h>
 
 #include "gltf_math.h"
@@ -75,8 +76,6 @@ inline std::string OneLine(std::string s) {
     if (c == '\n' || c == '\r') c = ' ';
   return s;
 }
-
-inline double Luminance(double r, double g, double b) { return 0.2126 * r + 0.7152 * g + 0.0722 * b; }
 
 inline double SrgbToLinear(double c) {
   return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);

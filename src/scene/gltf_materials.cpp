@@ -114,7 +114,7 @@ double Loader::EmissiveTextureMean(int texture) {
   double sum = 0;
   for (size_t t = 0; t < n; ++t) {
     uint32_t v = scene_.texels[size_t(ti.offset) + t];
-    sum += Luminance(lut[v & 255], lut[(v >> 8) & 255], lut[(v >> 16) & 255]);
+    sum += RgbLuminance(lut[v & 255], lut[(v >> 8) & 255], lut[(v >> 16) & 255]);
   }
   double mean = n ? sum / double(n) : 0;
   texture_mean_[texture] = mean;

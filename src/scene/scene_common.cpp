@@ -1,5 +1,6 @@
 // Scene helpers that do not depend on the file format: feature names and kernel build
 // options, and the light-selection setup shared by the loader and by hand-built scenes.
+#include <selmlt/image.h>
 #include <selmlt/scene.h>
 
 #include <algorithm>
@@ -34,8 +35,6 @@ const FeatureName kFeatures[] = {
 };
 
 constexpr double kPi = 3.14159265358979323846;
-
-double Luminance(const sl_float4& c) { return 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z; }
 
 }  // namespace
 
@@ -91,7 +90,7 @@ void FinalizeLights(Scene& scene) {
   g.env_radiance = {0, 0, 0, 0};
   for (size_t i = 0; i < scene.lights.size(); ++i) {
     Light& l = scene.lights[i];
-    const double lum = std::max(0.0, Luminance(l.radiance));
+    const double lum = std::max(0.0, RgbLuminance(l.radiance.x, l.radiance.y, l.radiance.z));
     switch (l.type) {
       case SL_LIGHT_TRIANGLE:
         if (!(l.power > 0)) l.power = float(lum * l.area * kPi * (l.two_sided ? 2 : 1));
