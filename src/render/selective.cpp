@@ -316,8 +316,9 @@ class Selective {
 
   // --omc auto: a trial of PT and of IBPT (omc_choice.h), each two renders of half the
   // mask's samples per pixel under seeds of their own (independent of the image's),
-  // and the one whose relMSE per second is lower renders the OMC part. A job of several
-  // devices keeps IBPT (the trial would need the members' films merged).
+  // and the one whose relMSE per second (under sample budgets: per unit of work) is lower
+  // renders the OMC part. A job of several devices keeps IBPT (the trial would need the
+  // members' films merged).
   std::string ChooseOmc() {
     if (s_.team.Shared()) return "ibpt";
     const long k = std::max<long>(1, st_.mask_spp / 2);
@@ -336,7 +337,9 @@ class Selective {
         s_.spp_done = 0;
         PassLoop loop(s_, label.c_str(), plan);
         loop.Run([&](long first, long count) { passes.Run(first, count); });
-        t.seconds += s_.stats.render_seconds;  // not in omc_seconds_: the loop's rates are the image's
+        // Under sample budgets the trial's clock is work (mmlt_trial.h), so that a seed
+        // chooses the same in every run; not in omc_seconds_: the loop's rates are the image's.
+        t.seconds += Timed() ? s_.stats.render_seconds : double(k) * OmcSampleCost(method);
         Image direct, indirect;
         s_.film->ReadRadiance(&direct, &indirect, double(k));
         *out = direct;
@@ -352,8 +355,8 @@ class Selective {
     std::vector<double> costs;
     const size_t best = CheaperTrial(trials, &costs);
     if (Speaks())
-      std::fprintf(stderr, "selective: --omc auto: relMSE x seconds of pt %.3g, ibpt %.3g (%ld spp twice each): %s\n",
-                   costs[0], costs[1], k, trials[best].method.c_str());
+      std::fprintf(stderr, "selective: --omc auto: relMSE x %s of pt %.3g, ibpt %.3g (%ld spp twice each): %s\n",
+                   Timed() ? "seconds" : "work", costs[0], costs[1], k, trials[best].method.c_str());
     s_.stats.selective.omc_costs = costs;
     return trials[best].method;
   }

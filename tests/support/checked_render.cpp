@@ -121,10 +121,7 @@ static_assert(sizeof(RenderSettings) == 496,
 // depends on the pass split.
 std::string RenderKey(const std::string& path, int size, const RenderSettings& s, const std::string& edit_key) {
   const bool split_matters = s.method == "mmlt" || s.method == "mis" || s.method == "selective";
-  // --omc auto chooses by timing its candidates.
-  if (s.time_seconds > 0 || s.stop || s.checkpoint || (split_matters && s.pass_size <= 0) ||
-      (s.method == "selective" && s.omc == "auto"))
-    return "";
+  if (s.time_seconds > 0 || s.stop || s.checkpoint || (split_matters && s.pass_size <= 0)) return "";
   std::ostringstream k;
   const char* device = std::getenv("SELMLT_DEVICE");
   k << "binary " << BinaryKey() << "\nscene " << SceneContentKey(path) << " " << fs::path(path).filename().string()

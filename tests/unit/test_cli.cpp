@@ -818,8 +818,17 @@ TEST(Cli, SelectiveOmcAutoNamesItsChoiceAndLeavesNoTrace) {
   ASSERT_EQ(autorun.code, 0) << autorun.err;
   const std::string chosen = test::HeaderAttribute(dir + "/auto.exr", "selmlt:omc");
   ASSERT_TRUE(chosen == "pt" || chosen == "ibpt") << chosen;
-  EXPECT_NE(autorun.err.find("--omc auto: relMSE x seconds of pt "), std::string::npos) << autorun.err;
+  // Under --spp the costs are relMSE x work: the same line, to its digits, in every run.
+  auto cost_line = [](const std::string& err) {
+    for (const std::string& l : Lines(err))
+      if (l.rfind("selective: --omc auto: relMSE x work of pt ", 0) == 0) return l;
+    return std::string();
+  };
+  ASSERT_FALSE(cost_line(autorun.err).empty()) << autorun.err;
   EXPECT_NE(autorun.err.find("each): " + chosen), std::string::npos) << autorun.err;
+  CliRun again = Selmlt("render " + CornellBox() + " -o " + dir + "/again.exr --omc auto" + common);
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_EQ(cost_line(again.err), cost_line(autorun.err));
   CliRun named = Selmlt("render " + CornellBox() + " -o " + dir + "/named.exr --omc " + chosen + common);
   ASSERT_EQ(named.code, 0) << named.err;
   const Image a = ReadImage(dir + "/auto.exr"), b = ReadImage(dir + "/named.exr");
