@@ -152,15 +152,6 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
     k.setArg(a++, cl_int(num_lengths));
     k.setArg(a++, cl_uint(st.seed));
     const size_t local = s.work_group_size;
-    {
-      // A launch of no path first (PoCL builds the kernel at its first launch): program
-      // time, so that a timed bootstrap's seconds are paths (see the mutations' below).
-      const auto t_warm = std::chrono::steady_clock::now();
-      k.setArg(a, cl_uint(base));
-      k.setArg(a + 1, cl_uint(0));
-      RunKernel(s.dc, k, size_t(per_round), local, "mmlt_bootstrap");
-      s.stats.program_seconds += Seconds(t_warm);
-    }
     auto t_boot = std::chrono::steady_clock::now();
     BootstrapProgress bootstrap_progress(s, t_boot);
     const bool timed = cfg_.bootstrap_seconds > 0;
@@ -332,16 +323,7 @@ MmltChains::MmltChains(RenderSession& s, const MmltConfig& config) : s_(s), cfg_
   mutate_.setArg(a++, cl_float(st.large_step));
   mutate_.setArg(a++, cl_float(st.small_step));
   for (int n = min_length; n <= max_length; ++n) effective_chains_ += double(ms.chains_per_length[n]) * duty_[n];
-  if (design == KernelDesign::kMegakernel) {
-    // PoCL builds a kernel for its work-group size at its first launch (seconds on a cold
-    // cache, and again for another size of launch): one launch of no mutation over every
-    // chain (each written back as it is), counted as program time, so that MMLT's first timed pass is all
-    // sampling (the selective method's trial and split measure MMLT's seconds).
-    // mmlt_start's first launch is not worth it: it runs once, before any clock.
-    const auto t_warm = std::chrono::steady_clock::now();
-    RunKernel(s.dc, mutate_, chains_.size(), local, "mmlt_mutate");
-    s.stats.program_seconds += Seconds(t_warm);
-  } else {
+  if (design != KernelDesign::kMegakernel) {
     MmltChainBuffers wb{chain_buf_, coords_, cfg_.importance, scale_buf_, duty_buf_, mis_buf_,
                         cfg_.splat_direct, cfg_.splat_indirect,
                         cfg_.odd_splat_direct() ? cfg_.odd_splat_direct : cfg_.splat_direct,
