@@ -29,9 +29,9 @@ Image BlockMean(const Image& image, int n) {
 namespace {
 // Channel index of RGB channel c: a one-channel image counts as grey.
 inline int Src(const Image& im, int c) { return im.channels >= 3 ? c : 0; }
-// As MeanLuminance reads a pixel: RGB's luminance, or the one channel.
-double PixelLuminance(const Image& im, int x, int y) {
-  const float* px = &im.data[(size_t(y) * size_t(im.width) + size_t(x)) * size_t(im.channels)];
+// Pixel p's luminance: RGB's, or the one channel's.
+double PixelLuminance(const Image& im, size_t p) {
+  const float* px = &im.data[p * size_t(im.channels)];
   return im.channels >= 3 ? RgbLuminance(px) : double(px[0]);
 }
 
@@ -47,13 +47,7 @@ void CheckRgb(const Image& im, const char* what) {
 double MeanLuminance(const Image& image) {
   if (image.pixels() == 0) return 0.0;
   double sum = 0;
-  for (size_t p = 0; p < image.pixels(); ++p) {
-    const float* px = &image.data[p * image.channels];
-    if (image.channels >= 3)
-      sum += RgbLuminance(px);
-    else
-      sum += double(px[0]);
-  }
+  for (size_t p = 0; p < image.pixels(); ++p) sum += PixelLuminance(image, p);
   return sum / double(image.pixels());
 }
 
@@ -81,8 +75,9 @@ ImageMetrics CompareImages(const Image& test, const Image& reference, const std:
         const double d8 = double(detail::ToSrgb8(t) - detail::ToSrgb8(r));
         ldr += d8 * d8;
       }
-      lum_t += PixelLuminance(test, x, y);
-      lum_r += PixelLuminance(reference, x, y);
+      const size_t p = size_t(y) * size_t(test.width) + size_t(x);
+      lum_t += PixelLuminance(test, p);
+      lum_r += PixelLuminance(reference, p);
     }
   ImageMetrics m;
   if (count == 0) return m;
