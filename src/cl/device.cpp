@@ -17,6 +17,13 @@ std::string Trim(std::string s) {
   while (!s.empty() && (s.back() == '\0' || std::isspace((unsigned char)s.back()))) s.pop_back();
   return s;
 }
+// PoCL compiles a kernel again at its first launch for every (local size, zero global offset,
+// grid under 65536 items) it meets, seconds each for our megakernels, and a render meets
+// several (chunked launches, a trial's bootstrap smaller than the whole one); its generic
+// work-group function is built with the program and runs as fast. Unset, PoCL's choice is
+// turned off here, before any platform exists; a value the user set stays.
+// Measurements: bench/RESULTS.md "PoCL's launch-time compiles".
+void PreferGenericWorkGroupFunctions() { setenv("POCL_WORK_GROUP_SPECIALIZATION", "0", /*overwrite=*/0); }
 }  // namespace
 
 std::string DeviceInfo::Describe() const {
@@ -29,6 +36,7 @@ std::string DeviceInfo::Describe() const {
 std::vector<DeviceInfo> ListDevices() {
   std::vector<DeviceInfo> out;
   std::vector<cl::Platform> platforms;
+  PreferGenericWorkGroupFunctions();
   try {
     cl::Platform::get(&platforms);
   } catch (const cl::Error&) {
