@@ -508,6 +508,32 @@ TEST(Cli, SelmltDeviceChoosesTheDevice) {
   EXPECT_EQ(r.code, 0) << r.err;
 }
 
+// On PoCL no kernel is compiled again at its first launch (src/cl/device.cpp): the kernel
+// cache a render leaves holds only the generic work-group functions ("0-0-0"), not one
+// per launch shape; a value of POCL_WORK_GROUP_SPECIALIZATION the user set stays.
+std::vector<std::string> PoclVariants(const std::string& cache) {
+  std::vector<std::string> v;  // CACHE/xx/PROGRAM/KERNEL/VARIANT
+  for (auto it = fs::recursive_directory_iterator(cache); it != fs::recursive_directory_iterator(); ++it)
+    if (it.depth() == 3 && it->is_directory()) v.push_back(it->path().filename().string());
+  return v;
+}
+
+TEST(Cli, PoclRunsTheGenericWorkGroupFunctionsBuiltWithTheProgram) {
+  if (DefaultDeviceDescription().find("Portable Computing Language") == std::string::npos)
+    GTEST_SKIP() << "not PoCL";
+  const std::string dir = test::TempDir();
+  const std::string args = "render " + CornellBox() + " --method pt --spp 2 --width 16 --height 16 --no-progress -o ";
+  CliRun r = Selmlt(args + dir + "/a.exr", "env -u POCL_WORK_GROUP_SPECIALIZATION POCL_CACHE_DIR=" + dir + "/ours");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::vector<std::string> ours = PoclVariants(dir + "/ours");
+  ASSERT_FALSE(ours.empty());
+  for (const std::string& v : ours) EXPECT_EQ(v, "0-0-0");
+  r = Selmlt(args + dir + "/b.exr", "POCL_WORK_GROUP_SPECIALIZATION=1 POCL_CACHE_DIR=" + dir + "/users");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::vector<std::string> users = PoclVariants(dir + "/users");
+  EXPECT_TRUE(std::any_of(users.begin(), users.end(), [](const std::string& v) { return v != "0-0-0"; }));
+}
+
 // Every method writes both layers, and they sum to the image; light tracing says how
 // many pixels it cannot reach on a scene with a glass sphere and a mirror sphere.
 TEST(Cli, EveryMethodWritesLayersThatSumToTheImage) {
