@@ -33,7 +33,7 @@ void DeviceFilm::Clear() {
   dc_.queue.finish();
 }
 
-size_t DeviceFilm::ReadRadiance(Image* d, Image* i, double splat_divisor) const {
+size_t DeviceFilm::ReadRadiance(Image* d, Image* i, double splat_divisor, FilmPart part) const {
   size_t n = size_t(width) * height;
   *d = Image(width, height, 3);
   *i = Image(width, height, 3);
@@ -56,8 +56,8 @@ size_t DeviceFilm::ReadRadiance(Image* d, Image* i, double splat_divisor) const 
       }
     }
   };
-  if (layers.camera) add(direct, indirect, true);
-  if (layers.splat) add(splat_direct, splat_indirect, false);
+  if (layers.camera && part != FilmPart::kSplat) add(direct, indirect, true);
+  if (layers.splat && part != FilmPart::kCamera) add(splat_direct, splat_indirect, false);
   return bad;
 }
 

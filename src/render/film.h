@@ -14,6 +14,10 @@
 
 namespace selmlt {
 
+// Which sums ReadRadiance returns: IBPT's camera strategies and its light strategy apart
+// tell where light sub-paths carry the light (omc_choice.h).
+enum class FilmPart { kAll, kCamera, kSplat };
+
 struct FilmLayers {
   bool camera = true;
   bool splat = false;
@@ -29,7 +33,7 @@ class DeviceFilm {
   // per chain over the pixel count).
   // Returns how many non-finite sums it found (and read as 0): the kernels drop every
   // invalid contribution, so anything but 0 is a bug the tests look for.
-  size_t ReadRadiance(Image* direct, Image* indirect, double splat_divisor) const;
+  size_t ReadRadiance(Image* direct, Image* indirect, double splat_divisor, FilmPart part = FilmPart::kAll) const;
   std::vector<GBufferTexel> ReadGBuffer() const;
 
   cl::Buffer direct, indirect;              // camera sums (if layers.camera)

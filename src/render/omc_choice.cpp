@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace selmlt {
@@ -58,7 +59,30 @@ double Total(const OmcTrial& t) {
   return sum;
 }
 
+double PixelLum(const Image& im, size_t p) {
+  const float* v = &im.data[p * size_t(im.channels)];
+  return RgbLuminance(double(v[0]), double(v[1]), double(v[2]));
+}
+
 }  // namespace
+
+bool MissesLightStrategyLight(const OmcTrial& x, const OmcTrial& y) {
+  if (y.a_light.data.empty() || !x.a_light.data.empty()) return false;
+  const size_t n = size_t(y.a.width) * y.a.height;
+  // The pixels are chosen from y's first render and judged on its second: a pixel picked
+  // for a bright splat in one render is not brighter for it in the other.
+  double lx_a = 0, lx_b = 0, ly = 0;
+  long count = 0;
+  for (size_t p = 0; p < n; ++p) {
+    const double all = PixelLum(y.a, p), light = PixelLum(y.a_light, p);
+    if (!(all > 0) || !(light > kLightStrategyShare * all)) continue;
+    const double xa = PixelLum(x.a, p), xb = PixelLum(x.b, p), yb = PixelLum(y.b, p);
+    if (!std::isfinite(xa + xb + yb)) continue;
+    lx_a += xa, lx_b += xb, ly += yb, ++count;
+  }
+  if (count < kMissedLightMinPixels || double(count) < kMissedLightMinShare * double(n) || !(ly > 0)) return false;
+  return std::min(lx_a, lx_b) < kMissedLightRatio * ly;
+}
 
 double TrialCost(const OmcTrial& t, const Image& mean) {
   if (t.spp < 1 || !(t.seconds > 0)) throw std::invalid_argument("TrialCost: a trial without samples or time");
@@ -81,6 +105,8 @@ size_t CheaperTrial(const std::vector<OmcTrial>& trials, std::vector<double>* co
   const double excess = std::max(0.0, between - var[0] - var[1]);
   var[Total(x) < Total(y) ? 0 : 1] += excess;
   for (size_t k = 0; k < 2; ++k) c[k] = var[k] * trials[k].seconds;
+  for (size_t k = 0; k < 2; ++k)
+    if (MissesLightStrategyLight(trials[k], trials[1 - k])) c[k] = std::numeric_limits<double>::infinity();
   if (costs) *costs = c;
   return c[1] < c[0] ? 1 : 0;
 }

@@ -15,6 +15,7 @@ namespace selmlt {
 struct OmcTrial {
   std::string method;
   Image a, b;
+  Image a_light;  // IBPT: the part of `a` its light strategy splatted (empty for others)
   long spp = 0;
   double seconds = 0;
 };
@@ -34,6 +35,21 @@ Image TrialMean(const std::vector<OmcTrial>& trials);
 // the other method's. So the two trial images are compared too: E (X1 - X2)^2 is the sum
 // of both variances when both measured theirs truly, and what the difference holds
 // beyond that is added to the cost of the darker one (the one missing light).
+// Where the trial has too few samples to hold the rare paths (a caustic seen by the path
+// tracer: its two renders agree on a dark floor), that comparison fails; IBPT's light
+// strategy says where such light is. In the pixels where it carries more than
+// kLightStrategyShare of IBPT's first render, a candidate without that strategy whose
+// either render holds less than kMissedLightRatio of IBPT's second render's light there
+// (a firefly can fill one render, not both) misses light: its cost is infinite. The
+// pixels must be at least kMissedLightMinPixels and kMissedLightMinShare of the image.
 size_t CheaperTrial(const std::vector<OmcTrial>& trials, std::vector<double>* costs = nullptr);
+
+// Whether `x` (no light strategy) misses light that `y`'s light strategy carries, as above.
+bool MissesLightStrategyLight(const OmcTrial& x, const OmcTrial& y);
+
+inline constexpr double kLightStrategyShare = 0.9;
+inline constexpr double kMissedLightRatio = 0.5;
+inline constexpr long kMissedLightMinPixels = 16;
+inline constexpr double kMissedLightMinShare = 0.001;
 
 }  // namespace selmlt

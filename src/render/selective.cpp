@@ -344,6 +344,11 @@ class Selective {
         s_.film->ReadRadiance(&direct, &indirect, double(k));
         *out = direct;
         for (size_t i = 0; i < out->data.size(); ++i) out->data[i] += indirect.data[i];
+        if (out == &t.a && std::string(method) == "ibpt") {  // the light strategy's part apart (omc_choice.h)
+          s_.film->ReadRadiance(&direct, &indirect, double(k), FilmPart::kSplat);
+          t.a_light = direct;
+          for (size_t i = 0; i < direct.data.size(); ++i) t.a_light.data[i] += indirect.data[i];
+        }
         s_.film->Clear();
         if (s_.stats.interrupted) break;
       }
@@ -354,7 +359,9 @@ class Selective {
     if (s_.stats.interrupted) return "ibpt";
     std::vector<double> costs;
     const size_t best = CheaperTrial(trials, &costs);
-    if (Speaks())
+    if (Speaks() && std::isinf(costs[0]))
+      std::fprintf(stderr, "selective: --omc auto: pt misses light that ibpt's light sub-paths carry (%ld spp twice each): ibpt\n", k);
+    else if (Speaks())
       std::fprintf(stderr, "selective: --omc auto: relMSE x %s of pt %.3g, ibpt %.3g (%ld spp twice each): %s\n",
                    Timed() ? "seconds" : "work", costs[0], costs[1], k, trials[best].method.c_str());
     s_.stats.selective.omc_costs = costs;

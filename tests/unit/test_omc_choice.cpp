@@ -4,6 +4,7 @@
 // for what it misses.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
 
 #include "render/omc_choice.h"
@@ -69,4 +70,67 @@ TEST(OmcChoice, NonFiniteValuesCountAsNothingAndBadTrialsAreRefused) {
   t.seconds = 0;
   EXPECT_THROW(TrialCost(t, TrialMean({t})), std::invalid_argument);
   EXPECT_THROW(TrialMean({}), std::invalid_argument);
+}
+
+namespace {
+
+// A 16x16 trial whose values are `inside` in the first `region` pixels and `outside` in
+// the rest, each render off by +-e there (+-e_in inside); IBPT's `a_light` holds
+// `share` of its first render inside the region and a tenth of it outside.
+struct Pattern {
+  float inside, outside, e_in, e;
+};
+OmcTrial Patterned(const char* method, Pattern v, int region, double seconds, float share = -1) {
+  OmcTrial t;
+  t.method = method;
+  t.a = t.b = Image(16, 16, 3);
+  if (share >= 0) t.a_light = Image(16, 16, 3);
+  for (int p = 0; p < 256; ++p) {
+    const bool in = p < region;
+    for (int c = 0; c < 3; ++c) {
+      const size_t i = size_t(p) * 3 + c;
+      t.a.data[i] = (in ? v.inside : v.outside) + (in ? v.e_in : v.e);
+      t.b.data[i] = (in ? v.inside : v.outside) - (in ? v.e_in : v.e);
+      if (share >= 0) t.a_light.data[i] = t.a.data[i] * (in ? share : 0.1f);
+    }
+  }
+  t.spp = 4;
+  t.seconds = seconds;
+  return t;
+}
+
+}  // namespace
+
+// The glass torus's case: IBPT's light strategy carries a caustic on an eighth of the
+// image, noisy there; the path tracer's two renders agree on a dark floor. The difference
+// between the two is hidden in IBPT's variance, so the costs alone choose the path tracer.
+TEST(OmcChoice, ACandidateDarkWhereTheLightStrategyCarriesTheLightMissesIt) {
+  const Pattern caustic_ibpt{1.0f, 0.5f, 0.9f, 0.1f}, dark_pt{0.02f, 0.5f, 0.0f, 0.05f};
+  OmcTrial ibpt = Patterned("ibpt", caustic_ibpt, 32, 1.0, 0.95f);
+  OmcTrial pt = Patterned("pt", dark_pt, 32, 1.0);
+  OmcTrial ibpt_unsplit = ibpt;
+  ibpt_unsplit.a_light = Image();
+  std::vector<double> costs;
+  ASSERT_EQ(CheaperTrial({pt, ibpt_unsplit}, &costs), 0u) << "the costs alone must choose pt here";
+  EXPECT_TRUE(std::isfinite(costs[0]));
+  EXPECT_TRUE(MissesLightStrategyLight(pt, ibpt));
+  EXPECT_EQ(CheaperTrial({pt, ibpt}, &costs), 1u);
+  EXPECT_TRUE(std::isinf(costs[0]));
+  EXPECT_FALSE(MissesLightStrategyLight(ibpt, pt));  // only a candidate without the strategy
+}
+
+TEST(OmcChoice, OneFireflyDoesNotHideMissedLightAndLightFoundIsNotMissed) {
+  const Pattern caustic_ibpt{1.0f, 0.5f, 0.9f, 0.1f};
+  OmcTrial ibpt = Patterned("ibpt", caustic_ibpt, 32, 1.0, 0.95f);
+  // One render of the path tracer caught a firefly worth twice the region's light.
+  OmcTrial pt = Patterned("pt", {0.02f, 0.5f, 0.0f, 0.05f}, 32, 1.0);
+  for (int c = 0; c < 3; ++c) pt.b.data[size_t(5) * 3 + c] = 2.0f * 32 * 0.1f / 0.5f;
+  EXPECT_TRUE(MissesLightStrategyLight(pt, ibpt));
+  // Both renders hold most of the light: nothing is missed, and the quieter wins.
+  OmcTrial found = Patterned("pt", {0.8f, 0.5f, 0.05f, 0.05f}, 32, 1.0);
+  EXPECT_FALSE(MissesLightStrategyLight(found, ibpt));
+  EXPECT_EQ(CheaperTrial({found, ibpt}), 0u);
+  // Too few such pixels (8 of 256, under kMissedLightMinPixels) say nothing.
+  OmcTrial few_ibpt = Patterned("ibpt", caustic_ibpt, 8, 1.0, 0.95f);
+  EXPECT_FALSE(MissesLightStrategyLight(Patterned("pt", {0.02f, 0.5f, 0.0f, 0.05f}, 8, 1.0), few_ibpt));
 }
