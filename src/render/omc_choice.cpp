@@ -29,6 +29,21 @@ Image TrialMean(const std::vector<OmcTrial>& trials) {
   return mean;
 }
 
+Image TrialMedian(const std::vector<OmcTrial>& trials) {
+  if (trials.size() != 2) throw std::invalid_argument("TrialMedian: two trials");
+  Image m = trials[0].a;
+  for (const OmcTrial& t : trials)
+    if (t.a.data.size() != m.data.size() || t.b.data.size() != m.data.size())
+      throw std::invalid_argument("TrialMedian: trials of different sizes");
+  for (size_t i = 0; i < m.data.size(); ++i) {
+    float v[4] = {trials[0].a.data[i], trials[0].b.data[i], trials[1].a.data[i], trials[1].b.data[i]};
+    for (float& x : v) x = std::isfinite(x) ? x : 0.0f;
+    std::sort(v, v + 4);
+    m.data[i] = 0.5f * (v[1] + v[2]);
+  }
+  return m;
+}
+
 namespace {
 
 double Relative(double d2, double m) { return d2 / (m * m + kRelMseEpsilon); }
@@ -91,7 +106,7 @@ double TrialCost(const OmcTrial& t, const Image& mean) {
 
 size_t CheaperTrial(const std::vector<OmcTrial>& trials, std::vector<double>* costs) {
   if (trials.size() != 2) throw std::invalid_argument("CheaperTrial: two trials");
-  const Image mean = TrialMean(trials);
+  const Image mean = TrialMedian(trials);
   std::vector<double> var(2), c(2);
   for (size_t k = 0; k < 2; ++k) {
     if (trials[k].spp < 1 || !(trials[k].seconds > 0)) throw std::invalid_argument("CheaperTrial: a trial without samples or time");

@@ -29,6 +29,11 @@ double TrialCost(const OmcTrial& t, const Image& mean);
 // The mean of every trial's renders: the common image each cost is relative to.
 Image TrialMean(const std::vector<OmcTrial>& trials);
 
+// Per value, the median of the two trials' four renders (the mean of the middle two): what
+// CheaperTrial measures relative to. relMSE divides by the true value; a firefly in one
+// render would also raise a mean, and so hide its own error (a value 4x the mean's at most).
+Image TrialMedian(const std::vector<OmcTrial>& trials);
+
 // The index of the cheaper of two trials (the first among equals), with their costs.
 // A method that misses rare bright paths (light in a lampshade, for the path tracer)
 // looks quiet in a few samples: its renders agree with each other and are darker than

@@ -134,3 +134,17 @@ TEST(OmcChoice, OneFireflyDoesNotHideMissedLightAndLightFoundIsNotMissed) {
   OmcTrial few_ibpt = Patterned("ibpt", caustic_ibpt, 8, 1.0, 0.95f);
   EXPECT_FALSE(MissesLightStrategyLight(Patterned("pt", {0.02f, 0.5f, 0.0f, 0.05f}, 8, 1.0), few_ibpt));
 }
+
+// One firefly in one render of a quiet candidate: relative to the four renders' mean its
+// error is capped (the mean rises with it) and the quiet candidate would win; relative to
+// their median it counts as relMSE counts it, against the pixel's true value.
+TEST(OmcChoice, AFireflyIsMeasuredAgainstTheMedianNotAgainstItself) {
+  OmcTrial ibpt = Patterned("ibpt", {0.1f, 0.1f, 0.02f, 0.02f}, 0, 1.0);
+  OmcTrial pt = Patterned("pt", {0.1f, 0.1f, 0.005f, 0.005f}, 0, 1.0);
+  for (int c = 0; c < 3; ++c) pt.a.data[size_t(c)] = 50.0f, pt.b.data[size_t(c)] = 0.1f;
+  const Image mean = TrialMean({pt, ibpt});
+  EXPECT_LT(TrialCost(pt, mean), TrialCost(ibpt, mean));
+  const Image median = TrialMedian({pt, ibpt});
+  EXPECT_NEAR(median.data[0], 0.1f, 0.03f);
+  EXPECT_EQ(CheaperTrial({pt, ibpt}), 1u);
+}
