@@ -580,9 +580,9 @@ int RunCommand(int argc, char** argv) {
   auto sel = [&](CLI::Option* o) { selective_opts.push_back(o); };
   const char* group = "Selective method";
   sel(render->add_option("--omc", st.omc,
-                         "Selective: the OMC method, ibpt, lt, pt, or auto (an experiment: a trial of pt and ibpt "
-                         "of --mask-spp samples each picks the one with the lower error per second; unreliable "
-                         "where light arrives as rare bright paths)")
+                         "Selective: the OMC method, ibpt, lt, pt, or auto (a trial of pt and ibpt, two renders of "
+                         "half --mask-spp each, picks the one with the lower error per second, or per unit of work "
+                         "under --spp; pt loses where it is dark and ibpt's light sub-paths carry the light)")
           ->check(CLI::IsMember({"auto", "ibpt", "lt", "pt"}))->capture_default_str()->group(group));
   sel(render->add_option("--mask-spp", st.mask_spp, "Selective: OMC samples per pixel of the render the mask is built from")
           ->check(CLI::Range(1L, 1L << 20))->capture_default_str()->group(group));

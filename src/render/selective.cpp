@@ -868,11 +868,19 @@ class Selective {
       if (mcmc_target_work > 0 && job_mutations_ > 0) f = std::min(f, job_mutations_ / mcmc_target_work);
       remaining = f > 0 ? el * (1 - f) / f : 0;
     }
-    std::fprintf(stderr, "%sselective [%d devices]  %s %ld spp  mmlt %.4g mutations/px  elapsed %.1f s  remaining %.1f s   ",
-                 tty ? "\r" : "", s_.team.Size(), omc_name_.c_str(), job_spp_, job_mutations_ / double(pixels_), el,
+    std::fprintf(stderr, "%sselective [%d devices]  %s %ld spp%s  elapsed %.1f s  remaining %.1f s   ", tty ? "\r" : "",
+                 s_.team.Size(), omc_name_.c_str(), job_spp_, MmltProgress(job_mutations_ / double(pixels_)).c_str(), el,
                  remaining);
     if (final || !tty) std::fprintf(stderr, "\n");
     std::fflush(stderr);
+  }
+
+  // The progress line's MMLT part: only while MMLT runs (none, or dropped by its trial: nothing).
+  std::string MmltProgress(double mutations_per_pixel) const {
+    if (!chains_ && !(s_.team.Shared() && mutations_per_pixel > 0)) return "";
+    char b[64];
+    std::snprintf(b, sizeof b, "  mmlt %.4g mutations/px", mutations_per_pixel);
+    return b;
   }
 
   double MutationsPerPixel() const {
@@ -889,8 +897,8 @@ class Selective {
       if (chains_) f = std::min(f, double(chains_->MutationsPerChain()) / double(mcmc_target_));
       remaining = f > 0 ? el * (1 - f) / f : 0;
     }
-    std::fprintf(stderr, "%sselective  %s %ld spp  mmlt %.4g mutations/px  elapsed %.1f s  remaining %.1f s   ",
-                 tty ? "\r" : "", omc_name_.c_str(), s_.spp_done, MutationsPerPixel(), el, remaining);
+    std::fprintf(stderr, "%sselective  %s %ld spp%s  elapsed %.1f s  remaining %.1f s   ", tty ? "\r" : "",
+                 omc_name_.c_str(), s_.spp_done, MmltProgress(MutationsPerPixel()).c_str(), el, remaining);
     if (final || !tty) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   }

@@ -563,7 +563,10 @@ TEST(Cli, EveryMethodWritesLayersThatSumToTheImage) {
     // the selective method's OMC samples. Planted: --no-progress forced on: failed.
     const std::string last = LastProgressLine(r.err);
     if (method == "selective") {
-      EXPECT_EQ(last.rfind("selective  ibpt 4 spp  mmlt ", 0), 0u) << last << "\n" << r.err;
+      // MMLT's part only while MMLT runs: never where the summary says it did not run.
+      EXPECT_EQ(last.rfind("selective  ibpt 4 spp  ", 0), 0u) << last << "\n" << r.err;
+      const bool progress_mmlt = last.find("  mmlt ") != std::string::npos;
+      EXPECT_TRUE(!progress_mmlt || r.err.find(", mmlt ") != std::string::npos) << last << "\n" << r.err;
     } else {
       double done = 0, target = -1;
       char unit[32] = {0};
