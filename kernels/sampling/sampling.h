@@ -21,18 +21,24 @@ inline float2 sample_2d(SampleSource* s, int stream, int dim) {
 }
 #endif
 
+/* (cos x, sin x) for |x| <= pi/4 by their Taylor polynomials (error below 3e-8, under a
+ * float's rounding): OpenCL's cos and sin reduce their argument on every call, 4.8 % of
+ * IBPT's time on the Cornell box under PoCL (bench/RESULTS.md, "Where the time goes"). */
+inline float2 cos_sin_quarter(float x) {
+  float x2 = x * x;
+  float c = 1.0f + x2 * (-1.0f / 2 + x2 * (1.0f / 24 + x2 * (-1.0f / 720 + x2 * (1.0f / 40320))));
+  float s = x * (1.0f + x2 * (-1.0f / 6 + x2 * (1.0f / 120 + x2 * (-1.0f / 5040 + x2 * (1.0f / 362880)))));
+  return (float2)(c, s);
+}
+
 inline float2 concentric_disk(float2 u) {
   float2 o = 2.0f * u - (float2)(1.0f, 1.0f);
   if (o.x == 0.0f && o.y == 0.0f) return (float2)(0.0f, 0.0f);
-  float r, theta;
-  if (fabs(o.x) > fabs(o.y)) {
-    r = o.x;
-    theta = (SL_PI / 4.0f) * (o.y / o.x);
-  } else {
-    r = o.y;
-    theta = (SL_PI / 2.0f) - (SL_PI / 4.0f) * (o.x / o.y);
-  }
-  return r * (float2)(cos(theta), sin(theta));
+  /* theta = pi/4 (o.y / o.x), or pi/2 - pi/4 (o.x / o.y): (cos, sin) of the latter is
+   * (sin, cos) of pi/4 (o.x / o.y). */
+  if (fabs(o.x) > fabs(o.y)) return o.x * cos_sin_quarter((SL_PI / 4.0f) * (o.y / o.x));
+  float2 cs = cos_sin_quarter((SL_PI / 4.0f) * (o.x / o.y));
+  return o.y * (float2)(cs.y, cs.x);
 }
 
 /* Cosine-weighted direction around +z; pdf = cos / pi. */

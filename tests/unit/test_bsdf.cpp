@@ -1036,3 +1036,32 @@ TEST(Bsdf, SheenAlbedoTableIsTheLobesAlbedo) {
 }
 
 }  // namespace
+
+// The diffuse lobe's direction is Shirley's concentric map of its two numbers, lifted to
+// the hemisphere (sampling.h), computed here in double with the library's cos and sin: the
+// kernel's polynomial cos and sin (cos_sin_quarter) must give the same direction to float
+// precision. A distorted azimuth keeps every direction a unit vector and shifts the
+// chi-square tests' cells too little to fail them, so this test compares samples one by one.
+TEST(Bsdf, DiffuseDirectionsAreTheConcentricMapToFloatPrecision) {
+  const size_t n = 1 << 14;
+  const uint64_t seed = 77;
+  std::vector<Sample> s = Probe::Get().SampleMany(Lambert(), {0, 0, 1}, 1, n, seed);
+  std::mt19937_64 rng(seed);  // the numbers SampleMany drew: (u_lobe, u_dir.x, u_dir.y) per sample
+  double worst = 0;
+  for (size_t i = 0; i < n; ++i) {
+    float u[3];
+    for (float& x : u) x = float(rng() >> 40) * 0x1p-24f;
+    const double ox = 2.0 * u[1] - 1, oy = 2.0 * u[2] - 1;
+    V3 want{0, 0, 1};
+    if (ox != 0 || oy != 0) {
+      const bool x_major = std::fabs(ox) > std::fabs(oy);
+      const double r = x_major ? ox : oy, t = x_major ? kPi / 4 * (oy / ox) : kPi / 2 - kPi / 4 * (ox / oy);
+      want = {r * std::cos(t), r * std::sin(t), std::sqrt(std::max(0.0, 1 - r * r))};
+    }
+    ASSERT_TRUE(s[i].ok) << i;
+    // x and y: z = sqrt(1 - r^2) amplifies float rounding near the rim (either kernel's).
+    worst = std::max({worst, std::fabs(s[i].wi.x - want.x), std::fabs(s[i].wi.y - want.y)});
+  }
+  std::printf("largest difference of x or y: %.3g\n", worst);
+  EXPECT_LT(worst, 5e-7);
+}
