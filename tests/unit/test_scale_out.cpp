@@ -355,11 +355,12 @@ TEST(ScaleOut, MergedNormalisationEqualsOneDevicesWithinItsError) {
 }
 
 TEST(ScaleOut, AFasterDeviceTakesTheLargerShare) {
-  // The job's pass loop with two members whose passes take 4 and 1 ms per count: sleeps
-  // stand in for devices of those rates, the same on any machine and under any load (an
-  // oversleep lengthens both members' passes alike). Each sizes its passes to
-  // pass_seconds by its own measured rate and the rest near the target goes by rate, so
-  // the faster does four times the counts of the slower.
+  // The job's pass loop with two members whose passes sleep 4 and 1 ms per count: stand-ins
+  // for devices of two rates. Each sizes its passes to pass_seconds by its own measured
+  // rate and the rest near the target goes by rate, so each member's share of the job is
+  // its share of the two rates. The rates are the ones the passes really had, measured
+  // here around each pass (a loaded machine oversleeps, more so for the shorter sleeps),
+  // so the check holds at any speed and load.
   LoadOptions lo;
   lo.width = lo.height = 8;
   Scene scene = LoadScene(Cornell(), lo);
@@ -372,6 +373,7 @@ TEST(ScaleOut, AFasterDeviceTakesTheLargerShare) {
   const DeviceInfo device = ChooseDevice("");
   auto hub = MakeTeamHub(2);
   std::vector<long> done(2, 0), passes(2, 0);
+  std::vector<double> seconds(2, 0.0);
   std::vector<std::thread> threads;
   for (int i = 0; i < 2; ++i)
     threads.emplace_back([&, i] {
@@ -379,18 +381,25 @@ TEST(ScaleOut, AFasterDeviceTakesTheLargerShare) {
       PassLoop loop(s, "test");
       const auto per_count = std::chrono::microseconds(i == 0 ? 4000 : 1000);
       loop.Run([&](long, long count) {
+        const auto t0 = std::chrono::steady_clock::now();
         std::this_thread::sleep_for(per_count * count);
+        seconds[size_t(i)] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         ++passes[size_t(i)];
       });
       done[size_t(i)] = s.spp_done;
     });
   for (auto& t : threads) t.join();
   EXPECT_EQ(done[0] + done[1], 1200);
-  const double fast = double(done[1]) / 1200.0;
-  std::printf("the faster member's share: %.3f (%ld and %ld passes)\n", fast, passes[0], passes[1]);
-  // Measured 0.797..0.802 in 6 runs at load 10 on 2 cores; +-0.05 holds a 50 ms oversleep of
-  // one member's 0.2 s pass; equal shares (no balancing by rate, planted) give 0.500.
-  EXPECT_NEAR(fast, 0.8, 0.05) << done[0] << " and " << done[1];
+  ASSERT_GT(done[0], 0);
+  ASSERT_GT(done[1], 0);
+  const double rate0 = double(done[0]) / seconds[0], rate1 = double(done[1]) / seconds[1];
+  const double fast = double(done[1]) / 1200.0, expected = rate1 / (rate0 + rate1);
+  std::printf("the faster member's share: %.3f, its share of the rates %.3f (%ld and %ld passes)\n", fast, expected,
+              passes[0], passes[1]);
+  // Measured 0.797..0.802 against 0.80 on a quiet machine; equal shares (no balancing by
+  // rate, planted) give 0.500; the tolerance is the one the fixed 0.8 had.
+  EXPECT_GT(expected, 0.6);  // the stand-ins did differ in rate
+  EXPECT_NEAR(fast, expected, 0.05) << done[0] << " and " << done[1];
 }
 
 TEST(ScaleOut, DevicesOfTwoKindsShareAJob) {
