@@ -77,7 +77,9 @@ ImageMetrics CompareImages(const Image& test, const Image& reference, const std:
 // Rec. 709 luminance of one linear RGB triple.
 inline double RgbLuminance(double r, double g, double b) { return 0.2126 * r + 0.7152 * g + 0.0722 * b; }
 inline double RgbLuminance(const float* rgb) { return RgbLuminance(rgb[0], rgb[1], rgb[2]); }
-double MeanLuminance(const Image& image);  // mean of RgbLuminance over the pixels
+double MeanLuminance(const Image& image);  // mean of PixelLuminance over the pixels
+// Pixel p's luminance: RgbLuminance of an RGB(A) image, the one channel of a grey one.
+double PixelLuminance(const Image& image, size_t p);
 
 // relMSE's floor: (T - R)^2 / (R^2 + kRelMseEpsilon), so that black pixels stay finite.
 constexpr double kRelMseEpsilon = 0.01;

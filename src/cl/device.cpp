@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 
@@ -23,7 +24,11 @@ std::string Trim(std::string s) {
 // work-group function is built with the program and runs as fast. Unset, PoCL's choice is
 // turned off here, before any platform exists; a value the user set stays.
 // Measurements: bench/RESULTS.md "PoCL's launch-time compiles".
-void PreferGenericWorkGroupFunctions() { setenv("POCL_WORK_GROUP_SPECIALIZATION", "0", /*overwrite=*/0); }
+// Once per process: setenv is not safe beside other threads' getenv.
+void PreferGenericWorkGroupFunctions() {
+  static std::once_flag once;
+  std::call_once(once, [] { setenv("POCL_WORK_GROUP_SPECIALIZATION", "0", /*overwrite=*/0); });
+}
 }  // namespace
 
 std::string DeviceInfo::Describe() const {

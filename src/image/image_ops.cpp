@@ -29,11 +29,6 @@ Image BlockMean(const Image& image, int n) {
 namespace {
 // Channel index of RGB channel c: a one-channel image counts as grey.
 inline int Src(const Image& im, int c) { return im.channels >= 3 ? c : 0; }
-// Pixel p's luminance: RGB's, or the one channel's.
-double PixelLuminance(const Image& im, size_t p) {
-  const float* px = &im.data[p * size_t(im.channels)];
-  return im.channels >= 3 ? RgbLuminance(px) : double(px[0]);
-}
 
 void CheckRgb(const Image& im, const char* what) {
   if (im.channels != 1 && im.channels < 3)
@@ -43,6 +38,11 @@ void CheckRgb(const Image& im, const char* what) {
     throw ImageError(std::string("CompareImages: the ") + what + " image has inconsistent data");
 }
 }  // namespace
+
+double PixelLuminance(const Image& im, size_t p) {
+  const float* px = &im.data[p * size_t(im.channels)];
+  return im.channels >= 3 ? RgbLuminance(px) : double(px[0]);
+}
 
 double MeanLuminance(const Image& image) {
   if (image.pixels() == 0) return 0.0;

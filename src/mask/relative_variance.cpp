@@ -19,16 +19,6 @@
 #include "mask/mask_internal.h"
 
 namespace selmlt {
-namespace {
-
-double Luminance(const Image& im, size_t p) {
-  const float* v = im.data.data() + p * size_t(im.channels);
-  if (im.channels == 1) return v[0];
-  return RgbLuminance(v);
-}
-
-}  // namespace
-
 std::vector<float> RegionRelativeVariance(const MaskSamples& samples, const std::vector<int>& regions,
                                           std::vector<float>* per_pixel) {
   const Image& all = samples.indirect;
@@ -68,7 +58,7 @@ std::vector<float> RegionRelativeVariance(const MaskSamples& samples, const std:
   std::vector<double> var_sum(size_t(count), 0.0), mean_sum(size_t(count), 0.0);
   std::vector<size_t> pixels(size_t(count), 0);
   for (size_t p = 0; p < n; ++p) {
-    const double m = Luminance(all, p), m1 = Luminance(first, p);
+    const double m = PixelLuminance(all, p), m1 = PixelLuminance(first, p);
     const double m2 = (k * m - k1 * m1) / k2;
     const double v = (m1 - m2) * (m1 - m2) / parts;
     if (!std::isfinite(m) || !std::isfinite(v)) continue;

@@ -74,11 +74,6 @@ double Total(const OmcTrial& t) {
   return sum;
 }
 
-double PixelLum(const Image& im, size_t p) {
-  const float* v = &im.data[p * size_t(im.channels)];
-  return RgbLuminance(double(v[0]), double(v[1]), double(v[2]));
-}
-
 }  // namespace
 
 bool MissesLightStrategyLight(const OmcTrial& x, const OmcTrial& y) {
@@ -89,9 +84,9 @@ bool MissesLightStrategyLight(const OmcTrial& x, const OmcTrial& y) {
   double lx_a = 0, lx_b = 0, ly = 0;
   long count = 0;
   for (size_t p = 0; p < n; ++p) {
-    const double all = PixelLum(y.a, p), light = PixelLum(y.a_light, p);
+    const double all = PixelLuminance(y.a, p), light = PixelLuminance(y.a_light, p);
     if (!(all > 0) || !(light > kLightStrategyShare * all)) continue;
-    const double xa = PixelLum(x.a, p), xb = PixelLum(x.b, p), yb = PixelLum(y.b, p);
+    const double xa = PixelLuminance(x.a, p), xb = PixelLuminance(x.b, p), yb = PixelLuminance(y.b, p);
     if (!std::isfinite(xa + xb + yb)) continue;
     lx_a += xa, lx_b += xb, ly += yb, ++count;
   }
