@@ -869,6 +869,24 @@ TEST(Cli, SelectiveOmcAutoNamesItsChoiceAndLeavesNoTrace) {
     ASSERT_NEAR(a.data[i], b.data[i], 1e-5 * (std::fabs(b.data[i]) + mean)) << "value " << i;
 }
 
+// --omc auto end to end on a caustic: the glass torus's floor is lit through the glass, so
+// PT's trial renders are dark where IBPT's light sub-paths carry the light, and PT loses
+// whatever its costs say (the film's light-strategy sums reach the check, and only IBPT's).
+// The diffuse Cornell box has no such pixels: there the costs decide.
+TEST(Cli, SelectiveOmcAutoSeesTheLightThePathTracerMisses) {
+  std::string dir = test::TempDir();
+  const std::string common = " --omc auto --spp 16 --width 64 --height 64 --seed 1 --no-progress";
+  const std::string torus = test::SourceDir() + "/scenes/glass-torus/glass-torus.gltf";
+  CliRun r = Selmlt("render " + torus + " -o " + dir + "/torus.exr" + common);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("pt misses light that ibpt's light sub-paths carry"), std::string::npos) << r.err;
+  EXPECT_EQ(test::HeaderAttribute(dir + "/torus.exr", "selmlt:omc"), "ibpt");
+  r = Selmlt("render " + CornellBox() + " -o " + dir + "/box.exr" + common);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("misses light"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("selective: --omc auto: relMSE x work of pt "), std::string::npos) << r.err;
+}
+
 TEST(Cli, SelectiveWithThePathTracerAsOmc) {
   std::string dir = test::TempDir();
   const std::string common = " --width 32 --height 32 --pass-size 8 --seed 5 --no-progress";
