@@ -198,6 +198,7 @@ METHOD_VARIANTS = {
     # MMLT wherever the mask says, without the measured trial (--mmlt-gate measured).
     "selective-ungated": ("selective", ["--mmlt-gate", "mask"]),
     "selective-omcauto": ("selective", ["--omc", "auto"]),
+    "selective-ibpt": ("selective", ["--omc", "ibpt"]),
     "selective-binary-omcnorm": ("selective", ["--composite", "binary", "--mmlt-normalisation", "omc"]),
     "selective-lt-paper": ("selective", ["--omc", "lt", "--mask", "paper"]),
     # The independent hashed numbers the OMC methods used before Sobol became the default.

@@ -37,6 +37,13 @@ enum Feature : unsigned {
 };
 std::string FeatureNames(unsigned features);    // "textures normal_maps ..." or "none"
 std::string FeatureDefines(unsigned features);  // "-DSL_FEATURE_TEXTURES ..." for the build
+struct Scene;
+// Whether every material is Lambertian: no metal, transmission, clearcoat or sheen, and
+// specularFactor 0 (no dielectric layer over the base). The BSDF is then base / pi.
+bool EveryMaterialLambertian(const Scene& scene);
+// The kernel build options of a scene: FeatureDefines, and -DSL_LAMBERTIAN_ONLY where
+// EveryMaterialLambertian (kernels/bsdf/bsdf.h then skips the lobe machinery).
+std::string KernelDefines(const Scene& scene);
 
 struct ObjectInfo {
   std::string name;  // glTF node name (or mesh name, or "node<N>")

@@ -130,6 +130,18 @@ inline float sheen_scaling(const BsdfParams* b, float3 wo, float3 wi) {
   return fmin(1.0f - sheen_share(b, fabs(wo.z)), 1.0f - sheen_share(b, fabs(wi.z)));
 }
 
+#ifdef SL_LAMBERTIAN_ONLY
+/* Every material of the scene is Lambertian (src/scene/scene_common.cpp,
+ * EveryMaterialLambertian): no metal, glass, coat or sheen, and specularFactor 0, so the
+ * model is base / pi, sampled by the cosine. This and the bsdf_eval, bsdf_pdf and
+ * bsdf_sample at the end give what the general ones give for such a material
+ * (tests/unit/test_bsdf.cpp) without their loops over lobes. */
+inline bool bsdf_lobe_probs(const BsdfParams* b, float3 wo, float* p) {
+  for (int i = 0; i < SL_NUM_LOBES; ++i) p[i] = 0.0f;
+  p[SL_LOBE_DIFFUSE] = 1.0f;
+  return wo.z >= 0.0f;
+}
+#else
 /* Lobe selection probabilities for wo (local). Returns false when nothing scatters. */
 inline bool bsdf_lobe_probs(const BsdfParams* b, float3 wo, float* p) {
   for (int i = 0; i < SL_NUM_LOBES; ++i) p[i] = 0.0f;
@@ -158,6 +170,7 @@ inline bool bsdf_lobe_probs(const BsdfParams* b, float3 wo, float* p) {
   for (int i = 0; i < SL_NUM_LOBES; ++i) p[i] /= sum;
   return true;
 }
+#endif /* SL_LAMBERTIAN_ONLY */
 
 /* Coat attenuation of the layers under it (sheen and base) for a pair of directions. */
 inline float coat_attenuation(const BsdfParams* b, float3 wo, float3 wi) {
@@ -305,6 +318,30 @@ inline float3 bsdf_lobe_eval(const BsdfParams* b, int lobe, float3 wo, float3 wi
   return b->base * (SL_INV_PI * w * t);
 }
 
+#ifdef SL_LAMBERTIAN_ONLY
+inline float3 bsdf_eval(const BsdfParams* b, float3 wo, float3 wi, int radiance, float* pdf_out) {
+  *pdf_out = 0.0f;
+  if (wo.z <= 0.0f || wi.z <= 0.0f || is_black(b->base)) return (float3)(0.0f);
+  *pdf_out = wi.z * SL_INV_PI;
+  return b->base * SL_INV_PI;
+}
+
+inline float bsdf_pdf(const BsdfParams* b, float3 wo, float3 wi) {
+  return wo.z > 0.0f && wi.z > 0.0f && !is_black(b->base) ? wi.z * SL_INV_PI : 0.0f;
+}
+
+inline bool bsdf_sample(const BsdfParams* b, float3 wo, float u_lobe, float2 u_dir, int radiance, BsdfSample* out) {
+  if (wo.z <= 0.0f || is_black(b->base)) return false;
+  float3 wi = cosine_hemisphere(u_dir);
+  if (wi.z <= 0.0f) return false;
+  out->lobe = SL_LOBE_DIFFUSE;
+  out->delta = 0;
+  out->wi = wi;
+  out->pdf = wi.z * SL_INV_PI;
+  out->weight = b->base; /* f cos / pdf */
+  return true;
+}
+#else
 /* Sum over non-delta lobes: f(wo, wi) and the pdf that bsdf_sample picks wi. */
 inline float3 bsdf_eval(const BsdfParams* b, float3 wo, float3 wi, int radiance, float* pdf_out) {
   float p[SL_NUM_LOBES];
@@ -432,5 +469,6 @@ inline bool bsdf_sample(const BsdfParams* b, float3 wo, float u_lobe, float2 u_d
   out->weight = f * (fabs(wi.z) / pdf);
   return !is_black(out->weight) && is_valid_radiance(out->weight);
 }
+#endif /* SL_LAMBERTIAN_ONLY */
 
 #endif

@@ -439,7 +439,8 @@ int CmdInfo(const std::string& path, const SceneOptions& so) {
     std::printf("light tracing: %d purely specular material(s) (mirror or smooth glass); with --method lt, pixels "
                 "that see them first stay black\n", specular_only);
   std::printf("features:   %s\n", FeatureNames(s.features).c_str());
-  std::printf("kernel variant: %s\n", FeatureDefines(s.features).empty() ? "(base)" : FeatureDefines(s.features).c_str());
+  const std::string defines = KernelDefines(s);
+  std::printf("kernel variant: %s\n", defines.empty() ? "(base)" : defines.c_str());
   if (!s.unsupported_extensions.empty()) {
     std::printf("ignored extensions:");
     for (auto& e : s.unsupported_extensions) std::printf(" %s", e.c_str());
@@ -495,6 +496,7 @@ int RunCommand(int argc, char** argv) {
   SceneOptions so;
   RenderSettings st;
   st.method = "selective";  // the product default (README, "Methods"); RenderSettings' own is pt
+  st.omc = "auto";          // and its OMC method chosen per render; RenderSettings' own is ibpt
   double checkpoint = 0;
   render->add_option("scene", scene_path, "Scene file (.gltf or .glb)")->required();
   render->add_option("-o,--output", out.exr,
@@ -506,8 +508,8 @@ int RunCommand(int argc, char** argv) {
                      "Rendering method: pt (path tracing), lt (light tracing; pixels that see a mirror, smooth glass "
                      "or the environment first stay black), ibpt (instant bidirectional path tracing), mmlt "
                      "(multiplexed Metropolis light transport), mis (MMLT's chains combined with their large steps "
-                     "by MIS, Kelemen et al. 2002), selective (an OMC method, ibpt unless --omc, and MMLT where its "
-                     "noise mask flags hard light and a trial measures that MMLT lowers the error)")
+                     "by MIS, Kelemen et al. 2002), selective (an OMC method, pt or ibpt by a trial unless --omc, "
+                     "and MMLT where its noise mask flags hard light and a trial measures that MMLT lowers the error)")
       ->check(CLI::IsMember(MethodNames()))
       ->capture_default_str();
   auto* spp_opt = render->add_option("--spp", st.spp,
@@ -582,7 +584,8 @@ int RunCommand(int argc, char** argv) {
   sel(render->add_option("--omc", st.omc,
                          "Selective: the OMC method, ibpt, lt, pt, or auto (a trial of pt and ibpt, two renders of "
                          "half --mask-spp each, picks the one with the lower error per second, or per unit of work "
-                         "under --spp; pt loses where it is dark and ibpt's light sub-paths carry the light)")
+                         "under --spp; pt loses where it is dark and ibpt's light sub-paths carry the light; the "
+                         "chosen one's renders are the mask's samples)")
           ->check(CLI::IsMember({"auto", "ibpt", "lt", "pt"}))->capture_default_str()->group(group));
   sel(render->add_option("--mask-spp", st.mask_spp, "Selective: OMC samples per pixel of the render the mask is built from")
           ->check(CLI::Range(1L, 1L << 20))->capture_default_str()->group(group));

@@ -4,6 +4,7 @@
 
 #include <selmlt/image.h>
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -51,6 +52,9 @@ size_t CheaperTrial(const std::vector<OmcTrial>& trials, std::vector<double>* co
 
 // Whether `x` (no light strategy) misses light that `y`'s light strategy carries, as above.
 bool MissesLightStrategyLight(const OmcTrial& x, const OmcTrial& y);
+
+// The trial's two renders of each candidate run under the image's seed XOR these.
+inline constexpr uint32_t kTrialSeedMix[2] = {0x5bd1e995u, 0x27d4eb2fu};
 
 inline constexpr double kLightStrategyShare = 0.9;
 inline constexpr double kMissedLightRatio = 0.5;

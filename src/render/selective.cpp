@@ -7,6 +7,8 @@
 //     per G-buffer region (or the paper's impulse noise; src/mask/). When MMLT runs, the
 //     OMC film then starts again: alpha was chosen from those samples, so weighting them
 //     by (1 - alpha) would be biased. When it does not, they are the image's first.
+//     Under --omc auto the chosen method's two trial renders are those parts (no mask
+//     passes follow), kept on the host and merged into the image by their counts.
 //  2. Decide: no hard pixel -> the OMC method renders everything (no MMLT program is
 //     built); more hard pixels than `mmlt_everywhere_share` -> alpha = 1 everywhere
 //     (METHOD.md section 7: beyond 30-40 % MMLT on the whole image is better).
@@ -125,30 +127,45 @@ class Selective {
     omc_ = std::make_unique<SamplePasses>(OmcSamplePasses(s_, omc_name_));
 
     // ---- 1. the mask --------------------------------------------------------------------
-    // In two halves, read back between them: their difference measures the OMC image's
-    // variance per pixel, which the automatic time split needs.
-    const long first_half = std::max<long>(1, st_.mask_spp / 2);
-    Image half_direct, half_indirect;
-    for (long target : {first_half, st_.mask_spp}) {
-      if (target <= s_.spp_done) continue;
-      PassPlan plan;
-      plan.target = target;
-      plan.work_per_count = double(pixels_);
-      std::string label = "mask (" + omc_name_ + ")";
-      PassLoop loop(s_, label.c_str(), plan);
-      loop.Run([&](long first, long count) { omc_->Run(first, count); });
-      omc_seconds_ += s_.stats.render_seconds;
-      if (s_.stats.interrupted) return Compose();
-      if (target == first_half) {
-        s_.film->ReadRadiance(&half_direct, &half_indirect, double(s_.spp_done));
-        local_half_ = s_.spp_done;
+    // In two independent parts: their difference measures the OMC image's variance per
+    // pixel, which the variance mask and the automatic time split need.
+    Image half_direct, half_indirect, mask_direct, mask_indirect;
+    if (chosen_trial_) {
+      // --omc auto: the chosen method's trial renders, under seeds of their own.
+      const TrialRenders& t = *chosen_trial_;
+      mask_direct = MeanOfTwo(t.direct[0], t.direct[1]);
+      mask_indirect = MeanOfTwo(t.indirect[0], t.indirect[1]);
+      half_direct = t.direct[0];
+      half_indirect = t.indirect[0];
+      local_half_ = t.spp;
+      mask_samples_ = 2 * t.spp;
+      omc_seconds_ += t.seconds;
+      chosen_trial_.reset();
+    } else {
+      // The film's first samples, read back between the halves.
+      const long first_half = std::max<long>(1, st_.mask_spp / 2);
+      for (long target : {first_half, st_.mask_spp}) {
+        if (target <= s_.spp_done) continue;
+        PassPlan plan;
+        plan.target = target;
+        plan.work_per_count = double(pixels_);
+        std::string label = "mask (" + omc_name_ + ")";
+        PassLoop loop(s_, label.c_str(), plan);
+        loop.Run([&](long first, long count) { omc_->Run(first, count); });
+        omc_seconds_ += s_.stats.render_seconds;
+        if (s_.stats.interrupted) return Compose();
+        if (target == first_half) {
+          s_.film->ReadRadiance(&half_direct, &half_indirect, double(s_.spp_done));
+          local_half_ = s_.spp_done;
+        }
       }
+      s_.film->ReadRadiance(&mask_direct, &mask_indirect, double(s_.spp_done));
+      mask_samples_ = s_.spp_done;
+      mask_in_film_ = true;
     }
     auto t_mask = std::chrono::steady_clock::now();
-    Image mask_direct, mask_indirect;
-    s_.film->ReadRadiance(&mask_direct, &mask_indirect, double(s_.spp_done));
     gbuffer_ = s_.film->ReadGBuffer();
-    MaskSamples samples{mask_indirect, half_indirect, s_.spp_done, local_half_};
+    MaskSamples samples{mask_indirect, half_indirect, mask_samples_, local_half_};
     Image mask_direct_job;  // a job of several: the merged direct image
     if (s_.team.Shared()) {
       // One mask for the whole job: built by the leader from every device's mask samples,
@@ -185,7 +202,7 @@ class Selective {
       omc_weight_.assign(pixels_, 1.0f);
       if (Speaks())
         std::fprintf(stderr, "selective: no hard pixel in the mask (%ld spp of %s): %s renders the whole image, MMLT is not run\n",
-                     st_.mask_spp, omc_name_.c_str(), omc_name_.c_str());
+                     mask_samples_, omc_name_.c_str(), omc_name_.c_str());
     } else {
       const double program_before_mmlt = s_.stats.program_seconds;
       if (mask_.hard_share > st_.mmlt_everywhere_share) {
@@ -219,15 +236,23 @@ class Selective {
       // The mask's samples chose alpha, so under the weight (1 - alpha) they would be a
       // biased sample (a region is judged easy when its samples happened to be quiet): the
       // OMC film starts again, its sample indices going on after the mask's.
-      s_.film->Clear();
-      sample_base_ = s_.spp_done;
-      s_.spp_done = 0;
+      if (mask_in_film_) {
+        s_.film->Clear();
+        sample_base_ = s_.spp_done;
+        s_.spp_done = 0;
+        mask_in_film_ = false;
+      }
       // Kept for a trial that drops MMLT: then alpha weighs nothing, and they count again.
       if (TrialRuns()) {
         gate_pending_ = true;
         mask_direct_ = std::move(mask_direct);
         mask_indirect_ = std::move(mask_indirect);
       }
+    } else if (!mask_in_film_) {
+      // No MMLT, and the mask's samples are the trial's: the image's, beside the film's.
+      mask_direct_ = std::move(mask_direct);
+      mask_indirect_ = std::move(mask_indirect);
+      mask_samples_back_ = true;
     }
 
     // ---- 3. the loop ----------------------------------------------------------------------
@@ -317,19 +342,24 @@ class Selective {
   // --omc auto: a trial of PT and of IBPT (omc_choice.h), each two renders of half the
   // mask's samples per pixel under seeds of their own (independent of the image's),
   // and the one whose relMSE per second (under sample budgets: per unit of work) is lower
-  // renders the OMC part. A job of several devices keeps IBPT (the trial would need the
-  // members' films merged).
+  // renders the OMC part; its two renders are the mask's samples (chosen_trial_), so the
+  // trial costs the other method's renders only. A job of several devices keeps IBPT
+  // (the trial would need the members' films merged).
   std::string ChooseOmc() {
     if (s_.team.Shared()) return "ibpt";
     const long k = std::max<long>(1, st_.mask_spp / 2);
     std::vector<OmcTrial> trials;
+    std::vector<TrialRenders> renders;
     for (const char* method : {"pt", "ibpt"}) {
       SamplePasses passes = OmcSamplePasses(s_, method);
       OmcTrial t;
       t.method = method;
       t.spp = k;
+      TrialRenders r;
+      r.spp = k;
       for (Image* out : {&t.a, &t.b}) {
-        passes.SetSeed(st_.seed ^ (out == &t.a ? 0x5bd1e995u : 0x27d4eb2fu));
+        const int part = out == &t.a ? 0 : 1;
+        passes.SetSeed(st_.seed ^ kTrialSeedMix[part]);
         PassPlan plan;
         plan.target = k;
         plan.work_per_count = double(pixels_);
@@ -340,11 +370,12 @@ class Selective {
         // Under sample budgets the trial's clock is work (mmlt_trial.h), so that a seed
         // chooses the same in every run; not in omc_seconds_: the loop's rates are the image's.
         t.seconds += Timed() ? s_.stats.render_seconds : double(k) * OmcSampleCost(method);
-        Image direct, indirect;
-        s_.film->ReadRadiance(&direct, &indirect, double(k));
-        *out = direct;
-        for (size_t i = 0; i < out->data.size(); ++i) out->data[i] += indirect.data[i];
-        if (out == &t.a && std::string(method) == "ibpt") {  // the light strategy's part apart (omc_choice.h)
+        r.seconds += s_.stats.render_seconds;
+        s_.film->ReadRadiance(&r.direct[part], &r.indirect[part], double(k));
+        *out = r.direct[part];
+        for (size_t i = 0; i < out->data.size(); ++i) out->data[i] += r.indirect[part].data[i];
+        if (part == 0 && std::string(method) == "ibpt") {  // the light strategy's part apart (omc_choice.h)
+          Image direct, indirect;
           s_.film->ReadRadiance(&direct, &indirect, double(k), FilmPart::kSplat);
           t.a_light = direct;
           for (size_t i = 0; i < direct.data.size(); ++i) t.a_light.data[i] += indirect.data[i];
@@ -353,12 +384,14 @@ class Selective {
         if (s_.stats.interrupted) break;
       }
       trials.push_back(std::move(t));
+      renders.push_back(std::move(r));
       if (s_.stats.interrupted) break;
     }
     s_.spp_done = 0;
     if (s_.stats.interrupted) return "ibpt";
     std::vector<double> costs;
     const size_t best = CheaperTrial(trials, &costs);
+    chosen_trial_ = std::move(renders[best]);
     if (Speaks() && std::isinf(costs[0]))
       std::fprintf(stderr, "selective: --omc auto: pt misses light that ibpt's light sub-paths carry (%ld spp twice each): ibpt\n", k);
     else if (Speaks())
@@ -453,6 +486,12 @@ class Selective {
 
   static double Lum(const Image& im, size_t p) {
     return RgbLuminance(&im.data[p * 3]);
+  }
+
+  static Image MeanOfTwo(const Image& x, const Image& y) {
+    Image m = x;
+    for (size_t i = 0; i < m.data.size(); ++i) m.data[i] = 0.5f * (x.data[i] + y.data[i]);
+    return m;
   }
 
   // What the automatic split and the trial weigh, each a sum over pixels weighted as
@@ -645,8 +684,9 @@ class Selective {
     const bool timed = st_.time_seconds > 0;
     // The budget is sampling time: program builds (reported apart) do not count.
     auto elapsed_sampling = [&] { return Seconds(t0) - (s_.stats.program_seconds - program_seconds_at_start_); };
-    spp_target_ = timed ? 0 : SppTarget();
-    double omc_per_spp = omc_seconds_ / double(std::max<long>(1, sample_base_ + s_.spp_done));
+    // The mask's samples count towards the target where they are the image's.
+    spp_target_ = timed ? 0 : std::max<long>(0, SppTarget() - (mask_samples_back_ ? mask_samples_ : 0));
+    double omc_per_spp = omc_seconds_ / double(std::max<long>(1, s_.spp_done + (mask_in_film_ ? 0 : mask_samples_)));
     double mcmc_per_mutation = 0;  // per mutation per chain, measured by the first pass
     long next_check = 1;           // sample budgets: the trial's next check (below)
     const bool tty = ::isatty(2);
@@ -897,8 +937,10 @@ class Selective {
       if (chains_) f = std::min(f, double(chains_->MutationsPerChain()) / double(mcmc_target_));
       remaining = f > 0 ? el * (1 - f) / f : 0;
     }
+    // The image's samples: the mask's too where they are part of it.
+    const long spp = s_.spp_done + (mask_samples_back_ ? mask_samples_ : 0);
     std::fprintf(stderr, "%sselective  %s %ld spp%s  elapsed %.1f s  remaining %.1f s   ", tty ? "\r" : "",
-                 omc_name_.c_str(), s_.spp_done, MmltProgress(MutationsPerPixel()).c_str(), el, remaining);
+                 omc_name_.c_str(), spp, MmltProgress(MutationsPerPixel()).c_str(), el, remaining);
     if (final || !tty) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   }
@@ -908,12 +950,13 @@ class Selective {
     RenderResult r = s_.Result();  // the OMC film, normalised by its samples per pixel
     r.stats.selective.omc_spp = s_.spp_done;
     if (mask_samples_back_) {
-      // Two independent means by their counts (the film's indices go on after the mask's).
-      const double n = double(s_.spp_done), k = double(sample_base_);
+      // Two independent means by their counts (the film's indices go on after the mask's,
+      // or the mask's are the --omc auto trial's, under seeds of their own).
+      const double n = double(s_.spp_done), k = double(mask_samples_);
       for (auto [im, mask] : {std::pair{&r.direct, &mask_direct_}, std::pair{&r.indirect, &mask_indirect_}})
         for (size_t i = 0; i < im->data.size(); ++i)
           im->data[i] = float((n * double(im->data[i]) + k * double(mask->data[i])) / (n + k));
-      r.stats.selective.omc_spp += sample_base_;
+      r.stats.selective.omc_spp += mask_samples_;
     }
     std::vector<double> meet = {0.0};  // meet first: the merge's time is its own
     s_.team.SumAll(meet);
@@ -1022,7 +1065,17 @@ class Selective {
   std::vector<TrialMeasurement> measured_;  // every Check's (Measure), for FitMcmcError
   bool gate_pending_ = false;       // --mmlt-gate measured: the trial has not decided yet
   Image mask_direct_, mask_indirect_;  // the mask's OMC images, kept for a trial that drops MMLT
-  bool mask_samples_back_ = false;  // it did: they are part of the OMC image again
+  bool mask_samples_back_ = false;  // it did (or they are --omc auto's): part of the OMC image
+  long mask_samples_ = 0;           // samples per pixel of the mask's images
+  bool mask_in_film_ = false;       // they are the film's first samples (no --omc auto trial)
+  // --omc auto: the chosen method's two trial renders, direct and indirect apart, with
+  // their samples per pixel each and the seconds both took: the mask's samples.
+  struct TrialRenders {
+    Image direct[2], indirect[2];
+    long spp = 0;
+    double seconds = 0;
+  };
+  std::optional<TrialRenders> chosen_trial_;
   double share_ = 0.5;       // MMLT's share of the sampling time now
   long local_half_ = 0;      // this member's samples per pixel after the mask's first half
   long sample_base_ = 0;     // the first OMC sample index of the film (past the mask's when MMLT runs)

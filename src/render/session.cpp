@@ -30,7 +30,7 @@ RenderSession::RenderSession(Scene& sc, const RenderSettings& st, FilmLayers lay
   // Unsafe math (reassociation, reciprocals, approximate functions) ran the Cornell box
   // about 1.25x faster on PoCL. Not -cl-fast-relaxed-math: it assumes finite math and
   // would fold away the isfinite() checks that keep NaN and Inf out of the film.
-  options = FeatureDefines(scene.features) + " -cl-mad-enable -cl-unsafe-math-optimizations";
+  options = KernelDefines(scene) + " -cl-mad-enable -cl-unsafe-math-optimizations";
   // Development knob: extra build options to try (e.g. -cl-unsafe-math-optimizations).
   if (const char* extra = std::getenv("SELMLT_CL_OPTIONS")) options += std::string(" ") + extra;
   // Development knob for bench/work_group_size.sh: the work-group size of every launch.

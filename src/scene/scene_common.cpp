@@ -48,6 +48,23 @@ std::string FeatureNames(unsigned features) {
   return out.empty() ? "none" : out;
 }
 
+bool EveryMaterialLambertian(const Scene& scene) {
+  for (const Material& m : scene.materials) {
+    // Textures scale these factors, so zero factors stay zero at every texel.
+    const bool sheen = m.sheen.x > 0 || m.sheen.y > 0 || m.sheen.z > 0;
+    if (m.metallic != 0 || m.transmission != 0 || m.clearcoat != 0 || sheen || m.specular.w != 0 ||
+        (m.flags & SL_MAT_VOLUME))
+      return false;
+  }
+  return true;
+}
+
+std::string KernelDefines(const Scene& scene) {
+  std::string out = FeatureDefines(scene.features);
+  if (EveryMaterialLambertian(scene)) out += out.empty() ? "-DSL_LAMBERTIAN_ONLY" : " -DSL_LAMBERTIAN_ONLY";
+  return out;
+}
+
 std::string FeatureDefines(unsigned features) {
   std::string out;
   for (const auto& f : kFeatures) {

@@ -195,7 +195,8 @@ class Probe {
     return probe;
   }
 
-  std::vector<Sample> SampleMany(const Material& m, V3 wo, int radiance, size_t n, uint64_t seed) {
+  // lambertian: the program built with SL_LAMBERTIAN_ONLY (for Lambertian materials only).
+  std::vector<Sample> SampleMany(const Material& m, V3 wo, int radiance, size_t n, uint64_t seed, bool lambertian = false) {
     std::mt19937_64 rng(seed);
     std::vector<float> u(3 * n);
     for (auto& x : u) x = float(rng() >> 40) * 0x1p-24f;  // [0, 1)
@@ -204,7 +205,7 @@ class Probe {
     cl::Buffer ub(dc_.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, u.size() * sizeof(float), u.data());
     cl::Buffer ob(dc_.context, CL_MEM_WRITE_ONLY, 12 * n * sizeof(float));
     cl_float4 w = {{float(wo.x), float(wo.y), float(wo.z), 0.0f}};
-    cl::Kernel& sample = m.Featured() ? featured_sample_ : sample_;
+    cl::Kernel& sample = lambertian ? lambertian_sample_ : m.Featured() ? featured_sample_ : sample_;
     sample.setArg(0, pb);
     sample.setArg(1, w);
     sample.setArg(2, cl_int(radiance));
@@ -230,7 +231,7 @@ class Probe {
   // wo has one entry (the same for every wi) or one per wi.
   // featured: the program built with anisotropy and sheen, whatever the material.
   std::vector<Eval> EvalMany(const Material& m, const std::vector<V3>& wo, const std::vector<V3>& wi, int radiance,
-                             bool featured = false) {
+                             bool featured = false, bool lambertian = false) {
     size_t n = wi.size();
     if (n == 0) return {};
     std::vector<float> wof, wif(3 * n);
@@ -245,7 +246,7 @@ class Probe {
     cl::Buffer ob_wo(dc_.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, wof.size() * sizeof(float), wof.data());
     cl::Buffer ob_wi(dc_.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, wif.size() * sizeof(float), wif.data());
     cl::Buffer ob(dc_.context, CL_MEM_WRITE_ONLY, 4 * n * sizeof(float));
-    cl::Kernel& eval = featured || m.Featured() ? featured_eval_ : eval_;
+    cl::Kernel& eval = lambertian ? lambertian_eval_ : featured || m.Featured() ? featured_eval_ : eval_;
     eval.setArg(0, pb);
     eval.setArg(1, ob_wo);
     eval.setArg(2, cl_int(wo.size() == 1 ? 0 : 3));
@@ -291,10 +292,13 @@ class Probe {
     featured_program_ = BuildProgram(dc_, "tests/bsdf_probe.cl", base + " -DSL_FEATURE_ANISOTROPY -DSL_FEATURE_SHEEN");
     featured_sample_ = cl::Kernel(featured_program_, "bsdf_probe_sample");
     featured_eval_ = cl::Kernel(featured_program_, "bsdf_probe_eval");
+    lambertian_program_ = BuildProgram(dc_, "tests/bsdf_probe.cl", base + " -DSL_LAMBERTIAN_ONLY");
+    lambertian_sample_ = cl::Kernel(lambertian_program_, "bsdf_probe_sample");
+    lambertian_eval_ = cl::Kernel(lambertian_program_, "bsdf_probe_eval");
   }
   DeviceContext dc_;
-  cl::Program program_, featured_program_;
-  cl::Kernel sample_, eval_, featured_sample_, featured_eval_;
+  cl::Program program_, featured_program_, lambertian_program_;
+  cl::Kernel sample_, eval_, featured_sample_, featured_eval_, lambertian_sample_, lambertian_eval_;
 };
 
 // ---------------------------------------------------------------------------------------
@@ -1035,7 +1039,6 @@ TEST(Bsdf, SheenAlbedoTableIsTheLobesAlbedo) {
   }
 }
 
-}  // namespace
 
 // The diffuse lobe's direction is Shirley's concentric map of its two numbers, lifted to
 // the hemisphere (sampling.h), computed here in double with the library's cos and sin: the
@@ -1065,3 +1068,56 @@ TEST(Bsdf, DiffuseDirectionsAreTheConcentricMapToFloatPrecision) {
   std::printf("largest difference of x or y: %.3g\n", worst);
   EXPECT_LT(worst, 5e-7);
 }
+
+// Scenes whose every material is Lambertian build the BSDF as base / pi alone
+// (SL_LAMBERTIAN_ONLY, src/scene/scene_common.cpp): for such materials it must be the
+// general model, sample for sample (the same numbers give the same direction, weight and
+// pdf) and value for value, above, at and below the horizon, black bases included.
+TEST(Bsdf, TheLambertianOnlyBuildIsTheGeneralModelForLambertianMaterials) {
+  const size_t n = 4096;
+  std::vector<Material> materials;
+  for (std::array<double, 3> base : {std::array<double, 3>{0.8, 0.6, 0.4}, {1, 1, 1}, {0, 0, 0}, {0.05, 0.5, 0.9}})
+    for (double roughness : {1.0, 0.3}) {
+      Material m = Lambert();
+      m.base = base;
+      m.roughness = roughness;  // no lobe of a Lambertian material depends on it
+      materials.push_back(m);
+    }
+  auto unit = [](V3 v) {
+    const double l = Len(v);
+    return V3{v.x / l, v.y / l, v.z / l};
+  };
+  const std::vector<V3> wos = {{0, 0, 1}, unit({0.3, -0.5, 0.8}), unit({1, 0.2, 0.01}), {1, 0, 0}, unit({0.2, 0.1, -0.9})};
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<V3> wis(n);
+  for (V3& w : wis) w = unit({u(rng), u(rng), u(rng)});  // both hemispheres
+  auto near = [](double a, double b) { return std::fabs(a - b) <= 1e-5 * (std::fabs(a) + std::fabs(b)) + 1e-7; };
+  long ok_samples = 0;
+  for (const Material& m : materials)
+    for (const V3& wo : wos)
+      for (int radiance : {0, 1}) {
+        const std::vector<Sample> g = Probe::Get().SampleMany(m, wo, radiance, n, 11);
+        const std::vector<Sample> l = Probe::Get().SampleMany(m, wo, radiance, n, 11, true);
+        for (size_t i = 0; i < n; ++i) {
+          ASSERT_EQ(g[i].ok, l[i].ok) << m.name << " sample " << i;
+          if (!g[i].ok) continue;
+          ++ok_samples;
+          ASSERT_EQ(g[i].lobe, l[i].lobe);
+          ASSERT_EQ(g[i].delta, l[i].delta);
+          ASSERT_TRUE(near(g[i].pdf, l[i].pdf)) << g[i].pdf << " " << l[i].pdf;
+          ASSERT_TRUE(near(g[i].wi.x, l[i].wi.x) && near(g[i].wi.y, l[i].wi.y) && near(g[i].wi.z, l[i].wi.z)) << i;
+          for (int c = 0; c < 3; ++c)
+            ASSERT_TRUE(near(g[i].weight[c], l[i].weight[c])) << g[i].weight[c] << " " << l[i].weight[c];
+        }
+        const std::vector<Eval> ge = Probe::Get().EvalMany(m, {wo}, wis, radiance);
+        const std::vector<Eval> le = Probe::Get().EvalMany(m, {wo}, wis, radiance, false, true);
+        for (size_t i = 0; i < n; ++i) {
+          ASSERT_TRUE(near(ge[i].pdf, le[i].pdf)) << i << ": " << ge[i].pdf << " " << le[i].pdf;
+          for (int c = 0; c < 3; ++c) ASSERT_TRUE(near(ge[i].f[c], le[i].f[c])) << ge[i].f[c] << " " << le[i].f[c];
+        }
+      }
+  EXPECT_GT(ok_samples, long(n) * 10);  // the comparison saw scattering, not only failures
+}
+
+}  // namespace

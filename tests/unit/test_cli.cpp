@@ -26,6 +26,7 @@
 #include <unistd.h>
 
 #include "mini_gltf.h"
+#include "render/omc_choice.h"
 #include "test_support.h"
 
 using namespace selmlt;
@@ -563,8 +564,10 @@ TEST(Cli, EveryMethodWritesLayersThatSumToTheImage) {
     // the selective method's OMC samples. Planted: --no-progress forced on: failed.
     const std::string last = LastProgressLine(r.err);
     if (method == "selective") {
-      // MMLT's part only while MMLT runs: never where the summary says it did not run.
-      EXPECT_EQ(last.rfind("selective  ibpt 4 spp  ", 0), 0u) << last << "\n" << r.err;
+      // MMLT's part only while MMLT runs: never where the summary says it did not run. The
+      // samples are the image's, the mask's (--omc auto's trial renders) included.
+      const std::string omc = test::HeaderAttribute(f, "selmlt:omc");
+      EXPECT_EQ(last.rfind("selective  " + omc + " 4 spp  ", 0), 0u) << last << "\n" << r.err;
       const bool progress_mmlt = last.find("  mmlt ") != std::string::npos;
       EXPECT_TRUE(!progress_mmlt || r.err.find(", mmlt ") != std::string::npos) << last << "\n" << r.err;
     } else {
@@ -837,16 +840,21 @@ TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
 // samples and differ). With the blocks sent to MMLT the composite runs, and its image mean
 // agrees with IBPT's at 1024 spp: measured 0.0-3.1 % apart over six seeds (standard
 // deviation 1.2 %: the MMLT part at 64 mutations per pixel); bound 5 %.
-// --omc auto (an experiment) tries PT and IBPT under seeds of their own, names its choice,
-// and leaves no trace in the image: it is the image of --omc CHOICE at the same seed (a
-// trial's samples left in the film would move values by their noise, percents).
-TEST(Cli, SelectiveOmcAutoNamesItsChoiceAndLeavesNoTrace) {
+// --omc auto tries PT and IBPT under seeds of their own and names its choice; the chosen
+// method's two trial renders are the mask's samples and, with no MMLT, the image's first:
+// the image is (24 film samples at the image's seed + 4 + 4 of the trial's seeds) / 32, each
+// part the chosen method's own image at that seed and count (a mask pass after the trial,
+// or trial samples dropped or counted twice, would move values by their noise, percents).
+TEST(Cli, SelectiveOmcAutoKeepsItsChoicesTrialRendersInTheImage) {
   std::string dir = test::TempDir();
-  const std::string common = " --method selective --spp 32 --mask-spp 8 --width 32 --height 32 --pass-size 8 --seed 5 --no-progress";
+  const std::string size = " --width 32 --height 32 --pass-size 8 --no-progress";
+  const std::string common = " --method selective --spp 32 --mask-spp 8 --seed 5" + size;
   CliRun autorun = Selmlt("render " + CornellBox() + " -o " + dir + "/auto.exr --omc auto" + common);
   ASSERT_EQ(autorun.code, 0) << autorun.err;
+  ASSERT_NE(autorun.err.find("no hard pixel in the mask (8 spp of"), std::string::npos) << autorun.err;
   const std::string chosen = test::HeaderAttribute(dir + "/auto.exr", "selmlt:omc");
   ASSERT_TRUE(chosen == "pt" || chosen == "ibpt") << chosen;
+  EXPECT_EQ(test::HeaderAttribute(dir + "/auto.exr", "selmlt:omc_spp"), "32");
   // Under --spp the costs are relMSE x work: the same line, to its digits, in every run.
   auto cost_line = [](const std::string& err) {
     for (const std::string& l : Lines(err))
@@ -858,15 +866,28 @@ TEST(Cli, SelectiveOmcAutoNamesItsChoiceAndLeavesNoTrace) {
   CliRun again = Selmlt("render " + CornellBox() + " -o " + dir + "/again.exr --omc auto" + common);
   ASSERT_EQ(again.code, 0) << again.err;
   EXPECT_EQ(cost_line(again.err), cost_line(autorun.err));
-  CliRun named = Selmlt("render " + CornellBox() + " -o " + dir + "/named.exr --omc " + chosen + common);
-  ASSERT_EQ(named.code, 0) << named.err;
-  const Image a = ReadImage(dir + "/auto.exr"), b = ReadImage(dir + "/named.exr");
-  ASSERT_EQ(a.data.size(), b.data.size());
-  // Equal to float rounding: the order of IBPT's atomic splat adds varies between runs.
+  struct Part {
+    uint32_t seed;
+    int spp;
+  };
+  const Part parts[3] = {{5u, 24}, {5u ^ kTrialSeedMix[0], 4}, {5u ^ kTrialSeedMix[1], 4}};
+  std::vector<Image> images;
+  for (const Part& p : parts) {
+    const std::string out = dir + "/part" + std::to_string(images.size()) + ".exr";
+    CliRun r = Selmlt("render " + CornellBox() + " -o " + out + " --method " + chosen + " --spp " + std::to_string(p.spp) +
+                      " --seed " + std::to_string(p.seed) + size);
+    ASSERT_EQ(r.code, 0) << r.err;
+    images.push_back(ReadImage(out));
+  }
+  const Image a = ReadImage(dir + "/auto.exr");
   double mean = 0;
-  for (float v : b.data) mean += v / double(b.data.size());
-  for (size_t i = 0; i < a.data.size(); ++i)
-    ASSERT_NEAR(a.data[i], b.data[i], 1e-5 * (std::fabs(b.data[i]) + mean)) << "value " << i;
+  for (float v : images[0].data) mean += v / double(images[0].data.size());
+  for (const Image& im : images) ASSERT_EQ(im.data.size(), a.data.size());
+  // Equal to float rounding: the order of IBPT's atomic splat adds varies between runs.
+  for (size_t i = 0; i < a.data.size(); ++i) {
+    const double want = (24.0 * images[0].data[i] + 4.0 * images[1].data[i] + 4.0 * images[2].data[i]) / 32.0;
+    ASSERT_NEAR(a.data[i], want, 1e-5 * (std::fabs(want) + mean)) << "value " << i;
+  }
 }
 
 // --omc auto end to end on a caustic: the glass torus's floor is lit through the glass, so
@@ -962,7 +983,7 @@ TEST(Cli, SelectiveAutomaticTimeSplit) {
   for (int budget = 5; budget <= 40 && updates == 0; budget *= 2) {
     r = Selmlt("render " + Spheres() + " -o " + dir + "/a.exr --width 32 --height 32 --method selective --time " +
                    std::to_string(budget) +
-                   " --mask-spp 4 --mcmc-share auto --chains 512 --bootstrap 1 --max-depth 7 --mask paper",
+                    " --mask-spp 4 --mcmc-share auto --chains 512 --bootstrap 1 --max-depth 7 --mask paper --omc ibpt",
                "SELMLT_DEBUG_MMLT=1");
     ASSERT_EQ(r.code, 0) << r.err;
     ASSERT_NE(r.err.find("% of pixels are hard"), std::string::npos) << "MMLT must run for a split: " << r.err;
@@ -1084,7 +1105,7 @@ TEST(Cli, HelpAndDevices) {
   r = Selmlt("render --help");
   EXPECT_EQ(r.code, 0);
   for (const char* opt : {"--exposure", "--camera", "--no-progress", "--pass-size", "--small-step", "--mmlt-normalisation",
-                          "--sampler TEXT:{sobol,hash}=sobol", "--omc TEXT:{auto,ibpt,lt,pt}=ibpt"})
+                          "--sampler TEXT:{sobol,hash}=sobol", "--omc TEXT:{auto,ibpt,lt,pt}=auto"})
     EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
   // `devices`: one line per device ("  N: description"), the default marked *, a footer.
   r = Selmlt("devices");
@@ -1110,7 +1131,7 @@ TEST(Cli, InfoDescribesTheScene) {
                            "lights:     2 (2 emissive triangles, 0 punctual, 0 environment)\n",
                            "camera:     glTF at (0, 0.5, 1.92) looking (0, 0, -1), 512x512, yfov 39.53 deg\n",
                            "material 1: red base (0.63 0.065 0.05) metallic 0 roughness 1", "features:   specular\n",
-                           "kernel variant: -DSL_FEATURE_SPECULAR\n"})
+                           "kernel variant: -DSL_FEATURE_SPECULAR -DSL_LAMBERTIAN_ONLY\n"})
     EXPECT_NE(r.out.find(want), std::string::npos) << want << " missing from:\n" << r.out;
   EXPECT_EQ(r.out.find("light tracing:"), std::string::npos) << "no purely specular material in the box";
   r = Selmlt("info " + Spheres());

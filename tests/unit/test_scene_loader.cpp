@@ -336,6 +336,33 @@ TEST(SceneLoader, FeatureNamesAndDefines) {
             "-DSL_FEATURE_METAL");
 }
 
+// The Lambertian-only kernels (kernels/bsdf/bsdf.h) only where no material has a lobe
+// beyond base / pi: each of metal, glass, coat, sheen and a specular layer rules them out.
+TEST(SceneLoader, LambertianOnlyWhereEveryMaterialIsLambertian) {
+  Scene s;
+  Material diffuse{};
+  diffuse.base_color = sl_float4{0.5f, 0.5f, 0.5f, 1.0f};
+  diffuse.roughness = 0.4f;  // no lobe of the Lambertian model depends on it
+  diffuse.ior = 1.5f;
+  diffuse.specular = sl_float4{1.0f, 1.0f, 1.0f, 0.0f};  // specularFactor 0
+  s.materials = {diffuse, diffuse};
+  s.features = kFeatureSpecular;
+  EXPECT_TRUE(EveryMaterialLambertian(s));
+  EXPECT_EQ(KernelDefines(s), "-DSL_FEATURE_SPECULAR -DSL_LAMBERTIAN_ONLY");
+  for (int k = 0; k < 6; ++k) {
+    Material m = diffuse;
+    if (k == 0) m.metallic = 0.1f;
+    if (k == 1) m.transmission = 1.0f;
+    if (k == 2) m.clearcoat = 0.5f;
+    if (k == 3) m.sheen = sl_float4{0.0f, 0.2f, 0.0f, 0.5f};
+    if (k == 4) m.specular.w = 1.0f;  // the glTF default: a dielectric layer over the base
+    if (k == 5) m.flags |= SL_MAT_VOLUME;
+    s.materials = {diffuse, m};
+    EXPECT_FALSE(EveryMaterialLambertian(s)) << k;
+    EXPECT_EQ(KernelDefines(s), "-DSL_FEATURE_SPECULAR") << k;
+  }
+}
+
 TEST(SceneLoader, FinalizeLightsByPower) {
   Scene s;
   s.bounds_min[0] = s.bounds_min[1] = s.bounds_min[2] = -1;
