@@ -161,9 +161,10 @@ TEST(Faults, SigintAndSigtermWriteTheImageSoFarWithItsSampleCount) {
     const std::string name = sig == SIGINT ? "SIGINT" : "SIGTERM";
     std::string dir = test::TempDir();
     // Checkpoints every 0.2 s: the file exists only once a pass is in the film, so the
-    // signal comes mid-render with samples taken, however slow the machine.
+    // signal comes mid-render with samples taken, however slow the machine. The default
+    // method with its OMC method named: --omc auto's choice under --time is timed.
     test::BackgroundSelmlt bg("render " + CornellBox() + " -o " + dir + "/i.exr --time 600 --checkpoint 0.2 " +
-                              "--width 32 --height 32 --no-progress");
+                              "--width 32 --height 32 --no-progress --omc ibpt");
     ASSERT_TRUE(bg.WaitForFile(dir + "/i.exr")) << name << "\n" << bg.Stderr();
     bg.Signal(sig);
     test::CliRun r = bg.Wait();
@@ -178,7 +179,7 @@ TEST(Faults, SigintAndSigtermWriteTheImageSoFarWithItsSampleCount) {
     // in another order (other passes).
     std::string ref = dir + "/ref.exr";
     ASSERT_EQ(test::RunSelmlt("render " + CornellBox() + " -o " + ref + " --spp " + std::to_string(spp) +
-                              " --width 32 --height 32 --no-progress").code, 0);
+                              " --width 32 --height 32 --no-progress --omc ibpt").code, 0);
     Image img = ReadImage(dir + "/i.exr"), rimg = ReadImage(ref);
     ASSERT_EQ(img.data.size(), rimg.data.size());
     const Worst w = WorstRelative(img, rimg, 1e-3);
