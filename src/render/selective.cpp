@@ -343,8 +343,11 @@ class Selective {
   // mask's samples per pixel under seeds of their own (independent of the image's),
   // and the one whose relMSE per second (under sample budgets: per unit of work) is lower
   // renders the OMC part; its two renders are the mask's samples (chosen_trial_), so the
-  // trial costs the other method's renders only. A job of several devices keeps IBPT
-  // (the trial would need the members' films merged).
+  // trial costs the other method's renders only. They chose the method, as the mask's
+  // samples chose "no hard pixel" before: where a firefly decides the choice, the renders
+  // kept are the ones without it, a selection weighing 2k / N of the image (all of it at
+  // the default 16 spp), consistent as N grows. A job of several devices keeps IBPT (the
+  // trial would need the members' films merged).
   std::string ChooseOmc() {
     if (s_.team.Shared()) return "ibpt";
     const long k = std::max<long>(1, st_.mask_spp / 2);
