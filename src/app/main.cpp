@@ -380,7 +380,16 @@ int CmdDevices() {
     std::fprintf(stderr, "error: no OpenCL device found (install an OpenCL driver, e.g. pocl-opencl-icd)\n");
     return kExitDevice;
   }
+  // The default is the device a render without --device gets: SELMLT_DEVICE's, if set.
   int def = DefaultDeviceIndex(devices);
+  if (const char* env = std::getenv("SELMLT_DEVICE"); env && *env) {
+    try {
+      def = ChooseDevice("").index;
+    } catch (const DeviceError& e) {
+      def = -1;
+      std::fprintf(stderr, "warning: SELMLT_DEVICE=%s: %s\n", env, e.what());
+    }
+  }
   for (auto& d : devices)
     std::printf("%s %d: %s\n", d.index == def ? "*" : " ", d.index, d.Describe().c_str());
   std::printf("(* = default; choose with --device INDEX|NAME or SELMLT_DEVICE)\n");

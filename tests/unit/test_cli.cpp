@@ -1119,6 +1119,18 @@ TEST(Cli, HelpAndDevices) {
   }
   EXPECT_EQ(marked, 1) << r.out;
   EXPECT_EQ(lines.back(), "(* = default; choose with --device INDEX|NAME or SELMLT_DEVICE)");
+  // The mark follows SELMLT_DEVICE, as a render's device does; one that names no device
+  // marks none and says so.
+  const int last = int(lines.size()) - 2;
+  r = Selmlt("devices", "SELMLT_DEVICE=" + std::to_string(last));
+  ASSERT_EQ(r.code, 0) << r.err;
+  lines = Lines(r.out);
+  ASSERT_EQ(int(lines.size()) - 2, last) << r.out;
+  for (int i = 0; i <= last; ++i) EXPECT_EQ(lines[size_t(i)][0] == '*', i == last) << r.out;
+  r = Selmlt("devices", "SELMLT_DEVICE=no-such-device");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.find('*'), r.out.find("(* = default") + 1) << r.out;  // the footer's only
+  EXPECT_EQ(r.err, "warning: SELMLT_DEVICE=no-such-device: no OpenCL device matches 'no-such-device' (see 'selmlt devices')\n");
 }
 
 // `info` on stdout: the counts, the camera and the features of known scenes.
