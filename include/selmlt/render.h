@@ -22,8 +22,42 @@ const char* SamplerName(Sampler s);
 // The kernel build option that selects it (kernels/sampling/sampling.h).
 const char* SamplerDefine(Sampler s);
 
+// The choices among the settings below, as enums: each has its name (what the CLI takes,
+// the messages print and the image's metadata holds) and a parse function, which the CLI
+// calls once per choice (src/render/choices.cpp). A parse function throws
+// std::invalid_argument (one line, with the names there are) for any other name.
+
+// The rendering methods (--method): path tracing, light tracing, IBPT, MMLT, MMLT's
+// chains combined with their large steps by MIS (Kelemen et al. 2002), selective.
+enum class Method { kPt, kLt, kIbpt, kMmlt, kMis, kSelective };
+const char* MethodName(Method m);
+Method ParseMethod(const std::string& name);
+std::vector<std::string> MethodNames();  // every MethodName, in Method's order
+
+// The selective method's OMC method (--omc; kAuto: pt or ibpt, by a trial), and the OMC
+// method whose sample kernels a driver runs (src/render/session.h).
+enum class OmcMethod { kIbpt, kLt, kPt, kAuto };
+const char* OmcMethodName(OmcMethod m);
+OmcMethod ParseOmcMethod(const std::string& name);
+
+// The selective method's composite (--composite): eq. 3, or the selection of eq. 5-6.
+enum class Composite { kBlend, kBinary };
+const char* CompositeName(Composite c);
+Composite ParseComposite(const std::string& name);
+
+// The path lengths MMLT renders (--mmlt-light): every one, or three segments and longer.
+enum class MmltLight { kAll, kIndirect };
+const char* MmltLightName(MmltLight l);
+MmltLight ParseMmltLight(const std::string& name);
+
+// The scale of the selective method's MMLT image (--mmlt-normalisation): MMLT's own b, or
+// the OMC image's totals (RenderSettings::mmlt_normalisation).
+enum class MmltNormalisation { kBootstrap, kOmc };
+const char* MmltNormalisationName(MmltNormalisation n);
+MmltNormalisation ParseMmltNormalisation(const std::string& name);
+
 struct RenderSettings {
-  std::string method = "pt";  // one of MethodNames(): pt, lt, ibpt, mmlt, mis, selective
+  Method method = Method::kPt;
   Sampler sampler = Sampler::kSobol;
   long spp = 0;               // samples per pixel; 0 with time = 0 means 16
   double time_seconds = 0;    // wall-clock budget for the sampling passes; 0 = none
@@ -53,7 +87,7 @@ struct RenderSettings {
   int chains = 0;
   double large_step = 0.3;        // probability of a large step
   double small_step = 1.0 / 64;   // largest small step in primary sample space (smallest: 1/16 of it)
-  std::string mmlt_light = "all"; // "all": every path length; "indirect": three segments and longer
+  MmltLight mmlt_light = MmltLight::kAll;
   // Independent paths that estimate b and seed the chains; 0 = 100 per chain, at least
   // 100,000 (pbrt-v3's count).
   long bootstrap = 0;
@@ -69,12 +103,12 @@ struct RenderSettings {
   // The OMC method: ibpt, lt, pt, or auto (a short trial of pt and ibpt before the mask;
   // the one with the lower relMSE per second renders: src/render/omc_choice.h; the choice
   // is timed, so the image of a seed is the same on every run only with a method named).
-  std::string omc = "ibpt";
+  OmcMethod omc = OmcMethod::kIbpt;
   long mask_spp = 16;                // OMC samples per pixel of the render the mask is built from
   MaskSettings mask;
   std::vector<MaskOverride> overrides;
   bool lambertian_omc = false;       // every Lambertian region to eps (the paper's heuristic for LT)
-  std::string composite = "blend";   // "blend": eq. 3; "binary": the selection of eq. 5-6
+  Composite composite = Composite::kBlend;
   double mcmc_share = 0.5;           // share of the sampling time MMLT's passes get
   // Under time_seconds: balance the share by the measured variance of each part (starting
   // from mcmc_share); under sample budgets the two targets decide.
@@ -84,10 +118,10 @@ struct RenderSettings {
   // MMLT passes; src/render/selective.cpp, Selective::Gate); kMask, always. Under sample
   // budgets the mask decides (the counts asked for are kept).
   enum class MmltGate { kMeasured, kMask } mmlt_gate = MmltGate::kMeasured;
-  // The scale of MMLT's image: "bootstrap" (MMLT's own b) or "omc" (an experiment: per
+  // The scale of MMLT's image: kBootstrap (MMLT's own b) or kOmc (an experiment: per
   // mask class, from the OMC image's totals there; src/render/selective.cpp,
   // NormaliseByOmc: right means, but unstable where MMLT's class total is small).
-  std::string mmlt_normalisation = "bootstrap";
+  MmltNormalisation mmlt_normalisation = MmltNormalisation::kBootstrap;
   double mmlt_everywhere_share = 0.35;  // hard pixels above this share: alpha = 1 everywhere
 };
 
@@ -145,7 +179,9 @@ struct RenderStats {
     double mask_seconds = 0;   // building the mask on the host (after its OMC passes)
     double omc_seconds = 0, mcmc_seconds = 0;  // sampling time of each
     double mcmc_share = 0;     // MMLT's share of the time at the end (--mcmc-share auto moves it)
-    std::string omc;           // the OMC method that rendered (what --omc auto chose)
+    // The OMC method that rendered (what --omc auto chose), by OmcMethodName; empty until
+    // chosen (a checkpoint during --omc auto's trial).
+    std::string omc;
     std::vector<double> omc_costs;  // --omc auto: relMSE x seconds of pt, ibpt in the trial
     // --mmlt-gate measured: "kept" or "dropped" ("" when no trial ran), and the predicted
     // relMSE-weighted error sums at the end of the budget with MMLT and without it.
@@ -183,9 +219,6 @@ struct RenderResult {
   Mask mask;
   Image Combined() const;  // direct + indirect
 };
-
-// The methods Render() accepts.
-std::vector<std::string> MethodNames();
 
 // Renders `scene` (which it may reorder into BVH order). Throws DeviceError on device
 // failures and std::invalid_argument on bad settings.

@@ -123,6 +123,11 @@ Image MaskOverlay(const Image& srgb, const Mask& mask) {
   return o;
 }
 
+// MMLT over the whole image (its budget in mutations), and every method that runs MMLT's
+// chains (the selective method: where its mask says).
+bool WholeImageMmlt(Method m) { return m == Method::kMmlt || m == Method::kMis; }
+bool RunsChains(Method m) { return WholeImageMmlt(m) || m == Method::kSelective; }
+
 void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSettings& st, const OutputOptions& o) {
   const int w = r.direct.width, h = r.direct.height;
   std::vector<ImageLayer> layers;
@@ -130,7 +135,7 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
   layers.push_back({"direct", r.direct, {}});
   layers.push_back({"indirect", r.indirect, {}});
   const bool mask = !r.mask.alpha.empty();
-  if (st.method == "selective") {
+  if (st.method == Method::kSelective) {
     // A checkpoint of the mask's passes holds the OMC film alone: all its indirect light.
     const bool parts = !r.indirect_omc.data.empty();
     layers.push_back({"indirect_omc", parts ? r.indirect_omc : r.indirect, {}});
@@ -145,7 +150,7 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
   layers.push_back({"gbuffer", GBufferImage(r.gbuffer, w, h), {"object", "material", "depth", "nx", "ny", "nz", "flags"}});
   std::map<std::string, std::string> attrs = {
       {"selmlt:scene", scene.path},
-      {"selmlt:method", st.method},
+      {"selmlt:method", MethodName(st.method)},
       {"selmlt:spp", std::to_string(r.stats.spp)},
       {"selmlt:seconds", std::to_string(r.stats.render_seconds)},
       {"selmlt:max_depth", std::to_string(st.max_depth)},
@@ -171,16 +176,16 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
     for (const std::string& x : r.stats.job.failures) f += (f.empty() ? "" : "; ") + x;
     attrs["selmlt:failed"] = f;
   }
-  if (st.method == "mmlt" || st.method == "mis" || st.method == "selective") {
+  if (RunsChains(st.method)) {
     attrs["selmlt:mutations_per_pixel"] = std::to_string(r.stats.mmlt.mutations_per_pixel);
     attrs["selmlt:mmlt_b"] = std::to_string(r.stats.mmlt.b);
   }
-  if (st.method != "mmlt" && st.method != "mis") attrs["selmlt:sampler"] = SamplerName(st.sampler);
-  if (st.method == "mmlt") attrs["selmlt:mmlt_light"] = st.mmlt_light;
-  if (st.method == "selective") {
+  if (!WholeImageMmlt(st.method)) attrs["selmlt:sampler"] = SamplerName(st.sampler);
+  if (st.method == Method::kMmlt) attrs["selmlt:mmlt_light"] = MmltLightName(st.mmlt_light);
+  if (st.method == Method::kSelective) {
     attrs["selmlt:omc"] = r.stats.selective.omc;
     attrs["selmlt:omc_spp"] = std::to_string(r.stats.selective.omc_spp);
-    attrs["selmlt:composite"] = st.composite;
+    attrs["selmlt:composite"] = CompositeName(st.composite);
     attrs["selmlt:decision"] = r.stats.selective.decision;
     attrs["selmlt:hard_share"] = std::to_string(r.stats.selective.hard_share);
     if (!r.stats.selective.mmlt_trial.empty()) attrs["selmlt:mmlt_trial"] = r.stats.selective.mmlt_trial;
@@ -191,7 +196,7 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
     Image ldr = ToneMapSrgb(layers[0].image, o.exposure);
     // The binary composite switches method at region borders: smooth the displayed image
     // there, guided by the G-buffer's edges (METHOD.md section 3, the paper's anti-aliasing).
-    if (mask && st.composite == "binary") AntiAliasMaskEdges(&ldr, r.mask.alpha, r.gbuffer);
+    if (mask && st.composite == Composite::kBinary) AntiAliasMaskEdges(&ldr, r.mask.alpha, r.gbuffer);
     if (!o.png.empty()) WritePngSrgb(o.png, ldr);
     if (!o.mask_png.empty() && mask) WritePngSrgb(o.mask_png, MaskOverlay(ldr, r.mask));
   }
@@ -261,24 +266,25 @@ void AddEnvironmentOptions(CLI::App* cmd, SceneOptions& lo, bool info) {
 int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSettings st, const SceneOptions& so,
               double checkpoint, const std::string& importance, const std::vector<std::string>& overrides,
               const std::vector<std::string>& selective_only) {
-  const bool chains = st.method == "mmlt" || st.method == "mis" || st.method == "selective";
-  if (!chains && st.mutations_per_pixel > 0)
+  if (!RunsChains(st.method) && st.mutations_per_pixel > 0)
     throw std::invalid_argument("--mutations-per-pixel applies to --method mmlt, mis and selective only");
-  if (st.method != "mmlt" && !importance.empty()) throw std::invalid_argument("--importance applies to --method mmlt only");
-  if ((st.method == "mmlt" || st.method == "mis") && st.spp > 0)
-    throw std::invalid_argument("--spp does not apply to --method " + st.method + ": use --mutations-per-pixel or --time");
-  if (st.method != "selective" && !selective_only.empty())
+  if (st.method != Method::kMmlt && !importance.empty()) throw std::invalid_argument("--importance applies to --method mmlt only");
+  if (WholeImageMmlt(st.method) && st.spp > 0)
+    throw std::invalid_argument(std::string("--spp does not apply to --method ") + MethodName(st.method) +
+                                ": use --mutations-per-pixel or --time");
+  if (st.method != Method::kSelective && !selective_only.empty())
     throw std::invalid_argument(selective_only.front() + " applies to --method selective only");
   // The default method under a sample budget below the mask's default: the mask takes
   // them all, or with one sample per pixel (the variance mask needs two halves) the OMC
   // method renders the image alone. A --mask-spp the user gave is checked as given.
   const bool mask_spp_given =
       std::find(selective_only.begin(), selective_only.end(), "--mask-spp") != selective_only.end();
-  if (st.method == "selective" && st.time_seconds <= 0 && st.spp > 0 && st.spp < st.mask_spp && !mask_spp_given) {
+  if (st.method == Method::kSelective && st.time_seconds <= 0 && st.spp > 0 && st.spp < st.mask_spp && !mask_spp_given) {
     if (st.spp >= 2 || st.mask.rule != MaskRule::kVariance) {
       st.mask_spp = st.spp;
     } else {
-      st.method = st.omc == "auto" ? "ibpt" : st.omc;
+      // --omc auto: ibpt
+      st.method = st.omc == OmcMethod::kPt ? Method::kPt : st.omc == OmcMethod::kLt ? Method::kLt : Method::kIbpt;
     }
   }
   for (const std::string& o : overrides) st.overrides.push_back(ParseOverride(o));
@@ -311,11 +317,11 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
   if (!r.stats.job.writes_outputs) return 0;  // another rank writes the job's image
   std::fprintf(stderr, "device: %s\nprogram: %s (%.2f s); setup %.2f s; ", r.stats.device.c_str(),
                r.stats.program_from_cache ? "from cache" : "compiled", r.stats.program_seconds, r.stats.setup_seconds);
-  if (st.method == "mmlt" || st.method == "mis")
+  if (WholeImageMmlt(st.method))
     std::fprintf(stderr, "render %.2f s, %.2f mutations/px, %.3f M mutations/s%s\n", r.stats.render_seconds,
                  r.stats.mmlt.mutations_per_pixel, r.stats.mmlt.mutations_per_second / 1e6,
                  r.stats.interrupted ? " (interrupted)" : "");
-  else if (st.method == "selective") {
+  else if (st.method == Method::kSelective) {
     // MMLT's figures only where it ran (a trial that dropped it counts: its time was spent).
     char mmlt[160] = "";
     if (r.stats.selective.mcmc_seconds > 0)
@@ -339,7 +345,7 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
                  r.stats.job.exchanges, r.stats.job.exchange_seconds, r.stats.job.merge_seconds,
                  double(r.stats.job.merge_bytes) / 1e6);
   }
-  if ((st.method == "mmlt" || st.method == "mis" || st.method == "selective") && r.stats.mmlt.chains > 0) {
+  if (RunsChains(st.method) && r.stats.mmlt.chains > 0) {
     const RenderStats::Mmlt& m = r.stats.mmlt;
     std::fprintf(stderr,
                  "mmlt: b = %.6g +- %.2g (bootstrap of %ld paths in %.2f s: %.6g +- %.2g; with the large steps: %ld "
@@ -359,7 +365,7 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
   if (r.stats.unreachable_pixels > 0) {
     long total = long(scene.camera.width) * scene.camera.height;
     std::fprintf(stderr,
-                 st.method == "selective"
+                 st.method == Method::kSelective
                      ? "note: %ld of %ld pixels (%.1f%%) see a delta surface (mirror or smooth glass) or the "
                        "environment first; light tracing cannot reach them, so MMLT renders all their light\n"
                      : "note: %ld of %ld pixels (%.1f%%) see a delta surface (mirror or smooth glass) or the "
@@ -504,8 +510,13 @@ int RunCommand(int argc, char** argv) {
   OutputOptions out;
   SceneOptions so;
   RenderSettings st;
-  st.method = "selective";  // the product default (README, "Methods"); RenderSettings' own is pt
-  st.omc = "auto";          // and its OMC method chosen per render; RenderSettings' own is ibpt
+  // The choices by name: CLI11 checks each against its list (its errors name them), and
+  // they are parsed into st once, after the command line.
+  // The product default method (README, "Methods"), and its OMC method chosen per render;
+  // RenderSettings' own are pt and ibpt.
+  std::string method = MethodName(Method::kSelective), omc = OmcMethodName(OmcMethod::kAuto);
+  std::string composite = CompositeName(st.composite), mmlt_light = MmltLightName(st.mmlt_light),
+              mmlt_normalisation = MmltNormalisationName(st.mmlt_normalisation);
   double checkpoint = 0;
   render->add_option("scene", scene_path, "Scene file (.gltf or .glb)")->required();
   render->add_option("-o,--output", out.exr,
@@ -513,7 +524,7 @@ int RunCommand(int argc, char** argv) {
                      "indirect_mcmc, noise, region_noise, regions, alpha)")
       ->required();
   render->add_option("--png", out.png, "Also write a tone-mapped sRGB PNG");
-  render->add_option("--method", st.method,
+  render->add_option("--method", method,
                      "Rendering method: pt (path tracing), lt (light tracing; pixels that see a mirror, smooth glass "
                      "or the environment first stay black), ibpt (instant bidirectional path tracing), mmlt "
                      "(multiplexed Metropolis light transport), mis (MMLT's chains combined with their large steps "
@@ -572,7 +583,7 @@ int RunCommand(int argc, char** argv) {
                      "MMLT: largest small step in primary sample space (steps are log-uniform down to 1/16 of it)")
       ->check(CLI::Range(1e-5, 0.5))
       ->capture_default_str();
-  render->add_option("--mmlt-light", st.mmlt_light,
+  render->add_option("--mmlt-light", mmlt_light,
                      "MMLT: all (every path) or indirect (paths of three segments and more; direct light is "
                      "left to an OMC method)")
       ->check(CLI::IsMember({"all", "indirect"}))
@@ -590,7 +601,7 @@ int RunCommand(int argc, char** argv) {
   std::vector<CLI::Option*> selective_opts;
   auto sel = [&](CLI::Option* o) { selective_opts.push_back(o); };
   const char* group = "Selective method";
-  sel(render->add_option("--omc", st.omc,
+  sel(render->add_option("--omc", omc,
                          "Selective: the OMC method, ibpt, lt, pt, or auto (a trial of pt and ibpt, two renders of "
                          "half --mask-spp each, picks the one with the lower error per second, or per unit of work "
                          "under --spp; pt loses where it is dark and ibpt's light sub-paths carry the light; the "
@@ -619,7 +630,7 @@ int RunCommand(int argc, char** argv) {
           ->check(CLI::Range(0.0, 1.0))->capture_default_str()->group(group));
   sel(render->add_option("--connectivity", st.mask.connectivity, "Selective: G-buffer regions are 4- or 8-connected")
           ->check(CLI::IsMember({4, 8}))->capture_default_str()->group(group));
-  sel(render->add_option("--composite", st.composite,
+  sel(render->add_option("--composite", composite,
                          "Selective: blend (D + I_omc (1 - alpha) + I_mmlt) or binary (each pixel's indirect light "
                          "from one method; the PNG is anti-aliased along the mask's edges)")
           ->check(CLI::IsMember({"blend", "binary"}))->capture_default_str()->group(group));
@@ -655,7 +666,7 @@ int RunCommand(int argc, char** argv) {
                          "renders everything) or mask (MMLT renders wherever the mask says)")
           ->transform(CLI::CheckedTransformer(gates).description(""))->type_name("TEXT:{measured,mask}")
           ->default_str("measured")->group(group));
-  sel(render->add_option("--mmlt-normalisation", st.mmlt_normalisation,
+  sel(render->add_option("--mmlt-normalisation", mmlt_normalisation,
                          "Selective: scale of MMLT's image: bootstrap (MMLT's own b) or omc (experimental: per mask "
                          "class, from the OMC image's totals there; right means, unstable where MMLT's share of a "
                          "class is small)")
@@ -692,6 +703,11 @@ int RunCommand(int argc, char** argv) {
 
   try {
     if (*render) {
+      st.method = ParseMethod(method);
+      st.omc = ParseOmcMethod(omc);
+      st.composite = ParseComposite(composite);
+      st.mmlt_light = ParseMmltLight(mmlt_light);
+      st.mmlt_normalisation = ParseMmltNormalisation(mmlt_normalisation);
       if (mcmc_share == "auto")
         st.mcmc_share_auto = true;
       else

@@ -10,9 +10,9 @@ namespace selmlt {
 RenderResult RenderIbpt(RenderSession& s) {
   const KernelDesign design = KernelDesignFromEnvironment();
   if (design == KernelDesign::kMegakernel)
-    RunSamplePasses(s, "ibpt");
+    RunSamplePasses(s, OmcMethod::kIbpt);
   else
-    RunWavefront(s, "ibpt", design);
+    RunWavefront(s, OmcMethod::kIbpt, design);
   return s.Result();
 }
 

@@ -10,9 +10,9 @@ namespace selmlt {
 RenderResult RenderLightTracing(RenderSession& s) {
   const KernelDesign design = KernelDesignFromEnvironment();
   if (design == KernelDesign::kMegakernel)
-    RunSamplePasses(s, "lt");
+    RunSamplePasses(s, OmcMethod::kLt);
   else
-    RunWavefront(s, "lt", design);
+    RunWavefront(s, OmcMethod::kLt, design);
   return s.Result();
 }
 

@@ -48,7 +48,7 @@ RenderResult RenderMmlt(RenderSession& s) {
     if (!(a > 0.0f && a <= 1.0f)) throw std::invalid_argument("importance values must lie in (0, 1]");
 
   MmltConfig cfg;
-  cfg.min_length = st.mmlt_light == "indirect" ? SL_DIRECT_MAX_LENGTH + 1 : 1;
+  cfg.min_length = st.mmlt_light == MmltLight::kIndirect ? SL_DIRECT_MAX_LENGTH + 1 : 1;
   cfg.max_length = st.max_depth + 1;
   s.mmlt_chains = 0;
   if (cfg.min_length > cfg.max_length) {
@@ -67,7 +67,7 @@ RenderResult RenderMmlt(RenderSession& s) {
   if (st.time_seconds <= 0 || st.mutations_per_pixel > 0)
     cfg.expected_mutations = long(std::min(1e15, (st.mutations_per_pixel > 0 ? st.mutations_per_pixel : kDefaultMpp) *
                                                      double(pixels)));
-  cfg.kelemen_mis = st.method == "mis";
+  cfg.kelemen_mis = st.method == Method::kMis;
   MmltChains chains(s, cfg);
   // In a job of several devices, MMLT runs if any device's bootstrap found light.
   std::vector<double> any = {chains.Empty() ? 0.0 : 1.0};
@@ -86,7 +86,7 @@ RenderResult RenderMmlt(RenderSession& s) {
     idle.work_per_count = 0;
     idle.rate_unit = "mutations";
     idle.unit = "mutations/px";
-    PassLoop loop(s, st.method.c_str(), idle);
+    PassLoop loop(s, MethodName(st.method), idle);
     loop.Run([](long, long) {});
     return s.Result();
   }
@@ -109,7 +109,7 @@ RenderResult RenderMmlt(RenderSession& s) {
   }
   if (st.mutations_per_pixel > 0 && st.time_seconds > 0)
     plan.target = std::max<long>(1, std::lround(std::ceil(st.mutations_per_pixel * double(pixels) / effective)));
-  PassLoop loop(s, st.method.c_str(), plan);
+  PassLoop loop(s, MethodName(st.method), plan);
   loop.Run([&](long, long count) {
     chains.Mutate(count);
     s.splat_gain[0] = chains.Gain(0);

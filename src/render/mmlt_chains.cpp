@@ -48,15 +48,15 @@ bool InterleavedCoordinates() {
 class BootstrapProgress {
  public:
   BootstrapProgress(const RenderSession& s, std::chrono::steady_clock::time_point start)
-      : on_(s.settings.progress && (!s.team.Shared() || s.team.Leader())), tty_(::isatty(2)), label_(s.settings.method),
-        start_(start), last_(start) {}
+      : on_(s.settings.progress && (!s.team.Shared() || s.team.Leader())), tty_(::isatty(2)),
+        label_(MethodName(s.settings.method)), start_(start), last_(start) {}
   void Report(long done, long target, bool final) {
     if (!on_) return;
     const double elapsed = Seconds(start_);
     if (final ? !printed_ : elapsed < 1.0 || Seconds(last_) < (tty_ ? 0.5 : 5.0)) return;
     last_ = std::chrono::steady_clock::now();
     printed_ = true;
-    std::fprintf(stderr, "%s%s bootstrap  %ld/%ld paths  elapsed %.1f s   ", tty_ ? "\r" : "", label_.c_str(), done,
+    std::fprintf(stderr, "%s%s bootstrap  %ld/%ld paths  elapsed %.1f s   ", tty_ ? "\r" : "", label_, done,
                  std::max(done, target), elapsed);
     if (final || !tty_) std::fprintf(stderr, "\n");
     std::fflush(stderr);
@@ -64,7 +64,7 @@ class BootstrapProgress {
 
  private:
   bool on_, tty_, printed_ = false;
-  std::string label_;
+  const char* label_;
   std::chrono::steady_clock::time_point start_, last_;
 };
 
@@ -78,8 +78,6 @@ void ValidateMmltSettings(const RenderSettings& st) {
   if (st.chains < 0) throw std::invalid_argument("--chains must be at least 1");
   if (!(st.large_step >= 0 && st.large_step <= 1)) throw std::invalid_argument("--large-step must be in [0, 1]");
   if (!(st.small_step > 0 && st.small_step < 1)) throw std::invalid_argument("the small-step size must be in (0, 1)");
-  if (st.mmlt_light != "all" && st.mmlt_light != "indirect")
-    throw std::invalid_argument("--mmlt-light must be 'all' or 'indirect', not '" + st.mmlt_light + "'");
   if (st.bootstrap < 0) throw std::invalid_argument("--bootstrap must be at least 1");
   if (st.mutations_per_pixel < 0) throw std::invalid_argument("--mutations-per-pixel must be positive");
 }

@@ -7,9 +7,9 @@ namespace selmlt {
 
 const double kMutationCost = 0.7;
 
-double OmcSampleCost(const std::string& omc) {
-  if (omc == "pt") return 0.35;
-  if (omc == "lt") return 0.45;
+double OmcSampleCost(OmcMethod omc) {
+  if (omc == OmcMethod::kPt) return 0.35;
+  if (omc == OmcMethod::kLt) return 0.45;
   return 1.0;
 }
 

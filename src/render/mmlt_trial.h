@@ -4,16 +4,16 @@
 // (src/render/selective.cpp, Selective::Measure) and these functions decide.
 #pragma once
 
-#include <string>
+#include <selmlt/render.h>
 
 namespace selmlt {
 
 // Under sample budgets the trial's clock is work, not seconds, so that a seed's decision is
-// the same in every run: the cost of one pixel sample of an OMC method ("pt", "lt",
-// "ibpt") and of one MMLT mutation, in IBPT pixel samples (a camera and a light sub-path
+// the same in every run: the cost of one pixel sample of an OMC method (pt, lt,
+// ibpt) and of one MMLT mutation, in IBPT pixel samples (a camera and a light sub-path
 // each). Ratios of rates measured at 128x128 on the bench scenes (bench/RESULTS.md, "The
 // trial under sample budgets").
-double OmcSampleCost(const std::string& omc);
+double OmcSampleCost(OmcMethod omc);
 extern const double kMutationCost;
 
 // One measurement during the trial.

@@ -16,7 +16,7 @@ namespace selmlt {
 
 MmltWavefront::MmltWavefront(RenderSession& s, KernelDesign design, const MmltChainBuffers& b, size_t num_chains,
                              int max_length)
-    : chains_(num_chains), max_length_(max_length), launches_(s, s.settings.method) {
+    : chains_(num_chains), max_length_(max_length), launches_(s, MethodName(s.settings.method)) {
   const size_t f4 = 4 * sizeof(float);
   // One path in flight per chain: the queues hold at most every chain once (the next-path
   // queues twice over: camera paths in the first half, light paths in the second).

@@ -3,9 +3,9 @@
 #pragma once
 
 #include <selmlt/image.h>
+#include <selmlt/render.h>
 
 #include <cstdint>
-#include <string>
 #include <vector>
 
 namespace selmlt {
@@ -14,7 +14,7 @@ namespace selmlt {
 // random numbers (two seeds: under the Sobol source two halves of one sequence are not
 // independent), their combined (direct + indirect) images, and the time both took.
 struct OmcTrial {
-  std::string method;
+  OmcMethod method = OmcMethod::kIbpt;
   Image a, b;
   Image a_light;  // IBPT: the part of `a` its light strategy splatted (empty for others)
   long spp = 0;

@@ -8,9 +8,9 @@ namespace selmlt {
 RenderResult RenderPathTracing(RenderSession& s) {
   const KernelDesign design = KernelDesignFromEnvironment();
   if (design == KernelDesign::kMegakernel)
-    RunSamplePasses(s, "pt");
+    RunSamplePasses(s, OmcMethod::kPt);
   else
-    RunWavefront(s, "pt", design);
+    RunWavefront(s, OmcMethod::kPt, design);
   return s.Result();
 }
 

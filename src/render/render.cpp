@@ -14,33 +14,29 @@ namespace selmlt {
 
 namespace {
 
-struct Method {
-  const char* name;
+struct MethodDriver {
   FilmLayers layers;  // only what the method writes is allocated
   RenderResult (*render)(RenderSession&);
   bool light_paths_only;  // cannot reach pixels that see a delta surface first
 };
 
-const Method kMethods[] = {
-    {"pt", {true, false}, RenderPathTracing, false},
-    {"lt", {false, true}, RenderLightTracing, true},
-    {"ibpt", {true, true}, RenderIbpt, false},
-    {"mmlt", {false, true}, RenderMmlt, false},
-    {"mis", {false, true}, RenderMmlt, false},
-    {"selective", {true, true}, RenderSelective, false},  // the OMC film of --omc ibpt (lt, pt: below)
-};
+MethodDriver DriverOf(Method m) {
+  switch (m) {
+    case Method::kPt: return {{true, false}, RenderPathTracing, false};
+    case Method::kLt: return {{false, true}, RenderLightTracing, true};
+    case Method::kIbpt: return {{true, true}, RenderIbpt, false};
+    case Method::kMmlt:
+    case Method::kMis: return {{false, true}, RenderMmlt, false};
+    case Method::kSelective: return {{true, true}, RenderSelective, false};  // the OMC film of --omc ibpt (lt, pt: below)
+  }
+  throw std::invalid_argument("unknown method " + std::to_string(int(m)));
+}
 
 }  // namespace
 
 const char* SamplerName(Sampler s) { return s == Sampler::kSobol ? "sobol" : "hash"; }
 
 const char* SamplerDefine(Sampler s) { return s == Sampler::kSobol ? "-DSL_SOURCE_SOBOL" : "-DSL_SOURCE_HASH"; }
-
-std::vector<std::string> MethodNames() {
-  std::vector<std::string> names;
-  for (const Method& m : kMethods) names.push_back(m.name);
-  return names;
-}
 
 Image RenderResult::Combined() const {
   Image c = direct;
@@ -52,11 +48,11 @@ namespace {
 
 // One member's whole render: its session, the G-buffer, the method, and (but for the
 // selective method, which merges its two films itself) the merge into the job's film.
-RenderResult RenderMember(Scene& scene, const RenderSettings& settings, const Method& method, FilmLayers layers,
+RenderResult RenderMember(Scene& scene, const RenderSettings& settings, const MethodDriver& method, FilmLayers layers,
                           const DeviceInfo& device, const Bvh& bvh, Team team) {
   RenderSession session(scene, settings, layers, device, bvh, std::move(team));
   session.RenderGBuffer();
-  if (method.light_paths_only || (settings.method == "selective" && settings.omc == "lt")) {
+  if (method.light_paths_only || (settings.method == Method::kSelective && settings.omc == OmcMethod::kLt)) {
     // Light paths cannot end on the camera through a delta surface, nor reach it from a
     // light at infinity seen directly: count those pixels.
     const bool env = scene.globals.env_light >= 0;
@@ -64,7 +60,7 @@ RenderResult RenderMember(Scene& scene, const RenderSettings& settings, const Me
       if ((g.flags & SL_GB_DELTA_CAMERA_VERTEX) || (env && (g.flags & SL_GB_MISS))) ++session.stats.unreachable_pixels;
   }
   RenderResult r = method.render(session);
-  if (settings.method == "selective") return r;  // merged by its own Compose()
+  if (settings.method == Method::kSelective) return r;  // merged by its own Compose()
   if (!session.team.Shared()) {
     MergeStats(session.team, r.stats);  // a job of one: only the job's fields
     return r;
@@ -85,14 +81,7 @@ std::string DeviceLabel(const DeviceInfo& d) {
 }  // namespace
 
 RenderResult Render(Scene& scene, const RenderSettings& settings) {
-  const Method* method = nullptr;
-  for (const Method& m : kMethods)
-    if (settings.method == m.name) method = &m;
-  if (!method) {
-    std::string list;
-    for (const std::string& n : MethodNames()) list += (list.empty() ? "" : ", ") + n;
-    throw std::invalid_argument("unknown method '" + settings.method + "' (available: " + list + ")");
-  }
+  const MethodDriver method = DriverOf(settings.method);
   // A bad SELMLT_KERNELS fails before any work, whether or not this render reaches a
   // kernel that reads it (the selective method may decide not to run MMLT).
   KernelDesignFromEnvironment();
@@ -100,9 +89,9 @@ RenderResult Render(Scene& scene, const RenderSettings& settings) {
   if (settings.spp < 0 || settings.time_seconds < 0) throw std::invalid_argument("--spp and --time must be positive");
   if (!settings.devices.empty() && !settings.device.empty())
     throw std::invalid_argument("--device and --devices cannot both be given");
-  FilmLayers layers = method->layers;
-  if (settings.method == "selective" && settings.omc == "lt") layers.camera = false;
-  if (settings.method == "selective" && settings.omc == "pt") layers.splat = false;
+  FilmLayers layers = method.layers;
+  if (settings.method == Method::kSelective && settings.omc == OmcMethod::kLt) layers.camera = false;
+  if (settings.method == Method::kSelective && settings.omc == OmcMethod::kPt) layers.splat = false;
   const std::vector<DeviceInfo> devices = ChooseDevices(settings.devices.empty() ? settings.device : settings.devices);
 
   // The scene on the host, once for every device: depth settings, BVH, triangle order.
@@ -114,7 +103,7 @@ RenderResult Render(Scene& scene, const RenderSettings& settings) {
   const double bvh_seconds = Seconds(t0);
 
   if (devices.size() == 1 && !World().active) {
-    RenderResult r = RenderMember(scene, settings, *method, layers, devices[0], bvh, Team());
+    RenderResult r = RenderMember(scene, settings, method, layers, devices[0], bvh, Team());
     r.stats.setup_seconds += bvh_seconds;
     return r;
   }
@@ -129,7 +118,7 @@ RenderResult Render(Scene& scene, const RenderSettings& settings) {
   auto run = [&](size_t i) {
     Team team(hub, int(i));
     try {
-      results[i] = RenderMember(scene, settings, *method, layers, devices[i], bvh, team);
+      results[i] = RenderMember(scene, settings, method, layers, devices[i], bvh, team);
       ok[i] = 1;
     } catch (const std::exception& e) {
       errors[i] = e.what();

@@ -79,16 +79,10 @@ bool IsLambertian(const Material& m) {
 }
 
 void Validate(const RenderSettings& st) {
-  if (st.omc != "auto" && st.omc != "ibpt" && st.omc != "lt" && st.omc != "pt")
-    throw std::invalid_argument("--omc must be 'auto', 'ibpt', 'lt' or 'pt', not '" + st.omc + "'");
-  if (st.composite != "blend" && st.composite != "binary")
-    throw std::invalid_argument("--composite must be 'blend' or 'binary', not '" + st.composite + "'");
   if (!(st.mcmc_share > 0 && st.mcmc_share < 1)) throw std::invalid_argument("--mcmc-share must be in (0, 1) or auto");
   if (st.mask_spp < 1) throw std::invalid_argument("--mask-spp must be at least 1");
   if (st.mask.rule == MaskRule::kVariance && st.mask_spp < 2)
     throw std::invalid_argument("--mask-spp must be at least 2 with --mask variance (two independent parts)");
-  if (st.mmlt_normalisation != "omc" && st.mmlt_normalisation != "bootstrap")
-    throw std::invalid_argument("--mmlt-normalisation must be 'omc' or 'bootstrap', not '" + st.mmlt_normalisation + "'");
   if (!(st.mmlt_everywhere_share > 0 && st.mmlt_everywhere_share <= 1))
     throw std::invalid_argument("the share of hard pixels for MMLT everywhere must be in (0, 1]");
   if (st.time_seconds <= 0 && st.spp > 0 && st.spp < st.mask_spp)
@@ -122,9 +116,9 @@ class Selective {
     program_seconds_at_start_ = s_.stats.program_seconds;
     RenderStats::Selective& ss = s_.stats.selective;
     const bool timed = st_.time_seconds > 0;
-    omc_name_ = st_.omc == "auto" ? ChooseOmc() : st_.omc;
-    ss.omc = omc_name_;  // stopped during the trial: the mask's first pass sees it too
-    omc_ = std::make_unique<SamplePasses>(OmcSamplePasses(s_, omc_name_));
+    omc_method_ = st_.omc == OmcMethod::kAuto ? ChooseOmc() : st_.omc;
+    ss.omc = OmcMethodName(omc_method_);  // stopped during the trial: the mask's first pass sees it too
+    omc_ = std::make_unique<SamplePasses>(OmcSamplePasses(s_, omc_method_));
 
     // ---- 1. the mask --------------------------------------------------------------------
     // In two independent parts: their difference measures the OMC image's variance per
@@ -149,7 +143,7 @@ class Selective {
         PassPlan plan;
         plan.target = target;
         plan.work_per_count = double(pixels_);
-        std::string label = "mask (" + omc_name_ + ")";
+        const std::string label = std::string("mask (") + OmcMethodName(omc_method_) + ")";
         PassLoop loop(s_, label.c_str(), plan);
         loop.Run([&](long first, long count) { omc_->Run(first, count); });
         omc_seconds_ += s_.stats.render_seconds;
@@ -202,7 +196,7 @@ class Selective {
       omc_weight_.assign(pixels_, 1.0f);
       if (Speaks())
         std::fprintf(stderr, "selective: no hard pixel in the mask (%ld spp of %s): %s renders the whole image, MMLT is not run\n",
-                     mask_samples_, omc_name_.c_str(), omc_name_.c_str());
+                     mask_samples_, OmcMethodName(omc_method_), OmcMethodName(omc_method_));
     } else {
       const double program_before_mmlt = s_.stats.program_seconds;
       if (mask_.hard_share > st_.mmlt_everywhere_share) {
@@ -212,12 +206,12 @@ class Selective {
           std::fprintf(stderr,
                        "selective: %.1f%% of pixels are hard (above %.0f%%): MMLT renders the indirect light of the "
                        "whole image, %s the direct light\n",
-                       pct, 100.0 * st_.mmlt_everywhere_share, omc_name_.c_str());
+                       pct, 100.0 * st_.mmlt_everywhere_share, OmcMethodName(omc_method_));
       } else {
         ss.decision = "selective";
         if (Speaks())
           std::fprintf(stderr, "selective: %.1f%% of pixels are hard (at most %.0f%%): MMLT renders their indirect light, %s the rest\n",
-                       pct, 100.0 * st_.mmlt_everywhere_share, omc_name_.c_str());
+                       pct, 100.0 * st_.mmlt_everywhere_share, OmcMethodName(omc_method_));
       }
       omc_weight_.resize(pixels_);
       for (size_t p = 0; p < pixels_; ++p) omc_weight_[p] = 1.0f - mask_.alpha[p];
@@ -348,12 +342,12 @@ class Selective {
   // kept are the ones without it, a selection weighing 2k / N of the image (all of it at
   // the default 16 spp), consistent as N grows. A job of several devices keeps IBPT (the
   // trial would need the members' films merged).
-  std::string ChooseOmc() {
-    if (s_.team.Shared()) return "ibpt";
+  OmcMethod ChooseOmc() {
+    if (s_.team.Shared()) return OmcMethod::kIbpt;
     const long k = std::max<long>(1, st_.mask_spp / 2);
     std::vector<OmcTrial> trials;
     std::vector<TrialRenders> renders;
-    for (const char* method : {"pt", "ibpt"}) {
+    for (OmcMethod method : {OmcMethod::kPt, OmcMethod::kIbpt}) {
       SamplePasses passes = OmcSamplePasses(s_, method);
       OmcTrial t;
       t.method = method;
@@ -366,7 +360,7 @@ class Selective {
         PassPlan plan;
         plan.target = k;
         plan.work_per_count = double(pixels_);
-        const std::string label = std::string("choosing the OMC method (") + method + ")";
+        const std::string label = std::string("choosing the OMC method (") + OmcMethodName(method) + ")";
         s_.spp_done = 0;
         PassLoop loop(s_, label.c_str(), plan);
         loop.Run([&](long first, long count) { passes.Run(first, count); });
@@ -377,7 +371,7 @@ class Selective {
         s_.film->ReadRadiance(&r.direct[part], &r.indirect[part], double(k));
         *out = r.direct[part];
         for (size_t i = 0; i < out->data.size(); ++i) out->data[i] += r.indirect[part].data[i];
-        if (part == 0 && std::string(method) == "ibpt") {  // the light strategy's part apart (omc_choice.h)
+        if (part == 0 && method == OmcMethod::kIbpt) {  // the light strategy's part apart (omc_choice.h)
           Image direct, indirect;
           s_.film->ReadRadiance(&direct, &indirect, double(k), FilmPart::kSplat);
           t.a_light = direct;
@@ -391,7 +385,7 @@ class Selective {
       if (s_.stats.interrupted) break;
     }
     s_.spp_done = 0;
-    if (s_.stats.interrupted) return "ibpt";
+    if (s_.stats.interrupted) return OmcMethod::kIbpt;
     std::vector<double> costs;
     const size_t best = CheaperTrial(trials, &costs);
     chosen_trial_ = std::move(renders[best]);
@@ -399,14 +393,14 @@ class Selective {
       std::fprintf(stderr, "selective: --omc auto: pt misses light that ibpt's light sub-paths carry (%ld spp twice each): ibpt\n", k);
     else if (Speaks())
       std::fprintf(stderr, "selective: --omc auto: relMSE x %s of pt %.3g, ibpt %.3g (%ld spp twice each): %s\n",
-                   Timed() ? "seconds" : "work", costs[0], costs[1], k, trials[best].method.c_str());
+                   Timed() ? "seconds" : "work", costs[0], costs[1], k, OmcMethodName(trials[best].method));
     s_.stats.selective.omc_costs = costs;
     return trials[best].method;
   }
 
   // G-buffer flags of the pixels the OMC method cannot render at all.
   int UnreachableFlags() const {
-    if (omc_name_ != "lt") return 0;
+    if (omc_method_ != OmcMethod::kLt) return 0;
     return SL_GB_DELTA_CAMERA_VERTEX | (s_.scene.globals.env_light >= 0 ? SL_GB_MISS : 0);
   }
 
@@ -566,16 +560,16 @@ class Selective {
   double McmcClock() const {
     return Timed() ? mcmc_seconds_ - mcmc_clock_base_ - s_.stats.mmlt.bootstrap_seconds : MutationsPerPixel() * kMutationCost;
   }
-  double OmcClock() const { return Timed() ? omc_loop_seconds_ : double(s_.spp_done) * OmcSampleCost(omc_name_); }
+  double OmcClock() const { return Timed() ? omc_loop_seconds_ : double(s_.spp_done) * OmcSampleCost(omc_method_); }
   // Under sample budgets: the work of the whole loop, and what is left of it.
   double WorkBudget() const {
-    return double(spp_target_) * OmcSampleCost(omc_name_) + McmcTargetPerPixel() * kMutationCost;
+    return double(spp_target_) * OmcSampleCost(omc_method_) + McmcTargetPerPixel() * kMutationCost;
   }
   double McmcTargetPerPixel() const {
     return chains_ ? double(mcmc_target_) * chains_->EffectiveChains() / double(pixels_) : 0.0;
   }
   double WorkLeft() const {
-    return std::max(0.0, double(spp_target_ - s_.spp_done)) * OmcSampleCost(omc_name_) +
+    return std::max(0.0, double(spp_target_ - s_.spp_done)) * OmcSampleCost(omc_method_) +
            std::max(0.0, McmcTargetPerPixel() - MutationsPerPixel()) * kMutationCost;
   }
 
@@ -621,7 +615,7 @@ class Selective {
       std::fprintf(stderr,
                    "selective: MMLT's indirect light in its pixels is %.3g x %s's there (+- %.2g): its normalisation "
                    "missed light\n",
-                   m.scale, omc_name_.c_str(), m.scale_error);
+                   m.scale, OmcMethodName(omc_method_), m.scale_error);
     // Under sample budgets MMLT's share of what is left is its remaining mutations' work.
     const double share = !Timed()               ? std::max(0.0, McmcTargetPerPixel() - MutationsPerPixel()) * kMutationCost / left
                          : st_.mcmc_share_auto ? BestMcmcShare(m.omc_with, e)
@@ -641,8 +635,8 @@ class Selective {
       else
         std::snprintf(what, sizeof what, "%.3g mutations/px", MutationsPerPixel());
       std::fprintf(stderr, "selective: trial of %s of MMLT: relMSE predicted %.3g with it, %.3g with %s alone: %s\n", what,
-                   with / double(pixels_), without / double(pixels_), omc_name_.c_str(),
-                   keep ? "MMLT goes on" : (omc_name_ + " renders the whole image").c_str());
+                   with / double(pixels_), without / double(pixels_), OmcMethodName(omc_method_),
+                   keep ? "MMLT goes on" : (OmcMethodName(omc_method_) + std::string(" renders the whole image")).c_str());
     }
     if (keep) {
       if (small_bootstrap_) RestartMmlt(left);
@@ -651,7 +645,7 @@ class Selective {
     // Under sample budgets the OMC method gets the work MMLT would have done.
     if (!Timed())
       spp_target_ += std::lround(std::ceil(std::max(0.0, McmcTargetPerPixel() - MutationsPerPixel()) * kMutationCost /
-                                           OmcSampleCost(omc_name_)));
+                                           OmcSampleCost(omc_method_)));
     chains_.reset();
     mcmc_film_.reset();
     mcmc_film_odd_.reset();
@@ -912,7 +906,7 @@ class Selective {
       remaining = f > 0 ? el * (1 - f) / f : 0;
     }
     std::fprintf(stderr, "%sselective [%d devices]  %s %ld spp%s  elapsed %.1f s  remaining %.1f s   ", tty ? "\r" : "",
-                 s_.team.Size(), omc_name_.c_str(), job_spp_, MmltProgress(job_mutations_ / double(pixels_)).c_str(), el,
+                 s_.team.Size(), OmcMethodName(omc_method_), job_spp_, MmltProgress(job_mutations_ / double(pixels_)).c_str(), el,
                  remaining);
     if (final || !tty) std::fprintf(stderr, "\n");
     std::fflush(stderr);
@@ -943,7 +937,7 @@ class Selective {
     // The image's samples: the mask's too where they are part of it.
     const long spp = s_.spp_done + (mask_samples_back_ ? mask_samples_ : 0);
     std::fprintf(stderr, "%sselective  %s %ld spp%s  elapsed %.1f s  remaining %.1f s   ", tty ? "\r" : "",
-                 omc_name_.c_str(), spp, MmltProgress(MutationsPerPixel()).c_str(), el, remaining);
+                 OmcMethodName(omc_method_), spp, MmltProgress(MutationsPerPixel()).c_str(), el, remaining);
     if (final || !tty) std::fprintf(stderr, "\n");
     std::fflush(stderr);
   }
@@ -993,9 +987,9 @@ class Selective {
       r.stats.job.merge_seconds = Seconds(t_merge);
     }
     if (mask_.alpha.empty()) return r;  // interrupted before the mask: the OMC image as it is
-    const bool binary = st_.composite == "binary";
+    const bool binary = st_.composite == Composite::kBinary;
     const bool with_mcmc = s_.stats.selective.decision != "omc";
-    if (with_mcmc && st_.mmlt_normalisation == "omc") NormaliseByOmc(r.indirect, &r.indirect_mcmc);
+    if (with_mcmc && st_.mmlt_normalisation == MmltNormalisation::kOmc) NormaliseByOmc(r.indirect, &r.indirect_mcmc);
     for (size_t p = 0; p < pixels_; ++p) {
       const float a = mask_.alpha[p];
       // Binary (eq. 5-6): I_omc (1 - a) / (1 - eps) = I_omc where a = eps, else 0;
@@ -1047,7 +1041,7 @@ class Selective {
 
   RenderSession& s_;
   const RenderSettings& st_;
-  std::string omc_name_;  // the OMC method: st_.omc, or what --omc auto chose
+  OmcMethod omc_method_ = OmcMethod::kIbpt;  // the OMC method: st_.omc, or what --omc auto chose
   const size_t pixels_;
   std::unique_ptr<SamplePasses> omc_;
   std::unique_ptr<DeviceFilm> mcmc_film_, mcmc_film_odd_;

@@ -100,7 +100,7 @@ RenderResult RenderSession::JobResult() {
   team.SumAll(meet);
   const auto t0 = std::chrono::steady_clock::now();
   const size_t bytes0 = team.BytesSent();
-  const bool mmlt = settings.method == "mmlt" || settings.method == "mis";
+  const bool mmlt = settings.method == Method::kMmlt || settings.method == Method::kMis;
   if (mmlt)
     MergeMmlt(team, r.stats.mmlt, size_t(settings.max_depth) + 2, r.stats.mmlt.mutations_per_pixel, &r.direct,
               &r.indirect);
@@ -140,18 +140,21 @@ void SamplePasses::Run(long first, long count) {
   launches_->Run(s_.dc, kernel_, name_, &s_.stats.launches, &s_.stats.longest_launch_seconds);
 }
 
-SamplePasses OmcSamplePasses(RenderSession& s, const std::string& method) {
+SamplePasses OmcSamplePasses(RenderSession& s, OmcMethod method) {
   DeviceFilm& f = *s.film;
-  if (method == "pt") return SamplePasses(s, "pt.cl", "pt_render", {&f.direct, &f.indirect});
-  if (method == "lt") return SamplePasses(s, "lt.cl", "lt_render", {&f.splat_direct, &f.splat_indirect});
-  if (method == "ibpt")
-    return SamplePasses(s, "ibpt.cl", "ibpt_render", {&f.direct, &f.indirect, &f.splat_direct, &f.splat_indirect});
-  throw std::invalid_argument("not an OMC method: '" + method + "' (pt, lt or ibpt)");
+  switch (method) {
+    case OmcMethod::kPt: return SamplePasses(s, "pt.cl", "pt_render", {&f.direct, &f.indirect});
+    case OmcMethod::kLt: return SamplePasses(s, "lt.cl", "lt_render", {&f.splat_direct, &f.splat_indirect});
+    case OmcMethod::kIbpt:
+      return SamplePasses(s, "ibpt.cl", "ibpt_render", {&f.direct, &f.indirect, &f.splat_direct, &f.splat_indirect});
+    case OmcMethod::kAuto: break;  // chosen before any pass (selective.cpp)
+  }
+  throw std::invalid_argument("--omc auto has no sample kernel: pt, lt or ibpt");
 }
 
-void RunSamplePasses(RenderSession& s, const std::string& method) {
+void RunSamplePasses(RenderSession& s, OmcMethod method) {
   SamplePasses passes = OmcSamplePasses(s, method);
-  PassLoop loop(s, method.c_str());
+  PassLoop loop(s, OmcMethodName(method));
   loop.Run([&](long first, long count) { passes.Run(first, count); });
 }
 

@@ -157,10 +157,10 @@ class SamplePasses {
 };
 
 // The sample kernel and film buffers of the OMC method `method` (pt, lt or ibpt).
-SamplePasses OmcSamplePasses(RenderSession& session, const std::string& method);
+SamplePasses OmcSamplePasses(RenderSession& session, OmcMethod method);
 
 // Runs the OMC method `method` in passes against the budget (see SamplePasses).
-void RunSamplePasses(RenderSession& session, const std::string& method);
+void RunSamplePasses(RenderSession& session, OmcMethod method);
 
 // Method drivers (one file each in src/render/).
 RenderResult RenderPathTracing(RenderSession& session);

@@ -99,14 +99,13 @@ size_t WavePaths() {
 // and shade, then (camera waves) finish.
 class Wavefront {
  public:
-  Wavefront(RenderSession& s, const std::string& method, KernelDesign design)
-      : s_(s), method_(method), launches_(s, method) {
+  Wavefront(RenderSession& s, OmcMethod method, KernelDesign design) : s_(s), launches_(s, OmcMethodName(method)) {
     pixels_ = size_t(s.film->width) * s.film->height;
     const size_t cap = WavePaths();
     chunk_ = std::min(pixels_, cap);
     samples_per_wave_ = std::max<size_t>(1, cap / chunk_);
     capacity_ = chunk_ * samples_per_wave_;
-    const bool ibpt = method == "ibpt";
+    const bool ibpt = method == OmcMethod::kIbpt;
     std::string opts = SamplerDefine(s.settings.sampler);
     if (design == KernelDesign::kWavefrontSoa) opts += " -DSL_WF_SOA";
     if (ibpt) opts += " -DSL_WF_IBPT";
@@ -117,11 +116,14 @@ class Wavefront {
       q = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, capacity_ * sizeof(cl_uint), "wavefront path queue");
     shadow_queue_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, capacity_ * sizeof(cl_uint), "wavefront shadow queue");
     counts_ = AllocateBuffer(s.dc, CL_MEM_READ_WRITE, 2 * sizeof(cl_uint), "wavefront queue counters");
-    if (ibpt) {
-      waves_.push_back(MakeStages("pt", "wavefront camera", opts));
-      waves_.push_back(MakeStages("lt", "wavefront light", opts));
-    } else {
-      waves_.push_back(MakeStages(method, "wavefront", opts));
+    switch (method) {
+      case OmcMethod::kPt: waves_.push_back(MakeStages(true, "wavefront", opts)); break;
+      case OmcMethod::kLt: waves_.push_back(MakeStages(false, "wavefront", opts)); break;
+      case OmcMethod::kIbpt:
+        waves_.push_back(MakeStages(true, "wavefront camera", opts));
+        waves_.push_back(MakeStages(false, "wavefront light", opts));
+        break;
+      case OmcMethod::kAuto: throw std::invalid_argument("the wavefront kernels render pt, lt or ibpt, not auto");
     }
   }
 
@@ -142,8 +144,8 @@ class Wavefront {
   }
 
  private:
-  // The kernels of one program (kernels/wavefront/KIND.cl, KIND pt: camera paths, lt:
-  // light paths) bound to the shared buffers; `label` names its launches.
+  // The kernels of one program (kernels/wavefront/pt.cl for camera paths, lt.cl for light
+  // paths) bound to the shared buffers; `label` names its launches.
   struct Stages {
     cl::Program program;
     cl::Kernel generate, extend, shade, shadow, finish;
@@ -152,10 +154,11 @@ class Wavefront {
     std::string generate_name, extend_name, shade_name, shadow_name, finish_name;
   };
 
-  Stages MakeStages(const std::string& kind, const std::string& label, const std::string& opts) {
+  Stages MakeStages(bool camera, const std::string& label, const std::string& opts) {
     RenderSession& s = s_;
     Stages w;
-    w.camera = kind == "pt";
+    w.camera = camera;
+    const std::string kind = camera ? "pt" : "lt";
     w.generate_name = label + " generate";
     w.extend_name = label + " extend";
     w.shade_name = label + " shade";
@@ -245,7 +248,6 @@ class Wavefront {
 
  private:
   RenderSession& s_;
-  std::string method_;
   StageLaunches launches_;
   size_t pixels_ = 0, chunk_ = 0, samples_per_wave_ = 1, capacity_ = 0;
   cl::Buffer state_, shadows_, queue_[2], shadow_queue_, counts_;
@@ -254,9 +256,9 @@ class Wavefront {
 
 }  // namespace
 
-void RunWavefront(RenderSession& s, const std::string& method, KernelDesign design) {
+void RunWavefront(RenderSession& s, OmcMethod method, KernelDesign design) {
   Wavefront wf(s, method, design);
-  PassLoop loop(s, method.c_str());
+  PassLoop loop(s, OmcMethodName(method));
   loop.Run([&](long first, long count) { wf.Run(first, count); });
 }
 

@@ -57,6 +57,6 @@ class StageLaunches {
 // `method` (pt, lt or ibpt) by the wavefront kernels (kernels/wavefront/: pt.cl, lt.cl, for
 // ibpt both) in passes against the budget: the same estimator, sample for sample, as the
 // method's megakernel.
-void RunWavefront(RenderSession& session, const std::string& method, KernelDesign design);
+void RunWavefront(RenderSession& session, OmcMethod method, KernelDesign design);
 
 }  // namespace selmlt

@@ -188,7 +188,7 @@ TEST(MmltImportance, ImageIsImportanceTimesRadiance) {
 // IBPT's (the selective method takes direct light from its OMC method).
 TEST(MmltIndirect, RendersIndirectLightOnly) {
   const std::string path = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
-  Runs mmlt = Render(path, "mmlt", Mmlt(256, [](RenderSettings& st) { st.mmlt_light = "indirect"; }), 901);
+  Runs mmlt = Render(path, "mmlt", Mmlt(256, [](RenderSettings& st) { st.mmlt_light = MmltLight::kIndirect; }), 901);
   for (const RenderResult& r : mmlt.r) {
     double direct = 0;
     for (float v : r.direct.data) direct += v;

@@ -42,7 +42,7 @@ Estimate RenderTwice(const std::string& path, const std::string& method, long sp
   RenderResult r[2];
   for (int i = 0; i < 2; ++i) {
     RenderSettings st;
-    st.method = method;
+    st.method = ParseMethod(method);
     st.sampler = sampler;
     st.spp = spp;
     st.seed = seed + 7919u * uint32_t(i);

@@ -88,7 +88,7 @@ TEST(EnvironmentFurnace, ConvexSphereReflectsItsAlbedo) {
   for (float a : {0.5f, 1.0f}) {
     Scene scene = test::MakeEnvironmentSphere(a);
     RenderSettings st = Quiet(128);
-    st.method = method;
+    st.method = ParseMethod(method);
     RenderResult r = Render(scene, st);
     Image img = r.Combined();
     // Pixels on the silhouette mix sphere and background: only pixels whose whole 3x3
@@ -247,14 +247,14 @@ TEST(EnvironmentMap, SkyAndSunLightAPlaneAsIntegrated) {
     for (const char* method : {"pt", "lt", "ibpt", "mmlt"}) {
       Scene scene = PlaneUnder(map, 0, false, 0.7f);
       RenderSettings st = Quiet(64);
-      st.method = method;
-      if (st.method == "mmlt") st.spp = 0, st.mutations_per_pixel = 64, st.pass_size = 8;
+      st.method = ParseMethod(method);
+      if (st.method == Method::kMmlt) st.spp = 0, st.mutations_per_pixel = 64, st.pass_size = 8;
       MeanAndError m = PixelMean(Render(scene, st).Combined(), [](size_t) { return true; });
       std::printf("%s, %s: plane %.5f, integrated %.5f (+- %.5f)\n", sun ? "sky and sun" : "sky", method, m.mean, want,
                   m.standard_error);
       // MMLT's mean is its normalisation b's, whose bootstrap error the pixels' spread does
       // not show (measured 0.3 % and 1.3 % off here): 5 %, at a fixed pass size.
-      const double bound = st.method == "mmlt" ? 0.05 * want : 0.005 * want + 4 * m.standard_error;
+      const double bound = st.method == Method::kMmlt ? 0.05 * want : 0.005 * want + 4 * m.standard_error;
       EXPECT_NEAR(m.mean, want, bound) << method << (sun ? " sky and sun" : " sky");
     }
   }
@@ -434,7 +434,7 @@ TEST(EnvironmentFurnace, DispersiveGlassSphereStaysWhite) {
     double mean[2][3], se[2][3];
     for (int d = 0; d < 2; ++d) {
       RenderSettings st = Quiet(256);
-      st.method = method;
+      st.method = ParseMethod(method);
       Scene scene = GlassSphereInAWhiteSky(d ? 3.0f : 0.0f);
       ChannelMeans(Render(scene, st).Combined(), mean[d], se[d]);
     }
@@ -450,7 +450,7 @@ TEST(EnvironmentFurnace, DispersiveGlassSphereStaysWhite) {
   double ratio[2][2];
   for (int run = 0; run < 2; ++run) {
     RenderSettings st = Quiet(0, 64, 5 + 7u * uint32_t(run));
-    st.method = "mmlt";
+    st.method = Method::kMmlt;
     st.mutations_per_pixel = 256;
     Scene scene = GlassSphereInAWhiteSky(3.0f);
     double mean[3], se[3];
@@ -570,7 +570,7 @@ TEST(Dispersion, SlabShiftsEachColourAsSnellSays) {
     double edge[2][3];
     for (int run = 0; run < 2; ++run) {
       RenderSettings st = Quiet(256, 16, 3 + 11u * uint32_t(run));
-      st.method = "pt";
+      st.method = Method::kPt;
       const auto row = RowMeans(Render(scene, st).Combined());
       for (int c = 0; c < 3; ++c) edge[run][c] = EdgeColumn(row, c);
     }

@@ -68,7 +68,7 @@ SettingsEdit BlocksToMcmc(const std::string& composite) {
   return [=](RenderSettings& st) {
     Scene s = LoadScene(CornellBox(), LoadOptions{});
     for (const ObjectInfo& o : s.objects) st.overrides.push_back({o.name, o.name.find("block") != std::string::npos});
-    st.composite = composite;
+    st.composite = ParseComposite(composite);
     st.mmlt_everywhere_share = 1.0;
   };
 }
@@ -176,7 +176,8 @@ TEST(SelectiveAgrees, CornellBoxSphereOwnMask) {
 // first: the mask gives them alpha = 1 and MMLT renders all their light, direct too. The
 // spheres (and the whole image) converge to IBPT's.
 TEST(SelectiveAgrees, LightTracingLeavesDeltaPixelsToMmlt) {
-  Runs sel = RenderSelective(CornellBoxSphere(), Selective(64, 512, [](RenderSettings& st) { st.omc = "lt"; }), 51, 63);
+  Runs sel =
+      RenderSelective(CornellBoxSphere(), Selective(64, 512, [](RenderSettings& st) { st.omc = OmcMethod::kLt; }), 51, 63);
   for (const RenderResult& r : sel.r) {
     size_t delta = 0;
     for (size_t p = 0; p < r.gbuffer.size(); ++p)

@@ -72,7 +72,7 @@ constexpr long kPassSize = 4;
 
 RenderSettings Settings(const std::string& method, uint32_t seed) {
   RenderSettings st;
-  st.method = method;
+  st.method = ParseMethod(method);
   st.max_depth = kMaxDepth;
   st.seed = seed;
   st.progress = false;

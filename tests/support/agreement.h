@@ -49,7 +49,7 @@ inline Runs RenderRuns(const std::string& path, int size, const std::string& met
   Runs runs;
   for (int i = 0; i < count; ++i) {
     RenderSettings st;
-    st.method = method;
+    st.method = ParseMethod(method);
     st.max_depth = max_depth;
     st.seed = seed + 7919u * uint32_t(i);
     st.progress = false;

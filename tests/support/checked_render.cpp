@@ -111,7 +111,7 @@ std::string Num(double v) {
 }
 
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(RenderSettings) == 496,
+static_assert(sizeof(RenderSettings) == 360,
               "RenderSettings changed: add the new setting to RenderKey (tests/support/checked_render.cpp), "
               "then this size, so that renders that differ in it are not shared");
 #endif
@@ -120,23 +120,23 @@ static_assert(sizeof(RenderSettings) == 496,
 // budget, a stop flag or checkpoints, or passes sized by time for the methods whose image
 // depends on the pass split.
 std::string RenderKey(const std::string& path, int size, const RenderSettings& s, const std::string& edit_key) {
-  const bool split_matters = s.method == "mmlt" || s.method == "mis" || s.method == "selective";
+  const bool split_matters = s.method == Method::kMmlt || s.method == Method::kMis || s.method == Method::kSelective;
   if (s.time_seconds > 0 || s.stop || s.checkpoint || (split_matters && s.pass_size <= 0)) return "";
   std::ostringstream k;
   const char* device = std::getenv("SELMLT_DEVICE");
   k << "binary " << BinaryKey() << "\nscene " << SceneContentKey(path) << " " << fs::path(path).filename().string()
     << "\nedit " << edit_key << "\nsize " << size << "\ndevice " << (device ? device : "") << " [" << s.device
     << "] [" << s.devices << "]\n";
-  k << "method " << s.method << " sampler " << SamplerName(s.sampler) << " spp " << s.spp << " max_depth " << s.max_depth << " rr_depth " << s.rr_depth
+  k << "method " << MethodName(s.method) << " sampler " << SamplerName(s.sampler) << " spp " << s.spp << " max_depth " << s.max_depth << " rr_depth " << s.rr_depth
     << " seed " << s.seed << " pass_size " << s.pass_size << " pass_seconds " << Num(s.pass_seconds) << "\n";
   k << "mmlt mpp " << Num(s.mutations_per_pixel) << " chains " << s.chains << " large " << Num(s.large_step)
-    << " small " << Num(s.small_step) << " light " << s.mmlt_light << " bootstrap " << s.bootstrap
+    << " small " << Num(s.small_step) << " light " << MmltLightName(s.mmlt_light) << " bootstrap " << s.bootstrap
     << " importance " << s.importance.size() << ":" << Hex(Fnv1a(s.importance.data(), s.importance.size() * sizeof(float)))
     << "\n";
-  k << "selective omc " << s.omc << " mask_spp " << s.mask_spp << " mask " << int(s.mask.rule) << " " << Num(s.mask.hard_variance) << " " << s.mask.median << " "
+  k << "selective omc " << OmcMethodName(s.omc) << " mask_spp " << s.mask_spp << " mask " << int(s.mask.rule) << " " << Num(s.mask.hard_variance) << " " << s.mask.median << " "
     << Num(s.mask.eps) << " " << Num(s.mask.threshold) << " " << Num(s.mask.tau) << " " << s.mask.connectivity
-    << " lambertian " << s.lambertian_omc << " composite " << s.composite << " share " << Num(s.mcmc_share) << " "
-    << s.mcmc_share_auto << " normalisation " << s.mmlt_normalisation << " everywhere "
+    << " lambertian " << s.lambertian_omc << " composite " << CompositeName(s.composite) << " share " << Num(s.mcmc_share) << " "
+    << s.mcmc_share_auto << " normalisation " << MmltNormalisationName(s.mmlt_normalisation) << " everywhere "
     << Num(s.mmlt_everywhere_share) << " gate " << int(s.mmlt_gate) << " forced "
     << (std::getenv("SELMLT_DEBUG_TRIAL") ? std::getenv("SELMLT_DEBUG_TRIAL") : "") << "\noverrides";
   for (const MaskOverride& o : s.overrides) k << " [" << o.name << "]=" << o.mcmc;
@@ -404,19 +404,19 @@ RenderResult CheckedRender(const std::string& path, int size, const RenderSettin
   }
   // The kernels drop every invalid contribution whole: nothing non-finite reaches the
   // film's sums or a chain's state.
-  EXPECT_EQ(r.stats.nonfinite_film_values, 0u) << settings.method << " " << path;
-  EXPECT_EQ(r.stats.mmlt.nonfinite_chain_values, 0u) << settings.method << " " << path;
+  EXPECT_EQ(r.stats.nonfinite_film_values, 0u) << MethodName(settings.method) << " " << path;
+  EXPECT_EQ(r.stats.mmlt.nonfinite_chain_values, 0u) << MethodName(settings.method) << " " << path;
   size_t invalid = 0;
   for (const Image* img : {&r.direct, &r.indirect, &r.indirect_omc, &r.indirect_mcmc})
     for (float v : img->data) invalid += !(std::isfinite(v) && v >= 0.0f);
-  EXPECT_EQ(invalid, 0u) << settings.method << " " << path;
+  EXPECT_EQ(invalid, 0u) << MethodName(settings.method) << " " << path;
   // The selective method's importance: in (0, 1] everywhere; its noise finite and >= 0,
   // and for the paper's rule (normalised by the image maximum) at most 1.
   size_t bad_mask = 0;
   const float most = settings.mask.rule == MaskRule::kPaper ? 1.0f : 3.4e38f;
   for (float a : r.mask.alpha) bad_mask += !(a > 0.0f && a <= 1.0f);
   for (float n : r.mask.noise) bad_mask += !(n >= 0.0f && n <= most);
-  EXPECT_EQ(bad_mask, 0u) << settings.method << " " << path;
+  EXPECT_EQ(bad_mask, 0u) << MethodName(settings.method) << " " << path;
   return r;
 }
 

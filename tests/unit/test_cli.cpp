@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <selmlt/image.h>
+#include <selmlt/render.h>
 
 #include <OpenImageIO/imageio.h>
 
@@ -15,8 +16,10 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <fcntl.h>
@@ -1096,6 +1099,55 @@ TEST(Cli, BadOptionsAreRefused) {
   EXPECT_EQ(dev.code, 1);
   EXPECT_EQ(dev.err, "error: no OpenCL device matches 'no-such-device' (see 'selmlt devices')\n");
   EXPECT_FALSE(fs::exists(dir + "/a.exr"));
+}
+
+// A bad choice is CLI11's one line, naming the choices (before the name is parsed).
+TEST(Cli, BadChoicesNameTheChoices) {
+  const std::string render = "render " + CornellBox() + " -o " + test::TempDir() + "/a.exr ";
+  for (const char* want :
+       {"--method: nope not in {pt,lt,ibpt,mmlt,mis,selective}", "--omc: nope not in {auto,ibpt,lt,pt}",
+        "--composite: nope not in {blend,binary}", "--mmlt-light: nope not in {all,indirect}",
+        "--mmlt-normalisation: nope not in {omc,bootstrap}"}) {
+    const std::string option = std::string(want).substr(0, std::string(want).find(':'));
+    CliRun r = Selmlt(render + option + " nope");
+    EXPECT_EQ(r.code, 2) << option;
+    EXPECT_EQ(Lines(r.err).at(0), want) << r.err;
+  }
+}
+
+// Each choice of the settings: its name (what the CLI takes and the metadata shows) parses
+// back to it, and any other name is refused with the names there are.
+template <class E>
+void ExpectNamesParseBack(const std::vector<std::pair<E, const char*>>& names, const char* (*name_of)(E),
+                          E (*parse)(const std::string&)) {
+  for (const auto& [value, name] : names) {
+    EXPECT_STREQ(name_of(value), name);
+    EXPECT_EQ(parse(name), value) << name;
+  }
+  for (const char* bad : {"", "nope", "PT", " pt"}) EXPECT_THROW(parse(bad), std::invalid_argument) << bad;
+}
+
+TEST(Settings, ChoiceNamesParseBack) {
+  ExpectNamesParseBack<Method>({{Method::kPt, "pt"}, {Method::kLt, "lt"}, {Method::kIbpt, "ibpt"},
+                                {Method::kMmlt, "mmlt"}, {Method::kMis, "mis"}, {Method::kSelective, "selective"}},
+                               MethodName, ParseMethod);
+  EXPECT_EQ(MethodNames(), (std::vector<std::string>{"pt", "lt", "ibpt", "mmlt", "mis", "selective"}));
+  ExpectNamesParseBack<OmcMethod>(
+      {{OmcMethod::kIbpt, "ibpt"}, {OmcMethod::kLt, "lt"}, {OmcMethod::kPt, "pt"}, {OmcMethod::kAuto, "auto"}},
+      OmcMethodName, ParseOmcMethod);
+  ExpectNamesParseBack<Composite>({{Composite::kBlend, "blend"}, {Composite::kBinary, "binary"}}, CompositeName,
+                                  ParseComposite);
+  ExpectNamesParseBack<MmltLight>({{MmltLight::kAll, "all"}, {MmltLight::kIndirect, "indirect"}}, MmltLightName,
+                                  ParseMmltLight);
+  ExpectNamesParseBack<MmltNormalisation>(
+      {{MmltNormalisation::kBootstrap, "bootstrap"}, {MmltNormalisation::kOmc, "omc"}}, MmltNormalisationName,
+      ParseMmltNormalisation);
+  try {
+    ParseMethod("bdpt");
+    ADD_FAILURE() << "bdpt parsed";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "unknown method 'bdpt' (available: pt, lt, ibpt, mmlt, mis, selective)");
+  }
 }
 
 TEST(Cli, HelpAndDevices) {

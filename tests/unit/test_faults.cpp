@@ -285,7 +285,7 @@ TEST(BoundedLaunches, ShortLaunchesRenderTheSameImage) {
     LoadOptions lo;
     lo.width = lo.height = 48;
     RenderSettings st;
-    st.method = method;
+    st.method = ParseMethod(method);
     st.spp = 4;
     st.pass_size = 1;  // four passes of one sample per pixel, on any machine
     st.progress = false;

@@ -16,7 +16,7 @@ namespace {
 // Two renders that differ from `mean` by +-e in every value: (a - b)^2 / 2 = 2 e^2.
 OmcTrial Trial(const char* method, float mean, float e, long spp, double seconds) {
   OmcTrial t;
-  t.method = method;
+  t.method = ParseOmcMethod(method);
   t.a = Image(8, 4, 3);
   t.b = Image(8, 4, 3);
   for (size_t i = 0; i < t.a.data.size(); ++i) {
@@ -82,7 +82,7 @@ struct Pattern {
 };
 OmcTrial Patterned(const char* method, Pattern v, int region, double seconds, float share = -1) {
   OmcTrial t;
-  t.method = method;
+  t.method = ParseOmcMethod(method);
   t.a = t.b = Image(16, 16, 3);
   if (share >= 0) t.a_light = Image(16, 16, 3);
   for (int p = 0; p < 256; ++p) {

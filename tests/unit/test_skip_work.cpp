@@ -49,7 +49,7 @@ Allocation Measure(const std::string& method, void (*adjust)(RenderSettings&, co
   lo.width = lo.height = kSize;
   Scene scene = LoadScene(test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf", lo);
   RenderSettings st;
-  st.method = method;
+  st.method = ParseMethod(method);
   st.progress = false;
   if (method == "mmlt" || method == "mis")
     st.mutations_per_pixel = 2;

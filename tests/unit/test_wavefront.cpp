@@ -51,7 +51,7 @@ RenderResult RenderWith(const std::string& design, const std::string& scene, con
   ScopedEnv kernels("SELMLT_KERNELS", design);
   ScopedEnv waves("SELMLT_WAVEFRONT_PATHS", wave_paths.empty() ? std::string("262144") : wave_paths);
   RenderSettings st;
-  st.method = method;
+  st.method = ParseMethod(method);
   st.spp = spp;
   st.seed = seed;
   st.progress = false;
@@ -239,7 +239,7 @@ RenderResult RenderMmltWith(const std::string& design, const std::string& scene,
                             double mpp, uint32_t seed, const test::SceneEdit& edit = nullptr) {
   ScopedEnv kernels("SELMLT_KERNELS", design);
   RenderSettings st;
-  st.method = method;
+  st.method = ParseMethod(method);
   st.mutations_per_pixel = mpp;
   st.seed = seed;
   st.progress = false;
