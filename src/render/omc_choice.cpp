@@ -94,12 +94,78 @@ bool MissesLightStrategyLight(const OmcTrial& x, const OmcTrial& y) {
   return std::min(lx_a, lx_b) < kMissedLightRatio * ly;
 }
 
+namespace {
+
+// `image` averaged over each value's 3x3 neighbourhood (fewer at the borders).
+Image Blur3x3(const Image& image) {
+  Image out = image;
+  const int w = image.width, h = image.height, ch = image.channels;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int c = 0; c < ch; ++c) {
+        double sum = 0;
+        int n = 0;
+        for (int yy = std::max(0, y - 1); yy <= std::min(h - 1, y + 1); ++yy)
+          for (int xx = std::max(0, x - 1); xx <= std::min(w - 1, x + 1); ++xx) {
+            const float v = image.data[(size_t(yy) * w + xx) * ch + c];
+            if (std::isfinite(v)) sum += v, ++n;
+          }
+        out.data[(size_t(y) * w + x) * ch + c] = n > 0 ? float(sum / n) : 0.0f;
+      }
+  return out;
+}
+
+}  // namespace
+
+double ConvergenceSlope(const OmcTrial& t, const Image& normaliser) {
+  const Image &a = t.a, &b = t.b, &ah = t.a_half, &bh = t.b_half;
+  for (const Image* x : {&b, &ah, &bh, &normaliser})
+    if (x->width != a.width || x->height != a.height || x->channels != a.channels)
+      throw std::invalid_argument("ConvergenceSlope: images of different sizes");
+  // Relative to the normaliser's 3x3 means: a normaliser per value holds the very renders
+  // differenced, lower where they came out low, and reads the slope 1 % a doubling too
+  // flat on the measured Cornell box (bench/RESULTS.md).
+  const Image norm = Blur3x3(normaliser);
+  constexpr int kTiles = 8;
+  std::vector<double> full(kTiles * kTiles, 0.0), half(kTiles * kTiles, 0.0);
+  for (int y = 0; y < a.height; ++y)
+    for (int x = 0; x < a.width; ++x) {
+      const int tile = (y * kTiles / a.height) * kTiles + x * kTiles / a.width;
+      for (int c = 0; c < a.channels; ++c) {
+        const size_t i = (size_t(y) * a.width + x) * a.channels + c;
+        const double d = double(a.data[i]) - double(b.data[i]), dh = double(ah.data[i]) - double(bh.data[i]);
+        if (!std::isfinite(d) || !std::isfinite(dh)) continue;
+        full[tile] += Relative(d * d, norm.data[i]);
+        half[tile] += Relative(dh * dh, norm.data[i]);
+      }
+    }
+  // figure(spp) / figure(spp / 2) = 2 E (a - b)^2 / E (a_half - b_half)^2 over the image,
+  // without the tiles that hold kOutlierTile times the median tile's sum in either (a
+  // firefly in the first half reads as a steep fall, in the second as a rise).
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  const double full_median = median(full), half_median = median(half);
+  double sum_full = 0, sum_half = 0;
+  for (size_t k = 0; k < full.size(); ++k)
+    if (full[k] <= kOutlierTile * full_median && half[k] <= kOutlierTile * half_median)
+      sum_full += full[k], sum_half += half[k];
+  if (!(sum_half > 0)) return 1.0;
+  return std::clamp(2.0 * sum_full / sum_half, kMinSlopePerDoubling, 1.0);
+}
+
+double CostToTheEnd(const OmcTrial& t, double slope) {
+  if (!(t.end_spp > double(t.spp))) return 1.0;
+  return std::pow(slope, kDoublingsCounted * std::min(kMaxDoublings, std::log2(t.end_spp / double(t.spp))));
+}
+
 double TrialCost(const OmcTrial& t, const Image& mean) {
   if (t.spp < 1 || !(t.seconds > 0)) throw std::invalid_argument("TrialCost: a trial without samples or time");
   return TrialVariance(t, mean) * t.seconds;
 }
 
-size_t CheaperTrial(const std::vector<OmcTrial>& trials, std::vector<double>* costs) {
+size_t CheaperTrial(const std::vector<OmcTrial>& trials, std::vector<double>* costs, std::vector<double>* slopes) {
   if (trials.size() != 2) throw std::invalid_argument("CheaperTrial: two trials");
   const Image mean = TrialMedian(trials);
   std::vector<double> var(2), c(2);
@@ -107,17 +173,21 @@ size_t CheaperTrial(const std::vector<OmcTrial>& trials, std::vector<double>* co
     if (trials[k].spp < 1 || !(trials[k].seconds > 0)) throw std::invalid_argument("CheaperTrial: a trial without samples or time");
     var[k] = TrialVariance(trials[k], mean);
   }
+  std::vector<double> slope(2, 1.0);
+  for (size_t k = 0; k < 2; ++k)
+    if (!trials[k].a_half.data.empty()) slope[k] = ConvergenceSlope(trials[k], mean);
   const OmcTrial &x = trials[0], &y = trials[1];
   const double between = MeanOver(mean, [&](size_t i) {
     const double d = 0.5 * (double(x.a.data[i]) + double(x.b.data[i]) - double(y.a.data[i]) - double(y.b.data[i]));
     return Relative(d * d, mean.data[i]);
   });
-  const double excess = std::max(0.0, between - var[0] - var[1]);
-  var[Total(x) < Total(y) ? 0 : 1] += excess;
-  for (size_t k = 0; k < 2; ++k) c[k] = var[k] * trials[k].seconds;
+  std::vector<double> missed(2, 0.0);
+  missed[Total(x) < Total(y) ? 0 : 1] = std::max(0.0, between - var[0] - var[1]);
+  for (size_t k = 0; k < 2; ++k) c[k] = (var[k] * CostToTheEnd(trials[k], slope[k]) + missed[k]) * trials[k].seconds;
   for (size_t k = 0; k < 2; ++k)
     if (MissesLightStrategyLight(trials[k], trials[1 - k])) c[k] = std::numeric_limits<double>::infinity();
   if (costs) *costs = c;
+  if (slopes) *slopes = slope;
   return c[1] < c[0] ? 1 : 0;
 }
 

@@ -335,8 +335,8 @@ class Selective {
 
   // --omc auto: a trial of PT and of IBPT (omc_choice.h), each two renders of half the
   // mask's samples per pixel under seeds of their own (independent of the image's),
-  // and the one whose relMSE per second (under sample budgets: per unit of work) is lower
-  // renders the OMC part; its two renders are the mask's samples (chosen_trial_), so the
+  // and the one whose relMSE per second (under sample budgets: per unit of work), carried
+  // to the samples the budget buys it (CostToTheEnd), is lower renders the OMC part; its two renders are the mask's samples (chosen_trial_), so the
   // trial costs the other method's renders only. They chose the method, as the mask's
   // samples chose "no hard pixel" before: where a firefly decides the choice, the renders
   // kept are the ones without it, a selection weighing 2k / N of the image (all of it at
@@ -354,20 +354,35 @@ class Selective {
       t.spp = k;
       TrialRenders r;
       r.spp = k;
+      // The clock under --time: the fastest pass's seconds per sample, as the image's
+      // long passes run. A trial's short passes carry launch overheads that weigh more for
+      // the cheaper method (7 % of PT's samples at 256x256, 3 % of IBPT's).
+      double per_sample = std::numeric_limits<double>::infinity();
       for (Image* out : {&t.a, &t.b}) {
         const int part = out == &t.a ? 0 : 1;
         passes.SetSeed(st_.seed ^ kTrialSeedMix[part]);
-        PassPlan plan;
-        plan.target = k;
-        plan.work_per_count = double(pixels_);
         const std::string label = std::string("choosing the OMC method (") + OmcMethodName(method) + ")";
         s_.spp_done = 0;
-        PassLoop loop(s_, label.c_str(), plan);
-        loop.Run([&](long first, long count) { passes.Run(first, count); });
-        // Under sample budgets the trial's clock is work (mmlt_trial.h), so that a seed
-        // chooses the same in every run; not in omc_seconds_: the loop's rates are the image's.
-        t.seconds += Timed() ? s_.stats.render_seconds : double(k) * OmcSampleCost(method);
-        r.seconds += s_.stats.render_seconds;
+        // Read back at k / 2 too: how its figure falls with samples (ConvergenceSlope).
+        for (long target : {k / 2, k}) {
+          if (target <= s_.spp_done) continue;
+          PassPlan plan;
+          plan.target = target;
+          plan.work_per_count = double(pixels_);
+          PassLoop loop(s_, label.c_str(), plan);
+          loop.Run([&](long first, long count) {
+            const auto t0 = std::chrono::steady_clock::now();
+            passes.Run(first, count);
+            per_sample = std::min(per_sample, Seconds(t0) / double(count));
+          });
+          r.seconds += s_.stats.render_seconds;
+          if (target == k / 2 && !s_.stats.interrupted) {
+            Image& half = part == 0 ? t.a_half : t.b_half;
+            Image indirect;
+            s_.film->ReadRadiance(&half, &indirect, double(target));
+            for (size_t i = 0; i < half.data.size(); ++i) half.data[i] += indirect.data[i];
+          }
+        }
         s_.film->ReadRadiance(&r.direct[part], &r.indirect[part], double(k));
         *out = r.direct[part];
         for (size_t i = 0; i < out->data.size(); ++i) out->data[i] += r.indirect[part].data[i];
@@ -380,20 +395,27 @@ class Selective {
         s_.film->Clear();
         if (s_.stats.interrupted) break;
       }
+      // Under sample budgets the trial's clock is work (mmlt_trial.h), so that a seed
+      // chooses the same in every run; not in omc_seconds_: the loop's rates are the image's.
+      t.seconds = double(2 * k) * (Timed() ? per_sample : OmcSampleCost(method));
+      t.end_spp = Timed() ? st_.time_seconds / per_sample : double(SppTarget());
       trials.push_back(std::move(t));
       renders.push_back(std::move(r));
       if (s_.stats.interrupted) break;
     }
     s_.spp_done = 0;
     if (s_.stats.interrupted) return OmcMethod::kIbpt;
-    std::vector<double> costs;
-    const size_t best = CheaperTrial(trials, &costs);
+    std::vector<double> costs, slopes;
+    const size_t best = CheaperTrial(trials, &costs, &slopes);
     chosen_trial_ = std::move(renders[best]);
     if (Speaks() && std::isinf(costs[0]))
       std::fprintf(stderr, "selective: --omc auto: pt misses light that ibpt's light sub-paths carry (%ld spp twice each): ibpt\n", k);
     else if (Speaks())
-      std::fprintf(stderr, "selective: --omc auto: relMSE x %s of pt %.3g, ibpt %.3g (%ld spp twice each): %s\n",
-                   Timed() ? "seconds" : "work", costs[0], costs[1], k, OmcMethodName(trials[best].method));
+      std::fprintf(stderr,
+                   "selective: --omc auto: relMSE x %s of pt %.3g, ibpt %.3g (%ld spp twice each; their figures "
+                   "x %.3f, %.3f per doubling of samples, to %.0f, %.0f spp): %s\n",
+                   Timed() ? "seconds" : "work", costs[0], costs[1], k, slopes[0], slopes[1], trials[0].end_spp,
+                   trials[1].end_spp, OmcMethodName(trials[best].method));
     s_.stats.selective.omc_costs = costs;
     return trials[best].method;
   }

@@ -865,7 +865,8 @@ TEST(Cli, SelectiveOmcAutoKeepsItsChoicesTrialRendersInTheImage) {
     return std::string();
   };
   ASSERT_FALSE(cost_line(autorun.err).empty()) << autorun.err;
-  EXPECT_NE(autorun.err.find("each): " + chosen), std::string::npos) << autorun.err;
+  const std::string line = cost_line(autorun.err), verdict = "spp): " + chosen;
+  EXPECT_EQ(line.substr(line.size() - std::min(line.size(), verdict.size())), verdict) << line;
   CliRun again = Selmlt("render " + CornellBox() + " -o " + dir + "/again.exr --omc auto" + common);
   ASSERT_EQ(again.code, 0) << again.err;
   EXPECT_EQ(cost_line(again.err), cost_line(autorun.err));

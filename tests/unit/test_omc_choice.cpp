@@ -148,3 +148,70 @@ TEST(OmcChoice, AFireflyIsMeasuredAgainstTheMedianNotAgainstItself) {
   EXPECT_NEAR(median.data[0], 0.1f, 0.03f);
   EXPECT_EQ(CheaperTrial({pt, ibpt}), 1u);
 }
+
+namespace {
+
+// `t` with renders after half its samples that differ by +-e_half (Trial's differ by +-e):
+// the per-sample figure moves by 2 e^2 / e_half^2 from spp / 2 to spp.
+OmcTrial WithHalves(OmcTrial t, float mean, float e_half, double end_spp) {
+  t.a_half = t.b_half = t.a;
+  for (size_t i = 0; i < t.a.data.size(); ++i) {
+    t.a_half.data[i] = mean + e_half;
+    t.b_half.data[i] = mean - e_half;
+  }
+  t.end_spp = end_spp;
+  return t;
+}
+
+}  // namespace
+
+TEST(OmcChoice, TheConvergenceSlopeIsTheFiguresRatioBetweenHalfAndAllTheSamples) {
+  const float e_half = 0.1f;
+  const Image mean = TrialMean({Trial("pt", 0.5f, 0.1f, 8, 1.0)});
+  // Independent samples: the variance halves with twice the samples, the figure stays.
+  EXPECT_NEAR(ConvergenceSlope(WithHalves(Trial("pt", 0.5f, e_half * std::sqrt(0.5f), 8, 1.0), 0.5f, e_half, 0), mean),
+              1.0, 1e-5);
+  // Stratified ones: 3 % less per doubling.
+  EXPECT_NEAR(ConvergenceSlope(WithHalves(Trial("pt", 0.5f, e_half * std::sqrt(0.485f), 8, 1.0), 0.5f, e_half, 0), mean),
+              0.97, 1e-5);
+  // Clamped: none falls faster than kMinSlopePerDoubling a doubling, none rises.
+  EXPECT_EQ(ConvergenceSlope(WithHalves(Trial("pt", 0.5f, e_half * 0.5f, 8, 1.0), 0.5f, e_half, 0), mean),
+            kMinSlopePerDoubling);
+  EXPECT_EQ(ConvergenceSlope(WithHalves(Trial("pt", 0.5f, e_half, 8, 1.0), 0.5f, e_half, 0), mean), 1.0);
+}
+
+TEST(OmcChoice, AFireflyInOneTileDoesNotMoveTheSlope) {
+  // 16x16: each of the 8 x 8 tiles holds 2 x 2 pixels. A firefly in one tile's half
+  // renders would make the slope of the whole image 0.2 (a steep fall: a false gain); its
+  // tile is left out.
+  OmcTrial t = Patterned("pt", {0.5f, 0.5f, 0.0707f, 0.0707f}, 0, 1.0);
+  t.spp = 8;
+  t = WithHalves(t, 0.5f, 0.1f, 0);
+  const Image mean = TrialMedian({t, t});
+  const double clean = ConvergenceSlope(t, mean);
+  for (int c = 0; c < 3; ++c) t.a_half.data[size_t(c)] = 40.0f;
+  EXPECT_NEAR(ConvergenceSlope(t, mean), clean, 1e-6);
+  EXPECT_NEAR(clean, 1.0, 0.01);
+}
+
+TEST(OmcChoice, TheCostIsCarriedToTheSamplesTheBudgetBuys) {
+  // PT 10 % dearer at the trial's 8 spp, but its figure falls 5 % a doubling where IBPT's
+  // stays: at 1024 spp (7 doublings, of which kDoublingsCounted count) it is 0.95^4.2 x 1.1
+  // = 0.89 of IBPT's.
+  const float e = 0.1f;
+  OmcTrial pt = WithHalves(Trial("pt", 0.5f, e * std::sqrt(0.55f), 8, 1.0), 0.5f, e * std::sqrt(1.1f / 0.95f), 1024);
+  OmcTrial ibpt = WithHalves(Trial("ibpt", 0.5f, e * std::sqrt(0.5f), 8, 1.0), 0.5f, e, 1024);
+  std::vector<double> costs, slopes;
+  EXPECT_EQ(CheaperTrial({pt, ibpt}, &costs, &slopes), 0u);
+  EXPECT_NEAR(slopes[0], 0.95, 1e-4);
+  EXPECT_NEAR(slopes[1], 1.0, 1e-4);
+  EXPECT_NEAR(costs[0] / costs[1], 1.1 * std::pow(0.95, 7 * kDoublingsCounted), 1e-3);
+  // At the trial's own samples the trial's costs stand.
+  pt.end_spp = ibpt.end_spp = 8;
+  EXPECT_EQ(CheaperTrial({pt, ibpt}, &costs), 1u);
+  EXPECT_NEAR(costs[0] / costs[1], 1.1, 1e-3);
+  // No further than kMaxDoublings.
+  EXPECT_NEAR(CostToTheEnd(pt, 0.95), 1.0, 1e-12);
+  pt.end_spp = 8 * std::pow(2.0, 30);
+  EXPECT_NEAR(CostToTheEnd(pt, 0.95), std::pow(0.95, kMaxDoublings * kDoublingsCounted), 1e-9);
+}
