@@ -72,8 +72,8 @@ def parse_args():
     p.add_argument("--ref-time", type=float, default=None, help="budget of references we make, s (default 600)")
     p.add_argument("--ref-seed", type=int, default=DEFAULT_REF_SEED, help="--seed for references we make")
     p.add_argument("--refs", default=None,
-                   help="folder of references made beforehand (bench/refs/README.md): NAME-WxH.exr is used for "
-                        "scene NAME at WxH where there is no Tungsten one")
+                   help="folder of references made beforehand (bench/refs/, made by bench/make_refs.sh, their noise in "
+                        "bench/refs/NOISE.md): NAME-WxH.exr is used for scene NAME at WxH, before Tungsten's")
     p.add_argument("--shared", default=os.environ.get("SELMLT_SHARED_DIR", str(ROOT.parent / "shared")),
                    help="shared folder with scenes/ and refs/ (default $SELMLT_SHARED_DIR or ../shared)")
     p.add_argument("--out", default=str(ROOT / "bench/out/time_vs_error"), help="output folder")
@@ -311,16 +311,19 @@ def ensure_reference(a, scene, warm):
     """Sets scene.reference: the shared Tungsten one where it exists, else one of ours made
     with the best method at a long budget and cached under OUT/refs. Returns False when
     there is none."""
-    if scene.tungsten_ref:
-        scene.reference = scene.tungsten_ref
-        scene.reference_label = f"tungsten-{scene.width}"
-        return True
+    # A reference made beforehand comes first: Tungsten's (1.2e-4 and 2.0e-4 relMSE of
+    # their own at 256x256) cannot judge renders of 60 s, whose errors are a few times that;
+    # bench/refs/NOISE.md has the noise of ours.
     if a.refs:
         given = Path(a.refs) / f"{scene.name}-{scene.width}x{scene.height}.exr"
         if given.exists():
             scene.reference = given
             scene.reference_label = f"refs/{given.name}"
             return True
+    if scene.tungsten_ref:
+        scene.reference = scene.tungsten_ref
+        scene.reference_label = f"tungsten-{scene.width}"
+        return True
     method = a.ref_method
     w = warm.run(scene, method)
     if w.method_rejected() and method != "pt":
