@@ -604,7 +604,7 @@ int RunCommand(int argc, char** argv) {
   sel(render->add_option("--omc", omc,
                          "Selective: the OMC method, ibpt, lt, pt, or auto (a trial of pt and ibpt, two renders of "
                          "half --mask-spp each, picks the one with the lower error per second, or per unit of work "
-                         "under --spp; pt loses where it is dark and ibpt's light sub-paths carry the light; the "
+                         "under --spp, at the end of the budget (each one's convergence measured); pt loses where it is dark and ibpt's light sub-paths carry the light; the "
                          "chosen one's renders are the mask's samples)")
           ->check(CLI::IsMember({"auto", "ibpt", "lt", "pt"}))->capture_default_str()->group(group));
   sel(render->add_option("--mask-spp", st.mask_spp, "Selective: OMC samples per pixel of the render the mask is built from")
