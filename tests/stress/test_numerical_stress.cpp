@@ -471,6 +471,34 @@ TEST_P(Stress, HiddenLampFoundByEveryMethod) {
   if (method == "mmlt") EXPECT_NEAR(m, r.stats.mmlt.b, 1e-3 * r.stats.mmlt.b);
 }
 
+// The CLI's default, the selective method with --omc auto (the suite's "selective" runs
+// RenderSettings' ibpt): its trial, the trial renders kept in the image and whichever
+// method it chose, on every stress scene: finite (CheckedRender), under the furnace bound
+// as above, and the furnace exact (its tolerance as FurnaceIsExact's). The expected-value
+// check needs this variant's spread over seeds, not measured.
+TEST(StressOmcAuto, EverySceneFiniteUnderFurnaceBoundAndTheFurnaceExact) {
+  RenderSettings st = Settings("selective", 1);
+  st.omc = OmcMethod::kAuto;
+  for (const Bounded& b : kBounded) {
+    const RenderResult r = test::CheckedRender(ScenePath(b.scene), kSize, st);
+    const Image img = r.Combined();
+    const double bound = b.L / (1 - kAlbedo);
+    std::printf("%-22s auto chose %-4s mean/bound %.4g  max/bound %.4g\n", b.scene, r.stats.selective.omc.c_str(),
+                MeanLum(img) / bound, MaxValue(img) / bound);
+    EXPECT_TRUE(r.stats.selective.omc == "pt" || r.stats.selective.omc == "ibpt") << b.scene << ": " << r.stats.selective.omc;
+    EXPECT_LT(MeanLum(img), bound) << b.scene;
+    EXPECT_LT(MaxValue(img), 2 * bound) << b.scene;
+  }
+  const Image furnace = test::CheckedRender(ScenePath("stress-furnace"), kSize, st).Combined();
+  double e = 0;
+  for (int k = 0; k <= kMaxDepth; ++k) e += std::pow(kAlbedo, k);
+  const double m = MeanLum(furnace), se = MeanStderr(furnace);
+  std::printf("furnace auto mean %.5f (exact %.5f), stderr %.5f, z %.2f\n", m, e, se, (m - e) / se);
+  EXPECT_NEAR(m, e, 4 * se);
+  EXPECT_LT(se, 0.05 * e) << "too noisy for the test to mean anything";
+  EXPECT_LT(1.0 - ShareAbove(furnace, 0.25 * e), 0.01);
+}
+
 INSTANTIATE_TEST_SUITE_P(Methods, Stress, ::testing::ValuesIn(kMethods),
                          [](const auto& info) { return info.param; });
 
