@@ -336,11 +336,12 @@ class Selective {
   // --omc auto: a trial of PT and of IBPT (omc_choice.h), each two renders of half the
   // mask's samples per pixel under seeds of their own (independent of the image's),
   // and the one whose relMSE per second (under sample budgets: per unit of work), carried
-  // to the samples the budget buys it (CostToTheEnd), is lower renders the OMC part; its two renders are the mask's samples (chosen_trial_), so the
-  // trial costs the other method's renders only. They chose the method, as the mask's
-  // samples chose "no hard pixel" before: where a firefly decides the choice, the renders
-  // kept are the ones without it, a selection weighing 2k / N of the image (all of it at
-  // the default 16 spp), consistent as N grows. A job of several devices keeps IBPT (the
+  // to the samples the budget buys it (CostToTheEnd), is lower renders the OMC part; its
+  // two renders are the mask's samples (chosen_trial_), so the trial costs the other
+  // method's renders only (1.6x PT's time at --spp 64: bench/RESULTS.md). They chose the
+  // method, as the mask's samples chose "no hard pixel" before: where a firefly decides
+  // the choice, the renders kept are the ones without it, a selection weighing 2k / N of
+  // the image (all of it at the default 16 spp), consistent as N grows. A job of several devices keeps IBPT (the
   // trial would need the members' films merged).
   OmcMethod ChooseOmc() {
     if (s_.team.Shared()) return OmcMethod::kIbpt;
@@ -356,7 +357,7 @@ class Selective {
       r.spp = k;
       // The clock under --time: the fastest pass's seconds per sample, as the image's
       // long passes run. A trial's short passes carry launch overheads that weigh more for
-      // the cheaper method (7 % of PT's samples at 256x256, 3 % of IBPT's).
+      // the cheaper method (7 % of PT's samples at 256x256, 2 % of IBPT's).
       double per_sample = std::numeric_limits<double>::infinity();
       for (Image* out : {&t.a, &t.b}) {
         const int part = out == &t.a ? 0 : 1;
