@@ -377,22 +377,13 @@ class Selective {
             per_sample = std::min(per_sample, Seconds(t0) / double(count));
           });
           r.seconds += s_.stats.render_seconds;
-          if (target == k / 2 && !s_.stats.interrupted) {
-            Image& half = part == 0 ? t.a_half : t.b_half;
-            Image indirect;
-            s_.film->ReadRadiance(&half, &indirect, double(target));
-            for (size_t i = 0; i < half.data.size(); ++i) half.data[i] += indirect.data[i];
-          }
+          if (target == k / 2 && !s_.stats.interrupted) (part == 0 ? t.a_half : t.b_half) = ReadCombined(target);
         }
         s_.film->ReadRadiance(&r.direct[part], &r.indirect[part], double(k));
         *out = r.direct[part];
         for (size_t i = 0; i < out->data.size(); ++i) out->data[i] += r.indirect[part].data[i];
-        if (part == 0 && method == OmcMethod::kIbpt) {  // the light strategy's part apart (omc_choice.h)
-          Image direct, indirect;
-          s_.film->ReadRadiance(&direct, &indirect, double(k), FilmPart::kSplat);
-          t.a_light = direct;
-          for (size_t i = 0; i < direct.data.size(); ++i) t.a_light.data[i] += indirect.data[i];
-        }
+        // The light strategy's part apart (omc_choice.h).
+        if (part == 0 && method == OmcMethod::kIbpt) t.a_light = ReadCombined(k, FilmPart::kSplat);
         s_.film->Clear();
         if (s_.stats.interrupted) break;
       }
@@ -506,6 +497,14 @@ class Selective {
 
   static double Lum(const Image& im, size_t p) {
     return RgbLuminance(&im.data[p * 3]);
+  }
+
+  // The film's direct + indirect (of `part`) after `spp` samples per pixel.
+  Image ReadCombined(long spp, FilmPart part = FilmPart::kAll) const {
+    Image direct, indirect;
+    s_.film->ReadRadiance(&direct, &indirect, double(spp), part);
+    for (size_t i = 0; i < direct.data.size(); ++i) direct.data[i] += indirect.data[i];
+    return direct;
   }
 
   static Image MeanOfTwo(const Image& x, const Image& y) {
