@@ -13,6 +13,7 @@
 #include "integrators/mis.h"
 #include "integrators/path_select.h"
 #include "integrators/path_step.h"
+#include "integrators/roulette.h"
 #include "integrators/shadow_query.h"
 #include "lights/emission.h"
 
@@ -270,7 +271,8 @@ SL_PATH_STEP bool camera_path_scatter(const SceneData* s, SampleSource* ss, Came
   p->d = wi;
 
   if (!sel.length && k + 1 >= s->g->rr_depth) {
-    float q = fmax(0.0f, 1.0f - max3(p->beta) * p->eta_scale);
+    float q = roulette_end_probability(p->beta * p->eta_scale,
+                                       light_strategy ? SL_ROULETTE_GAIN_BIDIR_CAMERA : SL_ROULETTE_GAIN_PT);
     if (sample_1d(ss, SL_STREAM_CAMERA, camera_dim(k, SL_DIM_RR)) < q) return false;
     p->beta /= 1.0f - q;
   }

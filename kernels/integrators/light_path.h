@@ -20,6 +20,7 @@
 #include "integrators/mis.h"
 #include "integrators/path_select.h"
 #include "integrators/path_step.h"
+#include "integrators/roulette.h"
 #include "integrators/shadow_query.h"
 #include "lights/emission.h"
 
@@ -270,7 +271,7 @@ SL_PATH_STEP bool light_path_scatter(const SceneData* s, SampleSource* ss, Light
   p->d = wi;
 
   if (!sel.length && m >= s->g->rr_depth) {
-    float q = fmax(0.0f, 1.0f - max3(p->throughput));
+    float q = roulette_end_probability(p->throughput, SL_ROULETTE_GAIN_LIGHT);
     if (sample_1d(ss, SL_STREAM_LIGHT, light_dim(m - 1, SL_DIM_RR)) < q) return false;
     p->beta /= 1.0f - q;
     p->throughput /= 1.0f - q;

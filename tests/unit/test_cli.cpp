@@ -728,8 +728,9 @@ TEST(Cli, SelectiveMmltNormalisationOmc) {
 TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
   std::string dir = test::TempDir();
   const std::string spheres = test::SharedDir() + "/scenes/conv-CornellBox-Sphere/CornellBox-Sphere.gltf";
-  const std::string base = "render " + spheres + " --width 32 --height 32 --method selective --spp 8 --mask-spp 4 "
-                           "--mutations-per-pixel 8 --mmlt-gate mask ";
+  // --omc named: at 32x32 and 8 spp --omc auto's choice is the trial's noise, not this test's subject.
+  const std::string base = "render " + spheres + " --width 32 --height 32 --method selective --omc ibpt --spp 8 "
+                           "--mask-spp 4 --mutations-per-pixel 8 --mmlt-gate mask ";
   CliRun r = Selmlt(base + "-o " + dir + "/s.exr --png " + dir + "/s.png --mask-png " + dir + "/m.png --median 5 "
                     "--eps 0.2 --threshold 0.4 --tau 0.01 --connectivity 8 --composite binary --mcmc-share 0.3 "
                     "--override rightSphere=mcmc --override leftWall=omc");
