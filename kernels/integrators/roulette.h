@@ -5,16 +5,15 @@
  * Gain 1 is the classic rule: after each rescaling max(beta) is 1 again, so a surface of
  * albedo a ends the path with probability 1 - a at every bounce, and the 1/survival weights
  * add much variance. A gain g lets a path go on surely while max(beta) >= 1/g and thins it in
- * proportion below that: longer paths, dearer samples, far less variance. PT's gain is the
+ * proportion below that: longer paths, dearer samples, far less variance. Each gain is the
  * one measured best at equal time over the bench scenes (efficiency 1 / (variance x
- * seconds)); IBPT's and LT's stay 1 for now (gains of 2 measured better, one convergence
- * test's statistic not yet robust to them): bench/RESULTS.md, "Russian roulette's gain". */
+ * seconds)): bench/RESULTS.md, "Russian roulette's gain". */
 #ifndef SL_ROULETTE_H
 #define SL_ROULETTE_H
 
 #define SL_ROULETTE_GAIN_PT 4.0f           /* PT's camera paths */
-#define SL_ROULETTE_GAIN_BIDIR_CAMERA 1.0f /* IBPT's camera sub-paths (MMLT plays none) */
-#define SL_ROULETTE_GAIN_LIGHT 1.0f        /* light sub-paths: LT's and IBPT's */
+#define SL_ROULETTE_GAIN_BIDIR_CAMERA 2.0f /* IBPT's camera sub-paths (MMLT plays none) */
+#define SL_ROULETTE_GAIN_LIGHT 2.0f        /* light sub-paths: LT's and IBPT's */
 
 /* The probability that a sub-path of throughput `beta` ends here: 1 - survival. Written as
  * a kill probability so that with gain 1 the numbers are those of the classic rule. */

@@ -1,8 +1,8 @@
 // Path tracing, light tracing and IBPT are independent estimators of the same image: they
 // must agree with each other, layer by layer (direct, indirect), and with Tungsten's
-// references. Each method renders twice with different seeds, so that the variance of
-// every pixel is measured (half the squared difference of the two renders), not assumed;
-// block means are then compared by their z-scores.
+// references. Each method renders kRenders times with different seeds, so that the
+// variance of every pixel is measured (the renders' sample variance), not assumed; block
+// means are then compared by their z-scores.
 #include <gtest/gtest.h>
 
 #include <selmlt/image.h>
@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <vector>
 
 #include "checked_render.h"
 #include "scene_builder.h"
@@ -26,7 +27,7 @@ namespace {
 enum class Layer { kDirect, kIndirect, kAll };
 const char* LayerName(Layer l) { return l == Layer::kDirect ? "direct" : l == Layer::kIndirect ? "indirect" : "all"; }
 
-// The mean of two independent renders and, per pixel value, the variance of that mean.
+// The mean of kRenders independent renders and, per pixel value, the variance of that mean.
 struct Estimate {
   Image direct, indirect, all;
   Image var_direct, var_indirect, var_all;
@@ -37,10 +38,16 @@ struct Estimate {
   }
 };
 
-Estimate RenderTwice(const std::string& path, const std::string& method, long spp, int size, uint32_t seed,
-                     const SceneEdit& edit = nullptr, Sampler sampler = Sampler::kSobol) {
-  RenderResult r[2];
-  for (int i = 0; i < 2; ++i) {
+// Four renders, not two: a variance from two renders has one degree of freedom per pixel,
+// and for heavy-tailed estimators (caustics, longer light sub-paths) a block whose renders
+// all missed its rare bright samples then reads a variance far too small, which moved the
+// median z^2 by more than the seeds' spread (bench/RESULTS.md, "Russian roulette's gain").
+constexpr int kRenders = 4;
+
+Estimate RenderRepeated(const std::string& path, const std::string& method, long spp, int size, uint32_t seed,
+                        const SceneEdit& edit = nullptr, Sampler sampler = Sampler::kSobol) {
+  std::vector<RenderResult> r(kRenders);
+  for (int i = 0; i < kRenders; ++i) {
     RenderSettings st;
     st.method = ParseMethod(method);
     st.sampler = sampler;
@@ -51,18 +58,23 @@ Estimate RenderTwice(const std::string& path, const std::string& method, long sp
   }
   Estimate e;
   e.gbuffer = r[0].gbuffer;
-  auto combine = [](const Image& a, const Image& b, Image* mean, Image* var) {
-    *mean = a;
-    *var = a;
-    for (size_t i = 0; i < a.data.size(); ++i) {
-      mean->data[i] = 0.5f * (a.data[i] + b.data[i]);
-      // Var of one render ~ (a - b)^2 / 2; of the mean of two, half that.
-      var->data[i] = 0.25f * (a.data[i] - b.data[i]) * (a.data[i] - b.data[i]);
+  auto combine = [&](auto layer, Image* mean, Image* var) {
+    std::vector<Image> x;
+    for (const RenderResult& ri : r) x.push_back(layer(ri));
+    *mean = x[0];
+    *var = x[0];
+    for (size_t i = 0; i < x[0].data.size(); ++i) {
+      double m = 0, q = 0;
+      for (const Image& xi : x) m += xi.data[i];
+      m /= kRenders;
+      for (const Image& xi : x) q += (xi.data[i] - m) * (xi.data[i] - m);
+      mean->data[i] = float(m);
+      var->data[i] = float(q / (kRenders - 1) / kRenders);  // of the mean
     }
   };
-  combine(r[0].direct, r[1].direct, &e.direct, &e.var_direct);
-  combine(r[0].indirect, r[1].indirect, &e.indirect, &e.var_indirect);
-  combine(r[0].Combined(), r[1].Combined(), &e.all, &e.var_all);
+  combine([](const RenderResult& a) { return a.direct; }, &e.direct, &e.var_direct);
+  combine([](const RenderResult& a) { return a.indirect; }, &e.indirect, &e.var_indirect);
+  combine([](const RenderResult& a) { return a.Combined(); }, &e.all, &e.var_all);
   return e;
 }
 
@@ -120,9 +132,9 @@ Agreement Compare(const Image& a, const Image& var_a, const Image& b, std::funct
 
 // Agreement of two estimates of the same scene. Caustics and glints of a small lamp in
 // glass make some estimators heavy-tailed (a block's rare bright samples may be missing
-// from both renders, and then its measured variance is too small), so the statistics are
+// from every render, and then its measured variance is too small), so the statistics are
 // robust ones: the median of z^2 over all block values (0.455 for a normal z, a little
-// more for the t-distribution of 32 degrees of freedom that the measured variances give;
+// more for the t-distribution of 96 degrees of freedom that the measured variances give;
 // a bias common to the blocks moves it, and 0.7 is 4 standard errors of the median of
 // 500 values above 0.47), the fraction of |z| > 4 (6e-5 for a normal z), and the z of
 // the difference of the whole-image means.
@@ -167,9 +179,9 @@ std::function<bool(int, int)> ReachableByLightTracing(const Estimate& e, int wid
 void MethodsAgree(const std::string& path, const std::string& name, int size, long pt_spp, long lt_spp, long ibpt_spp,
                   std::vector<Layer> pt_layers = {Layer::kDirect, Layer::kIndirect, Layer::kAll},
                   const SceneEdit& edit = nullptr, bool pt_sees_more = false) {
-  Estimate pt = RenderTwice(path, "pt", pt_spp, size, 101, edit);
-  Estimate lt = RenderTwice(path, "lt", lt_spp, size, 202, edit);
-  Estimate ibpt = RenderTwice(path, "ibpt", ibpt_spp, size, 303, edit);
+  Estimate pt = RenderRepeated(path, "pt", pt_spp, size, 101, edit);
+  Estimate lt = RenderRepeated(path, "lt", lt_spp, size, 202, edit);
+  Estimate ibpt = RenderRepeated(path, "ibpt", ibpt_spp, size, 303, edit);
   std::function<bool(int, int)> all = [](int, int) { return true; };
   std::function<bool(int, int)> reachable = ReachableByLightTracing(lt, size);
   for (Layer layer : {Layer::kDirect, Layer::kIndirect, Layer::kAll}) {
@@ -224,8 +236,8 @@ TEST(SamplersAgree, HashAndSobolInTheCornellBox) {
   const std::string path = test::SourceDir() + "/scenes/cornell-box/cornell-box.gltf";
   std::function<bool(int, int)> all = [](int, int) { return true; };
   for (const char* method : {"pt", "lt", "ibpt"}) {
-    Estimate sobol = RenderTwice(path, method, 128, 64, 404);
-    Estimate hash = RenderTwice(path, method, 128, 64, 505, nullptr, Sampler::kHash);
+    Estimate sobol = RenderRepeated(path, method, 128, 64, 404);
+    Estimate hash = RenderRepeated(path, method, 128, 64, 505, nullptr, Sampler::kHash);
     for (Layer layer : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
       ExpectAgree(sobol, (std::string(method) + " sobol").c_str(), hash, (std::string(method) + " hash").c_str(), layer,
                   all, "cornell-box");
@@ -280,8 +292,8 @@ TEST(ThinShades, PathTracingCrossesThemWithoutBias) {
     lantern(scene);
     scene.features &= ~kFeatureThinShades;
   };
-  Estimate crossing = RenderTwice(path, "pt", 128, 64, 606, lantern);
-  Estimate stopping = RenderTwice(path, "pt", 512, 64, 707, blocked);
+  Estimate crossing = RenderRepeated(path, "pt", 128, 64, 606, lantern);
+  Estimate stopping = RenderRepeated(path, "pt", 512, 64, 707, blocked);
   std::function<bool(int, int)> all = [](int, int) { return true; };
   for (Layer layer : {Layer::kDirect, Layer::kIndirect, Layer::kAll})
     ExpectAgree(crossing, "pt crossing", stopping, "pt stopping", layer, all, "cornell-box+lantern");
@@ -372,7 +384,7 @@ TEST_P(TungstenReference, LightTracingAndIbptMatch) {
     const std::string dir = test::SharedDir();
     Image ref = BlockMean(ReadImage(dir + c.ref), 2);
     ASSERT_EQ(ref.width, kSize);
-    Estimate e = RenderTwice(dir + c.scene, method, method == "lt" ? 128 : 64, kSize, 11);
+    Estimate e = RenderRepeated(dir + c.scene, method, method == "lt" ? 128 : 64, kSize, 11);
     // Only blocks light tracing can reach, for both methods: what the camera sees in the
     // mirror and glass spheres is 0.7-1.0 % darker here than in Tungsten's render (ours
     // measured with IBPT at 2x128 spp; PT and IBPT agree on those pixels, MethodsAgree),
