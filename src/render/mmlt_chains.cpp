@@ -13,7 +13,6 @@
 #include <stdexcept>
 #include <string>
 
-#include <unistd.h>
 
 namespace selmlt {
 
@@ -41,31 +40,31 @@ bool InterleavedCoordinates() {
   throw std::invalid_argument(std::string("SELMLT_MMLT_COORDS=") + v + ": 'chain' or 'interleaved'");
 }
 
-// The bootstrap's progress line, as the pass loop's (render/session.h): a bootstrap of the
-// default size at a large resolution takes seconds before the first mutation, and a
-// user should see what the wait is. Nothing for one that ends within a second; on a
-// terminal the line is rewritten in place, in a log one line every 5 s.
+// The bootstrap's progress line (render/progress.h): a bootstrap of the default size at a
+// large resolution takes seconds before the first mutation, and a user should see what the
+// wait is. Nothing for one that ends within a second.
 class BootstrapProgress {
  public:
   BootstrapProgress(const RenderSession& s, std::chrono::steady_clock::time_point start)
-      : on_(s.settings.progress && (!s.team.Shared() || s.team.Leader())), tty_(::isatty(2)),
-        label_(MethodName(s.settings.method)), start_(start), last_(start) {}
+      : line_(s.settings.progress && (!s.team.Shared() || s.team.Leader())), label_(MethodName(s.settings.method)),
+        start_(start) {}
   void Report(long done, long target, bool final) {
-    if (!on_) return;
     const double elapsed = Seconds(start_);
-    if (final ? !printed_ : elapsed < 1.0 || Seconds(last_) < (tty_ ? 0.5 : 5.0)) return;
-    last_ = std::chrono::steady_clock::now();
-    printed_ = true;
-    std::fprintf(stderr, "%s%s bootstrap  %ld/%ld paths  elapsed %.1f s   ", tty_ ? "\r" : "", label_, done,
-                 std::max(done, target), elapsed);
-    if (final || !tty_) std::fprintf(stderr, "\n");
-    std::fflush(stderr);
+    if (final ? !line_.Printed() : elapsed < 1.0 || !line_.Due()) return;
+    line_.Print(std::string(label_) + " bootstrap  " + std::to_string(done) + "/" + std::to_string(std::max(done, target)) +
+                    " paths  elapsed " + Fixed1(elapsed) + " s",
+                final);
   }
 
  private:
-  bool on_, tty_, printed_ = false;
+  static std::string Fixed1(double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.1f", x);
+    return b;
+  }
+  ProgressLine line_;
   const char* label_;
-  std::chrono::steady_clock::time_point start_, last_;
+  std::chrono::steady_clock::time_point start_;
 };
 
 cl::Buffer ReadOnlyCopy(DeviceContext& dc, const std::vector<float>& v, const char* what) {

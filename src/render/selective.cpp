@@ -48,7 +48,6 @@
 #include <optional>
 #include <stdexcept>
 
-#include <unistd.h>
 
 namespace selmlt {
 
@@ -105,7 +104,9 @@ struct SceneNames {
 // The selective render's state between passes, and the composite it reads back.
 class Selective {
  public:
-  explicit Selective(RenderSession& s) : s_(s), st_(s.settings), pixels_(size_t(s.film->width) * s.film->height) {}
+  explicit Selective(RenderSession& s)
+      : s_(s), st_(s.settings), pixels_(size_t(s.film->width) * s.film->height),
+        progress_(s.settings.progress && (!s.team.Shared() || s.team.Leader())) {}
 
   RenderResult Run() {
     Validate(st_);
@@ -708,8 +709,7 @@ class Selective {
     double omc_per_spp = omc_seconds_ / double(std::max<long>(1, s_.spp_done + (mask_in_film_ ? 0 : mask_samples_)));
     double mcmc_per_mutation = 0;  // per mutation per chain, measured by the first pass
     long next_check = 1;           // sample budgets: the trial's next check (below)
-    const bool tty = ::isatty(2);
-    auto last_print = std::chrono::steady_clock::now(), last_checkpoint = last_print, last_split = last_print;
+    auto last_checkpoint = std::chrono::steady_clock::now(), last_split = last_checkpoint;
     share_ = st_.mcmc_share;
     for (;;) {
       const double elapsed = elapsed_sampling();
@@ -773,10 +773,7 @@ class Selective {
         omc_per_spp = dt / double(count);
       }
       s_.stats.render_seconds = elapsed_sampling();
-      if (st_.progress && Seconds(last_print) > (tty ? 0.5 : 5.0)) {
-        Progress(tty, false, spp_target_);
-        last_print = std::chrono::steady_clock::now();
-      }
+      if (progress_.Due()) Progress(false, spp_target_);
       if (st_.checkpoint && st_.checkpoint_seconds > 0 && Seconds(last_checkpoint) >= st_.checkpoint_seconds) {
         st_.checkpoint(Compose());
         last_checkpoint = std::chrono::steady_clock::now();
@@ -786,7 +783,7 @@ class Selective {
         break;
       }
     }
-    if (st_.progress) Progress(tty, true, spp_target_);
+    if (progress_.On()) Progress(true, spp_target_);
   }
 
   // Loop() for a job of several devices, in step (scale/balance.h): before every pass the
@@ -802,7 +799,7 @@ class Selective {
     const double mcmc_target_work = timed ? 0 : mpp * double(pixels_);
     double omc_per_spp = omc_seconds_ / double(std::max<long>(1, sample_base_ + s_.spp_done));
     double mcmc_per_mutation = 0;
-    auto last_print = std::chrono::steady_clock::now(), last_checkpoint = last_print, last_split = last_print;
+    auto last_checkpoint = std::chrono::steady_clock::now(), last_split = last_checkpoint;
     share_ = st_.mcmc_share;
     const bool has_chains = chains_ && !chains_->Empty();
     const double effective = has_chains ? chains_->EffectiveChains() : 0.0;
@@ -856,10 +853,7 @@ class Selective {
       job_spp_ = long(spp);
       job_mutations_ = mcmc_work;
       s_.stats.render_seconds = elapsed;
-      if (s_.team.Leader() && st_.progress && Seconds(last_print) > (::isatty(2) ? 0.5 : 5.0)) {
-        ProgressShared(false, lead[kElapsed], spp_target, mcmc_target_work);
-        last_print = std::chrono::steady_clock::now();
-      }
+      if (progress_.Due()) ProgressShared(false, lead[kElapsed], spp_target, mcmc_target_work);
       if (lead[kCheckpoint] > 0) {
         RenderResult r = Compose();
         if (r.stats.job.writes_outputs) st_.checkpoint(r);
@@ -913,12 +907,11 @@ class Selective {
         job_mutations_ += all[i * 3 + 1];
         el = std::max(el, all[i * 3 + 2]);
       }
-      if (s_.team.Leader()) ProgressShared(true, el, spp_target, mcmc_target_work);
+      ProgressShared(true, el, spp_target, mcmc_target_work);
     }
   }
 
   void ProgressShared(bool final, double el, double spp_target, double mcmc_target_work) {
-    const bool tty = ::isatty(2);
     double remaining = 0;
     if (st_.time_seconds > 0) {
       remaining = std::max(0.0, st_.time_seconds - el);
@@ -927,11 +920,10 @@ class Selective {
       if (mcmc_target_work > 0 && job_mutations_ > 0) f = std::min(f, job_mutations_ / mcmc_target_work);
       remaining = f > 0 ? el * (1 - f) / f : 0;
     }
-    std::fprintf(stderr, "%sselective [%d devices]  %s %ld spp%s  elapsed %.1f s  remaining %.1f s   ", tty ? "\r" : "",
-                 s_.team.Size(), OmcMethodName(omc_method_), job_spp_, MmltProgress(job_mutations_ / double(pixels_)).c_str(), el,
-                 remaining);
-    if (final || !tty) std::fprintf(stderr, "\n");
-    std::fflush(stderr);
+    progress_.Print("selective [" + std::to_string(s_.team.Size()) + " devices]  " + OmcMethodName(omc_method_) + " " +
+                        std::to_string(job_spp_) + " spp" + MmltProgress(job_mutations_ / double(pixels_)) + "  " +
+                        ElapsedRemaining(el, remaining),
+                    final);
   }
 
   // The progress line's MMLT part: only while MMLT runs (none, or dropped by its trial: nothing).
@@ -946,7 +938,7 @@ class Selective {
     return chains_ ? double(chains_->MutationsPerChain()) * chains_->EffectiveChains() / double(pixels_) : 0.0;
   }
 
-  void Progress(bool tty, bool final, long spp_target) {
+  void Progress(bool final, long spp_target) {
     const double el = s_.stats.render_seconds;
     double remaining = 0;
     if (st_.time_seconds > 0) {
@@ -958,10 +950,9 @@ class Selective {
     }
     // The image's samples: the mask's too where they are part of it.
     const long spp = s_.spp_done + (mask_samples_back_ ? mask_samples_ : 0);
-    std::fprintf(stderr, "%sselective  %s %ld spp%s  elapsed %.1f s  remaining %.1f s   ", tty ? "\r" : "",
-                 OmcMethodName(omc_method_), spp, MmltProgress(MutationsPerPixel()).c_str(), el, remaining);
-    if (final || !tty) std::fprintf(stderr, "\n");
-    std::fflush(stderr);
+    progress_.Print(std::string("selective  ") + OmcMethodName(omc_method_) + " " + std::to_string(spp) + " spp" +
+                        MmltProgress(MutationsPerPixel()) + "  " + ElapsedRemaining(el, remaining),
+                    final);
   }
 
   // The image so far: the OMC film, the MMLT film, and their composite.
@@ -1100,6 +1091,7 @@ class Selective {
   long sample_base_ = 0;     // the first OMC sample index of the film (past the mask's when MMLT runs)
   long job_spp_ = 0;         // a job of several: OMC samples per pixel of all members
   double job_mutations_ = 0; // and their mutations
+  ProgressLine progress_;    // the loop's progress line (the leader's, in a job of several)
 };
 
 }  // namespace

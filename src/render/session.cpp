@@ -7,7 +7,6 @@
 #include <cstdlib>
 #include <stdexcept>
 
-#include <unistd.h>
 
 namespace selmlt {
 
@@ -171,9 +170,9 @@ PassPlan SamplesPerPixelPlan(const RenderSession& s) {
 
 PassLoop::PassLoop(RenderSession& s, const char* label) : PassLoop(s, label, SamplesPerPixelPlan(s)) {}
 
-PassLoop::PassLoop(RenderSession& s, const char* label, PassPlan plan) : s_(s), label_(label), plan_(plan) {
-  tty_ = ::isatty(2);
-}
+// Progress from the job's leader only (RunShared prints the job's totals).
+PassLoop::PassLoop(RenderSession& s, const char* label, PassPlan plan)
+    : s_(s), label_(label), plan_(plan), line_(s.settings.progress && (!s.team.Shared() || s.team.Leader())) {}
 
 long PassLoop::NextPassSize(double seconds_per_count, double seconds_left) const {
   if (s_.settings.pass_size > 0) return s_.settings.pass_size;
@@ -200,18 +199,15 @@ void PassLoop::Progress(bool final) {
 
 void PassLoop::PrintProgress(bool final, double shown_done, double shown_target, double el, double rate,
                              double remaining) {
-  char done[64];
+  char done[64], tail[64];
   if (shown_target > 0)
     std::snprintf(done, sizeof done, "%.6g/%.6g", shown_done, shown_target);
   else
     std::snprintf(done, sizeof done, "%.6g", shown_done);
+  std::snprintf(tail, sizeof tail, "%.2f M %s/s", rate / 1e6, plan_.rate_unit);
   std::string label = label_;
   if (s_.team.Shared()) label += " [" + std::to_string(s_.team.Size()) + " devices]";
-  std::fprintf(stderr, "%s%s  %s %s  elapsed %.1f s  remaining %.1f s  %.2f M %s/s   ", tty_ ? "\r" : "",
-               label.c_str(), done, plan_.unit, el, remaining, rate / 1e6, plan_.rate_unit);
-  // On a terminal the line is rewritten in place; in a log, one line per report.
-  if (final || !tty_) std::fprintf(stderr, "\n");
-  std::fflush(stderr);
+  line_.Print(label + "  " + done + " " + plan_.unit + "  " + ElapsedRemaining(el, remaining) + "  " + tail, final);
 }
 
 }  // namespace selmlt
@@ -228,7 +224,7 @@ void PassLoop::RunShared(const std::function<void(long, long)>& pass) {
   enum { kDoneWork, kWant, kPerCount, kShownDone, kStop, kElapsed, kTargetWork, kShownTarget, kBudget, kCheckpoint, kN };
   long per_pass = s_.settings.pass_size > 0 ? s_.settings.pass_size : 1;
   const double per_count = plan_.work_per_count;
-  start_ = last_print_ = last_checkpoint_ = std::chrono::steady_clock::now();
+  start_ = last_checkpoint_ = std::chrono::steady_clock::now();
   const bool checkpoints = s_.settings.checkpoint && s_.settings.checkpoint_seconds > 0;
   for (;;) {
     std::vector<double> mine(kN, 0.0);
@@ -264,11 +260,9 @@ void PassLoop::RunShared(const std::function<void(long, long)>& pass) {
     s_.stats.render_seconds = Seconds(start_);
     const double el = lead[kElapsed];
     const double rate = el > 0 ? done / el : 0;
-    if (s_.team.Leader() && s_.settings.progress && Seconds(last_print_) > (tty_ ? 0.5 : 5.0)) {
+    if (line_.Due())
       PrintProgress(false, shown, lead[kShownTarget], el, rate,
                     lead[kBudget] > 0 ? std::max(0.0, lead[kBudget] - el) : target > done && done > 0 ? el * (target - done) / done : 0);
-      last_print_ = std::chrono::steady_clock::now();
-    }
     // As one device: a checkpoint holds a pass (the leader's clock may pass the period
     // before the first, on a loaded machine); `done` is the job's, so all decide alike.
     if (lead[kCheckpoint] > 0 && done > 0) {
@@ -308,7 +302,7 @@ void PassLoop::RunShared(const std::function<void(long, long)>& pass) {
       el = std::max(el, all[size_t(i) * 4 + 2]);
       target = std::max(target, all[size_t(i) * 4 + 3]);
     }
-    if (s_.team.Leader()) PrintProgress(true, shown, target, el, el > 0 ? done / el : 0, 0);
+    PrintProgress(true, shown, target, el, el > 0 ? done / el : 0, 0);
   }
 }
 

@@ -7,6 +7,7 @@
 #include "cl/program.h"
 #include "render/device_scene.h"
 #include "render/film.h"
+#include "render/progress.h"
 #include "scale/streams.h"
 #include "scale/team.h"
 
@@ -89,11 +90,11 @@ class PassLoop {
   long NextPassSize(double seconds_per_count, double seconds_left) const;
   void Progress(bool final);
   void PrintProgress(bool final, double done, double target, double elapsed, double rate, double remaining);
-  bool tty_;
   RenderSession& s_;
   const char* label_;
   PassPlan plan_;
-  std::chrono::steady_clock::time_point start_, last_print_, last_checkpoint_;
+  ProgressLine line_;
+  std::chrono::steady_clock::time_point start_, last_checkpoint_;
 };
 
 double Seconds(std::chrono::steady_clock::time_point since);
@@ -102,7 +103,7 @@ template <class F>
 void PassLoop::Run(F&& pass) {
   if (s_.team.Shared()) return RunShared(pass);
   long per_pass = s_.settings.pass_size > 0 ? s_.settings.pass_size : 1;
-  start_ = last_print_ = last_checkpoint_ = std::chrono::steady_clock::now();
+  start_ = last_checkpoint_ = std::chrono::steady_clock::now();
   while (!Done()) {
     long count = per_pass;
     if (plan_.target > 0) count = std::min(count, plan_.target - s_.spp_done);
@@ -114,10 +115,7 @@ void PassLoop::Run(F&& pass) {
     per_pass = NextPassSize(dt / double(count), plan_.budget_seconds > 0
                                                     ? std::max(1e-9, plan_.budget_seconds - s_.stats.render_seconds)
                                                     : 0.0);
-    if (s_.settings.progress && Seconds(last_print_) > (tty_ ? 0.5 : 5.0)) {
-      Progress(false);
-      last_print_ = std::chrono::steady_clock::now();
-    }
+    if (line_.Due()) Progress(false);
     if (s_.settings.checkpoint && s_.settings.checkpoint_seconds > 0 &&
         Seconds(last_checkpoint_) >= s_.settings.checkpoint_seconds) {
       {
@@ -132,7 +130,7 @@ void PassLoop::Run(F&& pass) {
     }
   }
   s_.stats.render_seconds = Seconds(start_);
-  if (s_.settings.progress) Progress(true);
+  if (line_.On()) Progress(true);
 }
 
 // One sample kernel of an OMC method (pt, lt, ibpt), set up once: one work item per
