@@ -120,7 +120,7 @@ struct RenderSettings {
   enum class MmltGate { kMeasured, kMask } mmlt_gate = MmltGate::kMeasured;
   // The scale of MMLT's image: kBootstrap (MMLT's own b) or kOmc (an experiment: per
   // mask class, from the OMC image's totals there; src/render/selective.cpp,
-  // NormaliseByOmc: right means, but unstable where MMLT's class total is small).
+  // NormaliseByOmc: right means, but light MMLT missed in a class is spread over the rest).
   MmltNormalisation mmlt_normalisation = MmltNormalisation::kBootstrap;
   double mmlt_everywhere_share = 0.35;  // hard pixels above this share: alpha = 1 everywhere
 };

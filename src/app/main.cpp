@@ -667,9 +667,9 @@ int RunCommand(int argc, char** argv) {
           ->transform(CLI::CheckedTransformer(gates).description(""))->type_name("TEXT:{measured,mask}")
           ->default_str("measured")->group(group));
   sel(render->add_option("--mmlt-normalisation", mmlt_normalisation,
-                         "Selective: scale of MMLT's image: bootstrap (MMLT's own b) or omc (experimental: per mask "
-                         "class, from the OMC image's totals there; right means, unstable where MMLT's share of a "
-                         "class is small)")
+                         "Selective: scale of MMLT's image: bootstrap (MMLT's own b, low in most renders where it is "
+                         "heavy-tailed) or omc (experimental: per mask class, from the OMC image's totals "
+                         "there; right means, but light MMLT has not found in a class is spread over what it has)")
           ->check(CLI::IsMember({"omc", "bootstrap"}))->capture_default_str()->group(group));
   sel(render->add_option("--mask-png", out.mask_png,
                          "Selective: write the tone-mapped image with the mask over it (hard regions red, region "

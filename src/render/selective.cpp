@@ -533,6 +533,8 @@ class Selective {
     Image d, i, ed, ei, od, oi;
     s_.film->ReadRadiance(&d, &i, double(s_.spp_done));
     ReadMcmc(&ed, &ei, &od, &oi);
+    // The trial judges MMLT's image as the composite will hold it.
+    if (st_.mmlt_normalisation == MmltNormalisation::kOmc) NormaliseHalvesByOmc(i, &ei, &oi);
     const double n = double(s_.spp_done), k1 = double(snap_spp_), k2 = n - k1;
     TrialMeasurement m;
     m.t_mcmc = t_mcmc;
@@ -1022,20 +1024,20 @@ class Selective {
   }
 
   // MMLT's indirect image, scaled per mask class (alpha = 1, alpha = eps) so that its total
-  // equals alpha x the OMC image's total there. MMLT's own scale is its bootstrap's b,
-  // which is heavy-tailed exactly where the mask sends the chains (CornellBox-Sphere at
-  // 512x512: 590,000 paths gave b to 35 %; the water pool needs 30 million for 9 %), and
-  // its split between the classes is the bootstrap's until the chains have crossed
-  // between them by accepted large steps. The OMC image estimates the same integrals with
-  // every path length and MIS at once: its class totals are far better, while MMLT keeps
-  // the shape within each class. A ratio of two consistent estimators: consistent, with a
-  // bias of the order of the OMC total's relative variance. Where MMLT has put nothing in
-  // a class, alpha x I_omc stands in for it, so no light is lost.
-  // Measured (30 s, seed 1): the image means come right (glass torus 1.005 against 0.915
-  // with the bootstrap's b, water pool 1.02 against 0.74), but a class whose MMLT total is
-  // small and carried by a few splats gets a large factor on them: relMSE 0.038 against
-  // 0.023 (torus), 60 against 14 (water), and on CornellBox-Sphere with seed 2 a relMSE
-  // of 10.9. Hence not the default; a bounded factor or per-region totals might save it.
+  // there equals alpha x the OMC image's total. MMLT's own scale is its bootstrap's b,
+  // heavy-tailed exactly where the mask sends the chains and low in most runs (the hard
+  // pixels' mean at 30 s: glass torus 0.78, lantern 0.95, bathroom 0.70), and its split
+  // between the classes is the bootstrap's until the chains have crossed between them by
+  // accepted large steps. The OMC image estimates the same integrals with every path
+  // length and MIS at once: its class totals are right (1.00-1.07 in those renders), while
+  // MMLT keeps the shape within each class. A ratio of two consistent estimators:
+  // consistent, with a bias of the order of the OMC total's relative variance. Where MMLT
+  // has put nothing in a class, alpha x I_omc stands in for it, so no light is lost.
+  // Not the default: light MMLT has not found within the class (the lantern's glint: 0.02
+  // where the reference has 7.3) is spread over the pixels it did find, which doubles
+  // relMSE on the lantern and bathroom and triples it on the torus; per mask region
+  // instead of per class it was no better, and 7x worse on the bathroom at one seed
+  // (bench/RESULTS.md, "MMLT normalised by the OMC passes").
   void NormaliseByOmc(const Image& omc, Image* mcmc) const {
     double t_omc[2] = {0, 0}, t_mcmc[2] = {0, 0};
     for (size_t p = 0; p < pixels_; ++p) {
@@ -1048,6 +1050,24 @@ class Selective {
       for (int c = 0; c < 3; ++c) {
         float& v = mcmc->data[p * 3 + c];
         v = t_mcmc[k] > 0 ? float(double(v) * t_omc[k] / t_mcmc[k]) : mask_.alpha[p] * omc.data[p * 3 + c];
+      }
+    }
+  }
+
+  // MMLT's two half-images scaled as NormaliseByOmc scales their sum (where the sum is
+  // black, each half holds half of what stands in for it).
+  void NormaliseHalvesByOmc(const Image& omc, Image* even, Image* odd) const {
+    Image sum = *even;
+    for (size_t i = 0; i < sum.data.size(); ++i) sum.data[i] += odd->data[i];
+    Image scaled = sum;
+    NormaliseByOmc(omc, &scaled);
+    for (size_t i = 0; i < sum.data.size(); ++i) {
+      if (sum.data[i] > 0) {
+        const double f = double(scaled.data[i]) / double(sum.data[i]);
+        even->data[i] = float(double(even->data[i]) * f);
+        odd->data[i] = float(double(odd->data[i]) * f);
+      } else {
+        even->data[i] = odd->data[i] = 0.5f * scaled.data[i];
       }
     }
   }

@@ -12,6 +12,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <string>
 #include <cstdio>
 #include <functional>
 #include <map>
@@ -170,6 +172,47 @@ TEST(SelectiveAgrees, CornellBoxSphereOwnMask) {
     ExpectAgree(sel, "selective", ibpt, "ibpt", l, std::string("CornellBox-Sphere selective ") + LayerName(l),
                 noise[int(l)], nullptr, false);
   ExpectMcmcNoiseBelow(sel, 0.30, "CornellBox-Sphere selective");
+}
+
+// The same mask with a bootstrap of 100,000 paths: MMLT's own b, heavy-tailed through the
+// glass, then leaves the hard pixels' indirect light low (measured: 0.68 of IBPT's there
+// over the six runs, z -16), and --mmlt-normalisation omc, which takes the hard class's
+// total from the OMC passes, brings it back (1.009, z 1.1). Each run's hard
+// pixels (its own mask) are summed in it and in IBPT's mean image.
+TEST(SelectiveAgrees, OmcNormalisationGivesTheHardPixelsIbptsLight) {
+  Runs sel = RenderSelective(CornellBoxSphere(), Selective(64, 512, [](RenderSettings& st) {
+                               st.bootstrap = 100000;
+                               st.mask.hard_variance = 6;
+                               st.mmlt_normalisation = MmltNormalisation::kOmc;
+                             }), 31, 63);
+  Runs ibpt = RenderIbpt(CornellBoxSphere(), 128, 63);
+  const double k = double(ibpt.r.size());
+  std::vector<double> ratio;
+  double var_ibpt = 0;  // of the mean ratio, from IBPT's spread over its runs
+  for (const RenderResult& r : sel.r) {
+    ASSERT_EQ(r.stats.selective.decision, "selective");
+    auto hard_sum = [&](const Image& im) {
+      double t = 0;
+      for (size_t p = 0; p < r.mask.alpha.size(); ++p)
+        if (r.mask.alpha[p] >= 1.0f) t += PixelLuminance(im, p);
+      return t;
+    };
+    std::vector<double> per_run;
+    for (const RenderResult& q : ibpt.r) per_run.push_back(hard_sum(q.indirect));
+    double m = 0, v = 0;
+    for (double x : per_run) m += x / k;
+    for (double x : per_run) v += (x - m) * (x - m) / (k - 1) / k;
+    ASSERT_GT(m, 0.0);
+    ratio.push_back(hard_sum(r.indirect) / m);
+    var_ibpt += v / (m * m) / double(sel.r.size() * sel.r.size());
+  }
+  const double n = double(ratio.size());
+  double mean = 0, var = 0;
+  for (double x : ratio) mean += x / n;
+  for (double x : ratio) var += (x - mean) * (x - mean) / (n - 1) / n;
+  const double z = (mean - 1.0) / std::sqrt(var + var_ibpt);
+  std::printf("hard pixels' indirect light against IBPT's: %.4f (z %.2f)\n", mean, z);
+  EXPECT_LT(std::fabs(z), 3.0);
 }
 
 // Light tracing as the OMC method cannot render pixels that see a mirror or smooth glass
