@@ -183,6 +183,9 @@ struct RenderStats {
     // chosen (a checkpoint during --omc auto's trial).
     std::string omc;
     std::vector<double> omc_costs;  // --omc auto: relMSE x seconds of pt, ibpt in the trial
+    // --omc auto chose pt and no MMLT runs: the weight of ibpt's trial renders in the image
+    // (0: none merged).
+    double trial_merge_weight = 0;
     // --mmlt-gate measured: "kept" or "dropped" ("" when no trial ran), and the predicted
     // relMSE-weighted error sums at the end of the budget with MMLT and without it.
     std::string mmlt_trial;

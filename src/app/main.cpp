@@ -29,6 +29,13 @@ using namespace selmlt;
 
 namespace {
 
+// A double with the digits a reader needs to recompute from it (metadata).
+std::string Fixed9(double x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.9g", x);
+  return b;
+}
+
 // Exit codes: 0 fine, 1 device or internal failure, 2 bad input (scene, options, files).
 constexpr int kExitDevice = 1;
 constexpr int kExitInput = 2;
@@ -189,6 +196,8 @@ void WriteOutputs(const RenderResult& r, const Scene& scene, const RenderSetting
     attrs["selmlt:decision"] = r.stats.selective.decision;
     attrs["selmlt:hard_share"] = std::to_string(r.stats.selective.hard_share);
     if (!r.stats.selective.mmlt_trial.empty()) attrs["selmlt:mmlt_trial"] = r.stats.selective.mmlt_trial;
+    if (r.stats.selective.trial_merge_weight > 0)
+      attrs["selmlt:omc_trial_weight"] = Fixed9(r.stats.selective.trial_merge_weight);
   }
   size_t bad = WriteExr(o.exr, layers, attrs);
   if (bad) std::fprintf(stderr, "warning: %zu non-finite values written as 0 in %s\n", bad, o.exr.c_str());
@@ -328,8 +337,11 @@ int CmdRender(const std::string& scene_path, const OutputOptions& out, RenderSet
       std::snprintf(mmlt, sizeof mmlt, ", mmlt %.2f mutations/px in %.2f s (%.3f M mutations/s; share %.2f%s)",
                     r.stats.mmlt.mutations_per_pixel, r.stats.selective.mcmc_seconds,
                     r.stats.mmlt.mutations_per_second / 1e6, r.stats.selective.mcmc_share, st.mcmc_share_auto ? " auto" : "");
-    std::fprintf(stderr, "render %.2f s: %s %ld spp in %.2f s%s; mask %.3f s on the host%s\n", r.stats.render_seconds,
-                 r.stats.selective.omc.c_str(), r.stats.selective.omc_spp, r.stats.selective.omc_seconds, mmlt,
+    char merged[96] = "";
+    if (r.stats.selective.trial_merge_weight > 0)
+      std::snprintf(merged, sizeof merged, " (and ibpt's trial renders, weight %.3f)", r.stats.selective.trial_merge_weight);
+    std::fprintf(stderr, "render %.2f s: %s %ld spp in %.2f s%s%s; mask %.3f s on the host%s\n", r.stats.render_seconds,
+                 r.stats.selective.omc.c_str(), r.stats.selective.omc_spp, r.stats.selective.omc_seconds, merged, mmlt,
                  r.stats.selective.mask_seconds, r.stats.interrupted ? " (interrupted)" : "");
   } else {
     std::fprintf(stderr, "render %.2f s, %ld spp, %.3f M paths/s%s\n", r.stats.render_seconds, r.stats.spp,

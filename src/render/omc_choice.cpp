@@ -160,6 +160,18 @@ double CostToTheEnd(const OmcTrial& t, double slope) {
   return std::pow(slope, kDoublingsCounted * std::min(kMaxDoublings, std::log2(t.end_spp / double(t.spp))));
 }
 
+double LoserTrialWeight(const OmcTrial& winner, const OmcTrial& loser, const Image& normaliser, double slope,
+                        double final_spp) {
+  const double trial_spp = 2.0 * double(winner.spp);
+  if (!(final_spp > 0) || trial_spp <= 0) return 0.0;
+  const double doublings = std::clamp(std::log2(final_spp / trial_spp), 0.0, kMaxDoublings);
+  const double v_winner = TrialVariance(winner, normaliser) * trial_spp / final_spp * std::pow(slope, kDoublingsCounted * doublings);
+  const double v_loser = TrialVariance(loser, normaliser);
+  if (!(v_winner > 0) || !std::isfinite(v_winner)) return 0.0;
+  if (!(v_loser > 0) || !std::isfinite(v_loser)) return 0.0;
+  return v_winner / (v_winner + v_loser);
+}
+
 double TrialCost(const OmcTrial& t, const Image& mean) {
   if (t.spp < 1 || !(t.seconds > 0)) throw std::invalid_argument("TrialCost: a trial without samples or time");
   return TrialVariance(t, mean) * t.seconds;

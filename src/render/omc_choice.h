@@ -74,6 +74,15 @@ double CostToTheEnd(const OmcTrial& t, double slope);
 size_t CheaperTrial(const std::vector<OmcTrial>& trials, std::vector<double>* costs = nullptr,
                     std::vector<double>* slopes = nullptr);
 
+// The weight of the losing trial's image (the mean of its two renders) in the final image,
+// where both candidates estimate the same image: inverse-variance weights from the trial,
+// the winner's variance carried to the `final_spp` samples per pixel it ends with as
+// CostToTheEnd carries its cost (Var(N) = Var(2 spp) x 2 spp / N x slope^(counted
+// doublings)). The losing renders are then not wasted: PT's win on a diffuse room at the
+// README's 64 spp leaves IBPT's 2 x 8 trial samples, worth about 30 of PT's.
+double LoserTrialWeight(const OmcTrial& winner, const OmcTrial& loser, const Image& normaliser, double slope,
+                        double final_spp);
+
 // Whether `x` (no light strategy) misses light that `y`'s light strategy carries, as above.
 bool MissesLightStrategyLight(const OmcTrial& x, const OmcTrial& y);
 

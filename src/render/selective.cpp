@@ -400,6 +400,20 @@ class Selective {
     if (s_.stats.interrupted) return OmcMethod::kIbpt;
     std::vector<double> costs, slopes;
     const size_t best = CheaperTrial(trials, &costs, &slopes);
+    const OmcMethod chosen = trials[best].method;
+    const double end_spp[2] = {trials[0].end_spp, trials[1].end_spp};
+    // PT's win leaves IBPT's renders, which see every light PT does (not the other way
+    // round: PT misses what only light sub-paths carry): they join the image (Compose).
+    if (trials[best].method == OmcMethod::kPt && std::isfinite(costs[1 - best])) {
+      LoserTrial l;
+      l.normaliser = TrialMedian(trials);
+      l.slope = slopes[best];
+      l.direct = MeanOfTwo(renders[1 - best].direct[0], renders[1 - best].direct[1]);
+      l.indirect = MeanOfTwo(renders[1 - best].indirect[0], renders[1 - best].indirect[1]);
+      l.winner = std::move(trials[best]);
+      l.loser = std::move(trials[1 - best]);
+      loser_trial_ = std::move(l);
+    }
     chosen_trial_ = std::move(renders[best]);
     if (Speaks() && std::isinf(costs[0]))
       std::fprintf(stderr, "selective: --omc auto: pt misses light that ibpt's light sub-paths carry (%ld spp twice each): ibpt\n", k);
@@ -407,10 +421,10 @@ class Selective {
       std::fprintf(stderr,
                    "selective: --omc auto: relMSE x %s of pt %.3g, ibpt %.3g (%ld spp twice each; their figures "
                    "x %.3f, %.3f per doubling of samples, to %.0f, %.0f spp): %s\n",
-                   Timed() ? "seconds" : "work", costs[0], costs[1], k, slopes[0], slopes[1], trials[0].end_spp,
-                   trials[1].end_spp, OmcMethodName(trials[best].method));
+                   Timed() ? "seconds" : "work", costs[0], costs[1], k, slopes[0], slopes[1], end_spp[0], end_spp[1],
+                   OmcMethodName(chosen));
     s_.stats.selective.omc_costs = costs;
-    return trials[best].method;
+    return chosen;
   }
 
   // G-buffer flags of the pixels the OMC method cannot render at all.
@@ -969,6 +983,14 @@ class Selective {
         for (size_t i = 0; i < im->data.size(); ++i)
           im->data[i] = float((n * double(im->data[i]) + k * double(mask->data[i])) / (n + k));
       r.stats.selective.omc_spp += mask_samples_;
+      if (loser_trial_) {
+        const LoserTrial& l = *loser_trial_;
+        const double w = LoserTrialWeight(l.winner, l.loser, l.normaliser, l.slope, double(r.stats.selective.omc_spp));
+        for (auto [im, other] : {std::pair{&r.direct, &l.direct}, std::pair{&r.indirect, &l.indirect}})
+          for (size_t i = 0; i < im->data.size(); ++i)
+            im->data[i] = float((1 - w) * double(im->data[i]) + w * double(other->data[i]));
+        r.stats.selective.trial_merge_weight = w;
+      }
     }
     std::vector<double> meet = {0.0};  // meet first: the merge's time is its own
     s_.team.SumAll(meet);
@@ -1106,6 +1128,14 @@ class Selective {
     double seconds = 0;
   };
   std::optional<TrialRenders> chosen_trial_;
+  // --omc auto chose PT: IBPT's trial (its two renders' mean, and what weighs it against PT's
+  // image: LoserTrialWeight), merged into the image where no MMLT runs.
+  struct LoserTrial {
+    OmcTrial winner, loser;
+    Image normaliser, direct, indirect;
+    double slope = 1;
+  };
+  std::optional<LoserTrial> loser_trial_;
   double share_ = 0.5;       // MMLT's share of the sampling time now
   long local_half_ = 0;      // this member's samples per pixel after the mask's first half
   long sample_base_ = 0;     // the first OMC sample index of the film (past the mask's when MMLT runs)

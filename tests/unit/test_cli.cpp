@@ -848,7 +848,8 @@ TEST(Cli, SelectiveLayersMaskPictureAndRefusals) {
 // method's two trial renders are the mask's samples and, with no MMLT, the image's first:
 // the image is (24 film samples at the image's seed + 4 + 4 of the trial's seeds) / 32, each
 // part the chosen method's own image at that seed and count (a mask pass after the trial,
-// or trial samples dropped or counted twice, would move values by their noise, percents).
+// or trial samples dropped or counted twice, would move values by their noise, percents);
+// where PT is chosen, blended with IBPT's two trial renders by the weight in the metadata.
 TEST(Cli, SelectiveOmcAutoKeepsItsChoicesTrialRendersInTheImage) {
   std::string dir = test::TempDir();
   const std::string size = " --width 32 --height 32 --pass-size 8 --no-progress";
@@ -884,13 +885,33 @@ TEST(Cli, SelectiveOmcAutoKeepsItsChoicesTrialRendersInTheImage) {
     ASSERT_EQ(r.code, 0) << r.err;
     images.push_back(ReadImage(out));
   }
+  // Where PT wins, IBPT's two trial renders join the image too, weighted as the metadata says
+  // (LoserTrialWeight: about 0.3 at this budget); where IBPT wins, PT's do not (they may miss light).
+  const std::string weight = test::HeaderAttribute(dir + "/auto.exr", "selmlt:omc_trial_weight");
+  const double w = chosen == "pt" ? std::atof(weight.c_str()) : 0.0;
+  if (chosen == "pt") {
+    EXPECT_GT(w, 0.05) << weight;
+    EXPECT_LT(w, 0.6) << weight;
+  } else {
+    EXPECT_EQ(weight, "");
+  }
+  std::vector<Image> loser;
+  for (const Part& p : {parts[1], parts[2]}) {
+    if (chosen != "pt") break;
+    const std::string out = dir + "/loser" + std::to_string(loser.size()) + ".exr";
+    CliRun r = Selmlt("render " + CornellBox() + " -o " + out + " --method ibpt --spp " + std::to_string(p.spp) +
+                      " --seed " + std::to_string(p.seed) + size);
+    ASSERT_EQ(r.code, 0) << r.err;
+    loser.push_back(ReadImage(out));
+  }
   const Image a = ReadImage(dir + "/auto.exr");
   double mean = 0;
   for (float v : images[0].data) mean += v / double(images[0].data.size());
   for (const Image& im : images) ASSERT_EQ(im.data.size(), a.data.size());
   // Equal to float rounding: the order of IBPT's atomic splat adds varies between runs.
   for (size_t i = 0; i < a.data.size(); ++i) {
-    const double want = (24.0 * images[0].data[i] + 4.0 * images[1].data[i] + 4.0 * images[2].data[i]) / 32.0;
+    double want = (24.0 * images[0].data[i] + 4.0 * images[1].data[i] + 4.0 * images[2].data[i]) / 32.0;
+    if (!loser.empty()) want = (1 - w) * want + w * 0.5 * (loser[0].data[i] + loser[1].data[i]);
     ASSERT_NEAR(a.data[i], want, 1e-5 * (std::fabs(want) + mean)) << "value " << i;
   }
 }

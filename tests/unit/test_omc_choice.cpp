@@ -215,3 +215,21 @@ TEST(OmcChoice, TheCostIsCarriedToTheSamplesTheBudgetBuys) {
   pt.end_spp = 8 * std::pow(2.0, 30);
   EXPECT_NEAR(CostToTheEnd(pt, 0.95), std::pow(0.95, kMaxDoublings * kDoublingsCounted), 1e-9);
 }
+
+TEST(OmcChoice, TheLosersRendersWeighByTheirVarianceAgainstTheWinnersAtItsEnd) {
+  // Variances e^2 per value of each trial image (mean of its two renders): the winner's
+  // 0.01 at 2 x 8 spp, the loser's 0.04. At the trial's own 16 spp the weight is
+  // 0.01 / (0.01 + 0.04); at 64 spp (two doublings) with a flat figure the winner's
+  // variance is a quarter, and with a slope of 0.9 per doubling another 0.9^(2 x 0.6).
+  const OmcTrial winner = Trial("pt", 0.5f, 0.1f, 8, 1.0), loser = Trial("ibpt", 0.5f, 0.2f, 8, 1.0);
+  const Image norm = TrialMean({winner, loser});
+  EXPECT_NEAR(LoserTrialWeight(winner, loser, norm, 1.0, 16), 0.2, 1e-6);
+  EXPECT_NEAR(LoserTrialWeight(winner, loser, norm, 1.0, 64), 0.0025 / (0.0025 + 0.04), 1e-6);
+  const double v = 0.0025 * std::pow(0.9, 2 * kDoublingsCounted);
+  EXPECT_NEAR(LoserTrialWeight(winner, loser, norm, 0.9, 64), v / (v + 0.04), 1e-6);
+  // Fewer final samples than the trial's: no doubling counts against the winner.
+  EXPECT_NEAR(LoserTrialWeight(winner, loser, norm, 0.9, 8), 0.01 * 2 / (0.01 * 2 + 0.04), 1e-6);
+  // A loser with no measured variance, or no final samples: nothing merged.
+  EXPECT_EQ(LoserTrialWeight(winner, Trial("ibpt", 0.5f, 0.0f, 8, 1.0), norm, 1.0, 64), 0.0);
+  EXPECT_EQ(LoserTrialWeight(winner, loser, norm, 1.0, 0), 0.0);
+}
