@@ -8,7 +8,8 @@
 //     OMC film then starts again: alpha was chosen from those samples, so weighting them
 //     by (1 - alpha) would be biased. When it does not, they are the image's first.
 //     Under --omc auto the chosen method's two trial renders are those parts (no mask
-//     passes follow), kept on the host and merged into the image by their counts.
+//     passes follow), kept on the host and merged into the image by their counts; where
+//     PT is chosen, IBPT's two join it too, by their measured variance (LoserTrialWeight).
 //  2. Decide: no hard pixel -> the OMC method renders everything (no MMLT program is
 //     built); more hard pixels than `mmlt_everywhere_share` -> alpha = 1 everywhere
 //     (METHOD.md section 7: beyond 30-40 % MMLT on the whole image is better).
@@ -47,7 +48,6 @@
 #include <limits>
 #include <optional>
 #include <stdexcept>
-
 
 namespace selmlt {
 
